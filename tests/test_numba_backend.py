@@ -6,6 +6,9 @@ first run on a machine pays numba's compile time; the cache tests use a folder o
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +19,7 @@ from hypothesis import strategies as st
 import fuzzydsl
 from fuzzydsl.backend import choose, numba_available
 from fuzzydsl.evaluate import evaluate_plan
+from fuzzydsl.graph_compiler import GraphPlan
 from fuzzydsl.plan import ControllerPlan
 from fuzzydsl.slots import SlotTable
 
@@ -240,6 +244,69 @@ def test_closed_loop_variants(paper_hierarchy: fuzzydsl.CompiledModel) -> None:
     assert not np.allclose(b.J[0], b.J[1])  # the variants really differ
 
 
+def _closed_loop_module(compiled: fuzzydsl.CompiledModel) -> object:
+    from fuzzydsl.numba_backend.cache import load_source
+    from fuzzydsl.numba_backend.closed_loop import _main_plan, simulation_source
+    from fuzzydsl.sim.model_policy import interface_of
+
+    return load_source(simulation_source(_main_plan(compiled), interface_of(compiled)))
+
+
+def test_kernel_wrap_is_wrap_angle_bit_for_bit(paper_hierarchy: fuzzydsl.CompiledModel
+                                              ) -> None:
+    """The kernel's wrap skips np.mod's libm call inside (-2 pi, 2 pi) around pi; every
+    branch must give np.mod's bits, edges and signed zeros included."""
+    from fuzzydsl.sim.kinematics import wrap_angle
+
+    wrap = _closed_loop_module(paper_hierarchy)._wrap  # type: ignore[attr-defined]
+    rng = np.random.default_rng(3)
+    pi = np.pi
+    edges = np.array([0.0, -0.0, pi, -pi, 2 * pi, -2 * pi, 3 * pi, -3 * pi, 4 * pi,
+                      np.nextafter(pi, 0), np.nextafter(-pi, 0), np.nextafter(3 * pi, 0),
+                      np.nextafter(-pi, -4), np.nextafter(3 * pi, 9), 1e-300, -1e-300,
+                      5e-324, 1e17, -1e17, np.inf, -np.inf, np.nan])
+    values = np.concatenate([edges, rng.uniform(-7, 7, 20000), rng.normal(0, 1e3, 2000)])
+    got = np.array([wrap(float(v)) for v in values])
+    with np.errstate(invalid="ignore"):  # inf: np.mod warns, and gives NaN as the kernel does
+        want = wrap_angle(values)
+    np.testing.assert_array_equal(got.view(np.int64)[~np.isnan(want)],
+                                  want.view(np.int64)[~np.isnan(want)])
+    assert np.isnan(got[np.isnan(want)]).all()
+
+
+def test_closed_loop_memo_gives_the_uncached_outputs(paper_hierarchy: fuzzydsl.CompiledModel
+                                                     ) -> None:
+    """The closed loop's policy skips a controller whose inputs repeat the last call's;
+    over a sequence where sensors often repeat, it must give what the graph gives."""
+    module = _closed_loop_module(paper_hierarchy)
+    graph = paper_hierarchy.main_evaluator()
+    assert isinstance(graph, GraphPlan)
+    n = 400
+    rng = np.random.default_rng(11)
+    d_t = rng.uniform(0, 800, n)
+    phi_t = rng.uniform(-np.pi, np.pi, n)
+    d_o = rng.uniform(0, 200, (n, 8))
+    phi_o = rng.uniform(-np.pi, np.pi, (n, 8))
+    repeat = rng.random((n, 8)) < 0.7  # most sensors keep their reading from the last step
+    repeat[0] = False
+    for k in range(1, n):
+        d_o[k, repeat[k]] = d_o[k - 1, repeat[k]]
+        phi_o[k, repeat[k]] = phi_o[k - 1, repeat[k]]
+    d_t[::50] = d_t[1::50]  # the target controller repeats too, now and then
+    rows = random_slots(2, 12, paper_hierarchy.slots)
+    memo = np.full(module.MEMO_WIDTH, np.nan)  # type: ignore[attr-defined]
+    results = []
+    for sr in rows:
+        memo[:] = np.nan
+        got = np.array([module.policy(d_t, phi_t, d_o, phi_o, k, sr, memo)  # type: ignore
+                        for k in range(n)])
+        want = graph.evaluate(sr, d_t=d_t, phi_t=phi_t, d_o=d_o, phi_o=phi_o)
+        close(got[:, 0], want["VR"])
+        close(got[:, 1], want["VL"])
+        results.append(got)
+    assert not np.allclose(results[0], results[1])  # the slot rows really differ
+
+
 # ---- source, cache, selection -------------------------------------------------------------
 
 
@@ -261,6 +328,34 @@ def test_source_is_structure_only_and_cached(tmp_path: Path, monkeypatch: pytest
     stamp = path.stat().st_mtime_ns
     assert load_source(text) is module  # the same module, the file not rewritten
     assert path.stat().st_mtime_ns == stamp
+
+
+FRESH_OR_CACHED = """
+import sys
+import numpy as np
+import fuzzydsl
+from fuzzydsl.numba_backend import simulate_compiled
+from fuzzydsl.scenarios import load_scenarios
+
+c = fuzzydsl.compile(fuzzydsl.load(sys.argv[1]))
+rng = np.random.default_rng(5)
+rows = np.clip(c.slots.values + rng.normal(0, 8.0, (4, len(c.slots))), c.slots.lower,
+               c.slots.upper)
+r = simulate_compiled(c, load_scenarios(sys.argv[2]), slots=rows, t_max=3.0, record=False)
+print(r.J.tobytes().hex(), r.min_clearance.tobytes().hex())
+"""
+
+
+def test_fresh_and_cached_kernels_agree_bit_for_bit(tmp_path: Path) -> None:
+    """The first process compiles the closed loop, the second loads it from numba's cache:
+    the same bits, or a seeded tuning run would not repeat (fastmath flags broke this)."""
+    env = {**os.environ, "FUZZYDSL_CACHE_DIR": str(tmp_path)}
+    args = [sys.executable, "-c", FRESH_OR_CACHED, str(HIERARCHY),
+            str(ROOT / "models" / "scenarios" / "paper.yaml")]
+    fresh = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
+    assert list(tmp_path.rglob("*.nbi")), "numba wrote no cache index"
+    cached = subprocess.run(args, env=env, capture_output=True, text=True, check=True)
+    assert fresh.stdout == cached.stdout and len(fresh.stdout) > 100
 
 
 def test_backend_choice_and_evaluators(paper_hierarchy: fuzzydsl.CompiledModel) -> None:

@@ -23,6 +23,7 @@ from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
 from ..scenarios import ScenarioSet
 from ..sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult, Trajectories, _layout
+from ..sim.kinematics import wrap_angle
 from ..sim.model_policy import RobotInterface, interface_of, robot_for
 from ..sim.robot import KHEPERA_II, RobotSpec
 from .cache import load_source
@@ -47,7 +48,16 @@ def _np_mod(a, b):
 @njit(cache=True, error_model="numpy")
 def _wrap(a):
     """kinematics.wrap_angle: into (-pi, pi]."""
-    return np.pi - _np_mod(np.pi - a, 2.0 * np.pi)
+    u = np.pi - a
+    # fmod(u, 2 pi) is u itself for |u| < 2 pi, so np.mod is u, or u + 2 pi where u < 0:
+    # the same operations npy_divmod performs, without the libm call.
+    if 0.0 <= u < 2.0 * np.pi:
+        return np.pi - u
+    if -2.0 * np.pi < u < 0.0:
+        return np.pi - (u + 2.0 * np.pi)
+    if 2.0 * np.pi <= u < 4.0 * np.pi:  # fmod is u - 2 pi, exact by Sterbenz's lemma
+        return np.pi - (u - 2.0 * np.pi)
+    return np.pi - _np_mod(u, 2.0 * np.pi)
 
 
 @njit(cache=True, error_model="numpy")
@@ -59,20 +69,27 @@ def _sinc(u):
     return math.sin(y) / y
 
 
-@njit(cache=True, error_model="numpy")
-def _geometry(x, y, alpha, discs, dmask, walls, wmask, body_r, geo):
-    """Surface distance, bearing, half-width of every obstacle (discs, then walls) into geo."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _geometry(x, y, discs, dmask, walls, wmask, body_r, srange, geo):
+    """Per obstacle (discs, then walls) into geo: surface distance, direction (atan2, not
+    yet relative to the heading), angular half-width, mask. Depends on the position only,
+    so the pass after a move serves both the stop rules and the next step's sensing.
+    Direction and half-width only matter to a sensor in range: elsewhere they stay NaN."""
     k = 0
     for i in range(discs.shape[0]):
         dx = discs[i, 0] - x
         dy = discs[i, 1] - y
         radius = discs[i, 2]
         cd = math.hypot(dx, dy)
-        geo[k, 0] = cd - body_r - radius
-        geo[k, 1] = _wrap(math.atan2(dy, dx) - alpha)
-        ratio = radius / cd if cd > radius else 1.0
-        geo[k, 2] = math.asin(_clamp(ratio, 0.0, 1.0))
+        surface = cd - body_r - radius
+        geo[k, 0] = surface
         geo[k, 3] = 1.0 if dmask[i] else 0.0
+        geo[k, 1] = math.nan
+        geo[k, 2] = math.nan
+        if dmask[i] and surface <= srange:
+            geo[k, 1] = math.atan2(dy, dx)
+            ratio = radius / cd if cd > radius else 1.0
+            geo[k, 2] = math.asin(_clamp(ratio, 0.0, 1.0))
         k += 1
     for i in range(walls.shape[0]):
         x0 = walls[i, 0]
@@ -86,14 +103,15 @@ def _geometry(x, y, alpha, discs, dmask, walls, wmask, body_r, geo):
         t = _clamp(t, 0.0, 1.0)
         qx = x0 + t * ex - x
         qy = y0 + t * ey - y
-        geo[k, 0] = math.hypot(qx, qy) - body_r
-        geo[k, 1] = _wrap(math.atan2(qy, qx) - alpha)
+        surface = math.hypot(qx, qy) - body_r
+        geo[k, 0] = surface
+        geo[k, 1] = math.atan2(qy, qx) if wmask[i] and surface <= srange else math.nan
         geo[k, 2] = 0.0
         geo[k, 3] = 1.0 if wmask[i] else 0.0
         k += 1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _clearance(geo):
     """sensing.clearance from the obstacle geometry: inf without obstacles."""
     best = math.inf
@@ -103,9 +121,12 @@ def _clearance(geo):
     return best
 
 
-@njit(cache=True, error_model="numpy")
-def _readings(geo, axes, half_fov, srange, no_det, d_o, phi_o):
+@njit(cache=True, error_model="numpy", inline="always")
+def _readings(geo, alpha, axes, wrapped_axes, half_fov, srange, no_det, d_o, phi_o):
     """sensing.proximity_readings for one robot: the nearest visible obstacle per sensor."""
+    for k in range(geo.shape[0]):
+        if geo[k, 3] != 0.0 and geo[k, 0] <= srange:
+            geo[k, 4] = _wrap(geo[k, 1] - alpha)  # sensing.bearings
     for s in range(axes.shape[0]):
         best = math.inf
         bphi = 0.0
@@ -113,27 +134,40 @@ def _readings(geo, axes, half_fov, srange, no_det, d_o, phi_o):
             surface = geo[k, 0]
             if geo[k, 3] == 0.0 or not surface <= srange:
                 continue
-            off = abs(_wrap(geo[k, 1] - axes[s]))
+            off = abs(_wrap(geo[k, 4] - axes[s]))
             if off <= half_fov + geo[k, 2]:
                 seen = _fmax(surface, 0.0)
                 if seen < best:
                     best = seen
-                    bphi = geo[k, 1]
+                    bphi = geo[k, 4]
         if best < math.inf:
             d_o[s] = best
             phi_o[s] = bphi
         else:
             d_o[s] = no_det
-            phi_o[s] = _wrap(axes[s])
+            phi_o[s] = wrapped_axes[s]
 '''
 
 KERNEL = '''
 @njit(cache=True, nogil=True, error_model="numpy")
 def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member, sl,
-             axes, body_r, wheel_base, vmax, half_fov, srange, no_det, tol, dt, n_steps,
-             record, poses, reached, collided, timed_out, path_out, steps_out, gap_out, bad,
-             geo, obs_d_o, obs_phi_o, obs_d_t, obs_phi_t, near_d_o, near_phi_o):
+             axes, wrapped_axes, body_r, wheel_base, vmax, half_fov, srange, no_det, tol, dt,
+             n_steps, record, poses, reached, collided, timed_out, path_out, steps_out,
+             gap_out, bad):
     """Robots lo..hi-1, each from its start until it reaches, collides, times out."""
+    n_sens = axes.shape[0]
+    # Scratch of one robot, private to this call: robots of one batch run on several
+    # threads, and per-step writes to neighbouring elements would bounce cache lines.
+    g = np.empty((discs.shape[1] + walls.shape[1], 5))
+    mo = np.empty(MEMO_WIDTH)
+    obs_d_t = np.empty(1)
+    obs_phi_t = np.empty(1)
+    obs_d_o = np.empty((1, n_sens))
+    obs_phi_o = np.empty((1, n_sens))
+    d_o = obs_d_o[0]
+    phi_o = obs_phi_o[0]
+    near_d_o = np.empty(1)
+    near_phi_o = np.empty(1)
     for b in range(lo, hi):
         sr = sl[member[b]]
         x = start[b, 0]
@@ -141,11 +175,17 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
         alpha = heading[b]
         tx = target[b, 0]
         ty = target[b, 1]
-        g = geo[b]
-        _geometry(x, y, 0.0, discs[b], dmask[b], walls[b], wmask[b], body_r, g)
+        mo[:] = math.nan  # nothing remembered: the first step calls every controller
+        # Views taken once per robot: each view costs an atomic reference count.
+        disc_b = discs[b]
+        dmask_b = dmask[b]
+        wall_b = walls[b]
+        wmask_b = wmask[b]
+        _geometry(x, y, disc_b, dmask_b, wall_b, wmask_b, body_r, srange, g)
         min_gap = _clearance(g)
         col = min_gap < 0.0
-        rea = (not col) and math.hypot(tx - x, ty - y) <= tol
+        d_t = math.hypot(tx - x, ty - y)  # carried to the next step: one hypot per step
+        rea = (not col) and d_t <= tol
         active = not (col or rea)
         path = 0.0
         step = 0
@@ -155,19 +195,16 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
             poses[b, 0, 1] = y
             poses[b, 0, 2] = alpha
         while active and step < n_steps:
-            dx = tx - x
-            dy = ty - y
-            obs_d_t[b] = math.hypot(dx, dy)
-            obs_phi_t[b] = _wrap(math.atan2(dy, dx) - alpha)
-            _geometry(x, y, alpha, discs[b], dmask[b], walls[b], wmask[b], body_r, g)
-            _readings(g, axes, half_fov, srange, no_det, obs_d_o[b], obs_phi_o[b])
+            obs_d_t[0] = d_t
+            obs_phi_t[0] = _wrap(math.atan2(ty - y, tx - x) - alpha)
+            _readings(g, alpha, axes, wrapped_axes, half_fov, srange, no_det, d_o, phi_o)
             k_near = 0
-            for s in range(1, axes.shape[0]):
-                if obs_d_o[b, s] < obs_d_o[b, k_near]:
+            for s in range(1, n_sens):
+                if d_o[s] < d_o[k_near]:
                     k_near = s
-            near_d_o[b] = obs_d_o[b, k_near]
-            near_phi_o[b] = obs_phi_o[b, k_near]
-            vr, vl = policy({policy_args}, b, sr)
+            near_d_o[0] = d_o[k_near]
+            near_phi_o[0] = phi_o[k_near]
+            vr, vl = policy({policy_args}, 0, sr, mo)
             if not (math.isfinite(vr) and math.isfinite(vl)):
                 bad[b] = True
                 break
@@ -183,11 +220,12 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
             alpha = _wrap(alpha + 2.0 * half_turn)
             path += abs(0.5 * (vr + vl)) * dt
             step += 1
-            _geometry(x, y, 0.0, discs[b], dmask[b], walls[b], wmask[b], body_r, g)
+            _geometry(x, y, disc_b, dmask_b, wall_b, wmask_b, body_r, srange, g)
             gap = _clearance(g)
             min_gap = _fmin(min_gap, gap)
             hit = gap < 0.0
-            arrived = (not hit) and math.hypot(tx - x, ty - y) <= tol
+            d_t = math.hypot(tx - x, ty - y)
+            arrived = (not hit) and d_t <= tol
             if hit or arrived:
                 col = col or hit
                 rea = rea or arrived
@@ -207,28 +245,32 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
 '''
 
 
-def _policy_source(main: ControllerPlan | GraphPlan, iface: RobotInterface) -> tuple[str, str]:
-    """The scalar policy function (VR, VL) and the kernel arguments that feed its inputs."""
+def _policy_source(main: ControllerPlan | GraphPlan,
+                   iface: RobotInterface) -> tuple[str, str, int]:
+    """The scalar policy function (VR, VL), the kernel arguments that feed its inputs and
+    the width of its memo row."""
     feeds = {iface.d_t: "obs_d_t", iface.phi_t: "obs_phi_t"}
     if iface.d_o is not None and iface.phi_o is not None:
         feeds[iface.d_o] = "obs_d_o" if iface.per_sensor else "near_d_o"
         feeds[iface.phi_o] = "obs_phi_o" if iface.per_sensor else "near_phi_o"
     if isinstance(main, GraphPlan):
         names = [i.name for i in main.inputs]
-        body, outs = graph_body(main, ("VR", "VL"))
+        gb = graph_body(main, ("VR", "VL"), memo=True)
+        body, outs, width = gb.lines, gb.outputs, gb.memo_width
         ret = f"({outs['VR']}, {outs['VL']})"
     else:
         names = list(main.inputs)
         o = ", ".join(f"y_{k}" for k in range(len(main.outputs)))
         args = ", ".join(f"in_{nm}[n]" for nm in names)
         body = [f"{o}, = {func_name(main)}({args}, sr)"]
+        width = 0
         ret = f"(y_{main.outputs.index('VR')}, y_{main.outputs.index('VL')})"
-    params = ", ".join([*(f"in_{nm}" for nm in names), "n", "sr"])
+    params = ", ".join([*(f"in_{nm}" for nm in names), "n", "sr", "mo"])
     lines = "\n".join(f"    {ln}" for ln in body)
-    src = (f'@njit(cache=True, error_model="numpy")\ndef policy({params}):\n'
+    src = (f'@njit(cache=True, error_model="numpy", inline="always")\ndef policy({params}):\n'
            f'    """The model\'s wheel speeds (VR, VL) for robot n with slot row sr."""\n'
            f"{lines}\n    return {ret}\n")
-    return src, ", ".join(feeds[nm] for nm in names)
+    return src, ", ".join(feeds[nm] for nm in names), width
 
 
 def _plans(main: ControllerPlan | GraphPlan) -> list[ControllerPlan]:
@@ -241,11 +283,11 @@ def simulation_source(main: ControllerPlan | GraphPlan, iface: RobotInterface) -
         if p.kind != "sugeno":
             raise NotImplementedError(f"controller '{p.name}' is {p.kind}: the numba closed "
                                       "loop compiles Sugeno plans only")
-    policy, feeds = _policy_source(main, iface)
+    policy, feeds, width = _policy_source(main, iface)
     funcs = [controller_function(p) for p in _plans(main)]
     kernel = KERNEL.format(policy_args=feeds)
-    return "\n".join([HEADER.format(what=": closed loop"), HELPERS, SIM_HELPERS, *funcs,
-                      policy, kernel])
+    return "\n".join([HEADER.format(what=": closed loop"), f"MEMO_WIDTH = {width}\n", HELPERS,
+                      SIM_HELPERS, *funcs, policy, kernel])
 
 
 def _main_plan(compiled: CompiledModel) -> ControllerPlan | GraphPlan:
@@ -297,8 +339,7 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
     # Robot b = v * n_scen + s runs variant v, as sim.model_policy repeats the slot rows.
     member = (np.arange(batch, dtype=np.int64) // n_scen if rows.shape[0] > 1
               else np.zeros(batch, dtype=np.int64))
-    n_obs = lay.field.discs.shape[1] + lay.field.walls.shape[1]
-    n_sens = robot.n_sensors
+    axes = robot.sensor_angle_array()
     poses = np.zeros((batch, n_steps + 1 if record else 1, 3))
     reached = np.zeros(batch, dtype=np.bool_)
     collided = np.zeros(batch, dtype=np.bool_)
@@ -312,12 +353,10 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
         np.ascontiguousarray(lay.target), np.ascontiguousarray(lay.field.discs),
         np.ascontiguousarray(lay.field.disc_mask), np.ascontiguousarray(lay.field.walls),
         np.ascontiguousarray(lay.field.wall_mask), member, rows,
-        robot.sensor_angle_array(), robot.body_radius, robot.wheel_base,
+        axes, wrap_angle(axes), robot.body_radius, robot.wheel_base,
         robot.max_wheel_speed, robot.sensor_half_fov, robot.sensor_range,
         robot.no_detection_distance, robot.reach_tolerance, float(dt), n_steps, record,
-        poses, reached, collided, timed_out, path, steps, gap, bad,
-        np.zeros((batch, n_obs, 4)), np.zeros((batch, n_sens)), np.zeros((batch, n_sens)),
-        np.zeros(batch), np.zeros(batch), np.zeros(batch), np.zeros(batch)), grain=1)
+        poses, reached, collided, timed_out, path, steps, gap, bad), grain=1)
     if bad.any():
         raise ValueError("policy returned a non-finite wheel speed")
     # The NumPy loop runs until the last robot stops; so many steps are recorded for all.

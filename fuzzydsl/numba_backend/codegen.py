@@ -25,9 +25,9 @@ from .. import ir
 from ..graph_compiler import AssignStage, GraphPlan, InstanceStage
 from ..plan import ControllerPlan
 
-# Reassociation lets LLVM reorder the long sums of a grid (results move by rounding only);
-# no-NaN/no-inf flags are left out so NaN and inf propagate as in NumPy.
-FASTMATH = "{'contract', 'nsz', 'reassoc'}"  # as source text: a set's repr has no fixed order
+# No fastmath: with 'reassoc' or 'contract' LLVM rounds differently depending on where a
+# function is inlined, so a freshly compiled kernel and the same kernel loaded from numba's
+# cache disagreed in the last bits, and a tuning run was no longer repeatable bit for bit.
 
 HELPERS = '''
 @njit(cache=True, error_model="numpy")
@@ -169,7 +169,7 @@ class _ControllerWriter:
         p = self.plan
         args = ", ".join(f"x_{j}" for j in range(len(p.inputs)))
         head = f"def {func_name(p)}({args}, sr):"
-        self.lines = [f"@njit(cache=True, error_model=\"numpy\", fastmath={FASTMATH})", head,
+        self.lines = ['@njit(cache=True, error_model="numpy")', head,
                       f'    """Controller {p.name!r}: ({", ".join(p.outputs)}) of one sample."""']
         for j in range(len(p.inputs)):
             self.emit(f"x_{j} = _clamp(x_{j}, {lit(p.input_lo[j])}, {lit(p.input_hi[j])})")
@@ -450,12 +450,30 @@ class _ExprWriter:
         return loop[idx.name]
 
 
-def graph_body(graph: GraphPlan, outputs: Iterable[str]) -> tuple[list[str], dict[str, str]]:
-    """Statements evaluating one sample `n` of member `m`, and the local of each output."""
+@dataclass(frozen=True)
+class GraphBody:
+    """Statements evaluating one sample `n` of a system, the local holding each output, and
+    how many memo cells (inputs, then outputs, of every instance) the statements use."""
+
+    lines: list[str]
+    outputs: dict[str, str]
+    memo_width: int
+
+
+def graph_body(graph: GraphPlan, outputs: Iterable[str], *, memo: bool = False) -> GraphBody:
+    """The statements of one sample; with `memo`, each instance call is skipped when its
+    inputs equal the previous call's, read from and written to the memo row `mo`.
+
+    The memo pays off in a closed loop, where a sensor that sees nothing gets the same
+    inputs step after step, and so does every controller downstream of it. Controllers are
+    pure functions of their inputs and the slot row, so skipping the call gives the bits the
+    call would give. NaN never equals itself, so a NaN input always calls.
+    """
     lines: list[str] = []
     signals: set[str] = set()
     instance_vars: dict[str, list[str]] = {}
     ew = _ExprWriter(graph, signals, instance_vars)
+    width = 0
     for stage in graph.stages:
         if isinstance(stage, InstanceStage):
             plan = stage.plan
@@ -468,13 +486,28 @@ def graph_body(graph: GraphPlan, outputs: Iterable[str]) -> tuple[list[str], dic
                     local = f"v_{stage.name}_{i}_{o}"
                     instance_vars[f"{stage.name}[{idx}].{oname}"] = [local]
                     names.append(local)
-                call = f"{func_name(plan)}({', '.join(args)}, sr)"
-                lines.append(f"{', '.join(names)}, = {call}")
+                if not memo or not args:  # no inputs: nothing to compare
+                    lines.append(f"{', '.join(names)}, = {func_name(plan)}({', '.join(args)}, sr)")
+                    continue
+                local_args = [f"a_{stage.name}_{i}_{j}" for j in range(len(args))]
+                lines.extend(f"{a} = {e}" for a, e in zip(local_args, args, strict=True))
+                ins = range(width, width + len(args))
+                outs = range(ins.stop, ins.stop + len(names))
+                width = outs.stop
+                same = " and ".join(f"{a} == mo[{k}]" for a, k in zip(local_args, ins,
+                                                                       strict=True))
+                lines.append(f"if {same}:")
+                lines.extend(f"    {v} = mo[{k}]" for v, k in zip(names, outs, strict=True))
+                lines.append("else:")
+                lines.append(f"    {', '.join(names)}, = "
+                             f"{func_name(plan)}({', '.join(local_args)}, sr)")
+                lines.extend(f"    mo[{k}] = {a}" for a, k in zip(local_args, ins, strict=True))
+                lines.extend(f"    mo[{k}] = {v}" for v, k in zip(names, outs, strict=True))
         else:
             assert isinstance(stage, AssignStage)
             lines.append(f"s_{stage.name} = {ew.write(stage.expr, {})}")
             signals.add(stage.name)
-    return lines, {name: f"s_{name}" for name in outputs}
+    return GraphBody(lines, {name: f"s_{name}" for name in outputs}, width)
 
 
 def graph_module(graph: GraphPlan) -> str:
@@ -483,7 +516,8 @@ def graph_module(graph: GraphPlan) -> str:
         if p.kind != "sugeno":
             raise NotImplementedError(f"system '{graph.name}' uses {p.kind} controller "
                                       f"'{p.name}': only Sugeno plans are compiled")
-    body, outs = graph_body(graph, graph.outputs)
+    gb = graph_body(graph, graph.outputs)
+    body, outs = gb.lines, gb.outputs
     in_args = [f"in_{i.name}" for i in graph.inputs]
     args = ", ".join(["lo", "hi", *in_args, "member", "sl", "out"])
     stmt = "\n".join(f"        {line}" for line in body)
