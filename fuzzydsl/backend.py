@@ -52,7 +52,7 @@ def choose(backend: str) -> str:
 
 def controller_evaluator_for(plan: ControllerPlan, backend: str
                              ) -> Callable[[ArrayLike, ArrayLike | None], F64]:
-    """`f(x (N, n_in), slots)` -> (N, O) on the chosen backend (Mamdani: always NumPy)."""
+    """`f(x (N, n_in), slots)` -> (N, O) on the chosen backend."""
     if choose(backend) == "numba":
         from .numba_backend import compile_controller_kernel
 

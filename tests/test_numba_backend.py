@@ -84,7 +84,6 @@ def test_controller_matches_numpy(kernels: dict[str, object], key: str) -> None:
     kernel = kernels[key]
     plan = kernel.plan  # type: ignore[attr-defined]
     x = random_inputs(plan, 3000, seed=len(key))
-    assert kernel.backend == "numba"  # type: ignore[attr-defined]
     close(kernel(x), evaluate_plan(plan, x))  # type: ignore[operator]
 
 
@@ -126,14 +125,38 @@ def test_target_any_finite_inputs(pairs: list[tuple[float, float]]) -> None:
     close(compile_controller_kernel(plan)(x), evaluate_plan(plan, x))
 
 
-def test_mamdani_falls_back_to_numpy() -> None:
+# Every implication x aggregation pair (the fold) and every defuzzifier, in 6 kernels, not 30:
+# each kernel costs about 2.5 s of compilation on a fresh machine. All 30 agree (run by
+# hand with every pair of the product).
+MAMDANI_COMBINATIONS = [("min", "max", "centroid"), ("min", "sum", "bisector"),
+                        ("min", "probor", "mom"), ("product", "max", "som"),
+                        ("product", "sum", "lom"), ("product", "probor", "bisector")]
+
+
+@pytest.mark.parametrize(("implication", "aggregation", "defuzzify_"), MAMDANI_COMBINATIONS)
+def test_mamdani_matches_numpy(implication: str, aggregation: str, defuzzify_: str,
+                               tmp_path: Path) -> None:
+    """Every implication x aggregation x defuzzifier, against NumPy's fuzzylite-exact
+    evaluator (tests/test_mamdani.py checks that against a hand-written reference)."""
     from fuzzydsl.numba_backend import compile_controller_kernel
 
-    plan = fuzzydsl.compile(fuzzydsl.load(FIXTURES / "valid" / "mamdani.fz")).controller().plan
+    text = ((FIXTURES / "formats" / "mamdani.fz").read_text()
+            .replace("implication min", f"implication {implication}")
+            .replace("aggregation max", f"aggregation {aggregation}")
+            .replace("defuzzify centroid", f"defuzzify {defuzzify_}"))
+    assert text.count(implication) and text.count(defuzzify_)
+    compiled = fuzzydsl.compile(fuzzydsl.load(tmp_path / "variant.fz", text=text))
+    plan = compiled.controller().plan
     kernel = compile_controller_kernel(plan)
-    x = random_inputs(plan, 200, seed=5)
-    assert kernel.backend == "numpy" and "mamdani" in kernel.note and "NumPy" in kernel.note
-    np.testing.assert_array_equal(kernel(x), evaluate_plan(plan, x))
+    x = random_inputs(plan, 3000, seed=5)
+    x[:5] = np.nan  # NaN degrees count as not fired
+    want = evaluate_plan(plan, x)
+    got = kernel(x)
+    assert np.isnan(want).sum() == np.isnan(got).sum()
+    close(np.nan_to_num(got), np.nan_to_num(want))
+    if len(compiled.slots):
+        rows = random_slots(3000, 6, compiled.slots)
+        close(np.nan_to_num(kernel(x, rows)), np.nan_to_num(evaluate_plan(plan, x, rows)))
 
 
 # ---- systems --------------------------------------------------------------------------------
@@ -162,7 +185,7 @@ def test_system_matches_graph_plan(paper_hierarchy: fuzzydsl.CompiledModel) -> N
     gk = compile_graph_kernel(graph)
     values = system_inputs(graph, 1500, seed=7)
     got, want = gk(**values), graph.evaluate(**values)
-    assert gk.backend == "numba" and set(got) == set(want) == {"VR", "VL"}
+    assert set(got) == set(want) == {"VR", "VL"}
     for name in want:
         close(got[name], want[name])
     rows = random_slots(1500, seed=8, slots=compiled.slots)
@@ -170,6 +193,11 @@ def test_system_matches_graph_plan(paper_hierarchy: fuzzydsl.CompiledModel) -> N
     for name in want:
         close(got[name], want[name])
     got, want = gk(rows[5], **values), graph.evaluate(rows[5], **values)
+    for name in want:
+        close(got[name], want[name])
+    got = gk(rows, probes=True, **values)
+    want = graph.evaluate(rows, probes=True, **values)
+    assert list(got) == list(want) and got["sensor.I0"].shape == (1500, 8)
     for name in want:
         close(got[name], want[name])
 
@@ -185,8 +213,13 @@ def test_system_with_builtins_and_broadcast_inputs() -> None:
     got, want = gk(**values), graph.evaluate(**values)
     for name in want:
         close(got[name], want[name])
-    probes = gk(probes=True, **values)  # probes come from NumPy, with every signal
-    assert "s.danger" in probes and probes["s.danger"].shape == (400, 4)
+    probes = gk(probes=True, **values)
+    want = graph.evaluate(probes=True, **values)
+    assert list(probes) == list(want) and "s.danger" in probes
+    for name in want:
+        assert probes[name].shape == want[name].shape, name
+        close(probes[name], want[name])
+    assert probes["s.danger"].shape == (400, 4)
 
 
 # ---- the closed loop ------------------------------------------------------------------------
@@ -296,15 +329,39 @@ def test_closed_loop_memo_gives_the_uncached_outputs(paper_hierarchy: fuzzydsl.C
     rows = random_slots(2, 12, paper_hierarchy.slots)
     memo = np.full(module.MEMO_WIDTH, np.nan)  # type: ignore[attr-defined]
     results = []
-    for sr in rows:
+    for r, sr in enumerate(rows):
         memo[:] = np.nan
-        got = np.array([module.policy(d_t, phi_t, d_o, phi_o, k, sr, memo)  # type: ignore
+        got = np.array([module.policy(d_t, phi_t, d_o, phi_o, k, rows, r, memo)  # type: ignore
                         for k in range(n)])
         want = graph.evaluate(sr, d_t=d_t, phi_t=phi_t, d_o=d_o, phi_o=phi_o)
         close(got[:, 0], want["VR"])
         close(got[:, 1], want["VL"])
         results.append(got)
     assert not np.allclose(results[0], results[1])  # the slot rows really differ
+
+
+def test_mamdani_system_and_closed_loop() -> None:
+    """A Mamdani controller inside a system: the graph kernel (probes too) and the
+    closed loop give NumPy's results."""
+    from fuzzydsl.numba_backend import compile_graph_kernel, simulate_compiled
+    from fuzzydsl.scenarios import load_scenarios
+    from fuzzydsl.sim.runner import run_scenarios
+
+    compiled = fuzzydsl.compile(fuzzydsl.load(FIXTURES / "numba" / "mamdani_robot.fz"))
+    graph = compiled.systems["drive"]
+    rng = np.random.default_rng(13)
+    values = {"d_t": rng.uniform(-50, 800, 2000), "phi_t": rng.uniform(-2, 2, 2000)}
+    rows = random_slots(2000, 14, compiled.slots)
+    got = compile_graph_kernel(graph)(rows, probes=True, **values)
+    want = graph.evaluate(rows, probes=True, **values)
+    assert list(got) == list(want) and "s.VR" in got
+    for name in want:
+        close(got[name], want[name])
+    scen = load_scenarios(ROOT / "models" / "scenarios" / "free_space.yaml")
+    a = run_scenarios(compiled, scen, slots=rows[:3], record=False)
+    b = simulate_compiled(compiled, scen, slots=rows[:3], record=False)
+    assert_same_runs(a, b)
+    assert a.reached.sum() >= 12  # most runs arrive, so the comparison covers whole paths
 
 
 # ---- source, cache, selection -------------------------------------------------------------
@@ -320,7 +377,7 @@ def test_source_is_structure_only_and_cached(tmp_path: Path, monkeypatch: pytest
     text = controller_module(plan)
     assert "def kernel(" in text and "eval(" not in text
     # Tunable consequents are read from the slot row, not baked in: a GA reuses the kernel.
-    assert "sr[" in text and "80.0" not in text
+    assert "sl[r, " in text and "80.0" not in text
     compile(text, "<generated>", "exec")
     module = load_source(text)
     path = tmp_path / f"k_{source_hash(text)}.py"

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
-from .closed_loop import closed_loop_supported, run_scenarios_numba
+from .closed_loop import run_scenarios_numba
 from .codegen import controller_module, graph_module
 from .kernels import (
     ControllerKernel,
@@ -40,7 +40,8 @@ def emit_numba_source(target: ControllerPlan | GraphPlan) -> str:
         names = [i.name for i in target.inputs]
         params = ", ".join(names)
         outputs = target.outputs
-        call = f"kernel(lo, hi, {', '.join(f'_col({n})' for n in names)}, member, sl, out)"
+        call = (f"kernel(lo, hi, {', '.join(f'_col({n})' for n in names)}, member, sl, out, "
+                "np.empty((0, 0)))")
         n_expr = f"np.atleast_1d({names[0]}).shape[0]"
         body = graph_module(target)
     else:
@@ -81,7 +82,6 @@ def evaluate({params}, slots=None):
 __all__ = [
     "ControllerKernel",
     "GraphKernel",
-    "closed_loop_supported",
     "compile_controller_kernel",
     "compile_graph_kernel",
     "emit_numba_source",

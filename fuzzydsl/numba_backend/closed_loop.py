@@ -169,7 +169,7 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
     near_d_o = np.empty(1)
     near_phi_o = np.empty(1)
     for b in range(lo, hi):
-        sr = sl[member[b]]
+        r = member[b]
         x = start[b, 0]
         y = start[b, 1]
         alpha = heading[b]
@@ -204,7 +204,7 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
                     k_near = s
             near_d_o[0] = d_o[k_near]
             near_phi_o[0] = phi_o[k_near]
-            vr, vl = policy({policy_args}, 0, sr, mo)
+            vr, vl = policy({policy_args}, 0, sl, r, mo)
             if not (math.isfinite(vr) and math.isfinite(vl)):
                 bad[b] = True
                 break
@@ -262,13 +262,13 @@ def _policy_source(main: ControllerPlan | GraphPlan,
         names = list(main.inputs)
         o = ", ".join(f"y_{k}" for k in range(len(main.outputs)))
         args = ", ".join(f"in_{nm}[n]" for nm in names)
-        body = [f"{o}, = {func_name(main)}({args}, sr)"]
+        body = [f"{o}, = {func_name(main)}({args}, sl, r)"]
         width = 0
         ret = f"(y_{main.outputs.index('VR')}, y_{main.outputs.index('VL')})"
-    params = ", ".join([*(f"in_{nm}" for nm in names), "n", "sr", "mo"])
+    params = ", ".join([*(f"in_{nm}" for nm in names), "n", "sl", "r", "mo"])
     lines = "\n".join(f"    {ln}" for ln in body)
     src = (f'@njit(cache=True, error_model="numpy", inline="always")\ndef policy({params}):\n'
-           f'    """The model\'s wheel speeds (VR, VL) for robot n with slot row sr."""\n'
+           f'    """The model\'s wheel speeds (VR, VL) for robot n with slot row sl[r]."""\n'
            f"{lines}\n    return {ret}\n")
     return src, ", ".join(feeds[nm] for nm in names), width
 
@@ -279,10 +279,6 @@ def _plans(main: ControllerPlan | GraphPlan) -> list[ControllerPlan]:
 
 def simulation_source(main: ControllerPlan | GraphPlan, iface: RobotInterface) -> str:
     """The generated module of a model's closed loop (entry point: `simulate`)."""
-    for p in _plans(main):
-        if p.kind != "sugeno":
-            raise NotImplementedError(f"controller '{p.name}' is {p.kind}: the numba closed "
-                                      "loop compiles Sugeno plans only")
     policy, feeds, width = _policy_source(main, iface)
     funcs = [controller_function(p) for p in _plans(main)]
     kernel = KERNEL.format(policy_args=feeds)
@@ -295,27 +291,12 @@ def _main_plan(compiled: CompiledModel) -> ControllerPlan | GraphPlan:
     return main.plan if isinstance(main, CompiledController) else main
 
 
-def closed_loop_supported(compiled: CompiledModel) -> str | None:
-    """None when the numba closed loop can run this model; else why NumPy must."""
-    bad = [p.name for p in _plans(_main_plan(compiled)) if p.kind != "sugeno"]
-    if bad:
-        return (f"Mamdani controllers ({', '.join(bad)}) are evaluated by NumPy: "
-                "the closed loop runs in the NumPy simulator")
-    return None
-
-
 def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
                         slots: F64 | None = None, dt: float | None = None,
                         t_max: float | None = None, record: bool = True,
                         robot: RobotSpec = KHEPERA_II,
                         progress: Callable[[int, int], None] | None = None) -> SimResult:
-    """`sim.runner.run_scenarios` with the whole loop compiled (Sugeno models)."""
-    why = closed_loop_supported(compiled)
-    if why is not None:
-        from ..sim.runner import run_scenarios
-
-        return run_scenarios(compiled, scenarios, slots=slots, dt=dt, t_max=t_max,
-                             record=record, robot=robot, progress=progress)
+    """`sim.runner.run_scenarios` with the whole loop compiled."""
     iface = interface_of(compiled)
     robot = robot_for(iface, robot)
     main = _main_plan(compiled)

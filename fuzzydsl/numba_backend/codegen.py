@@ -1,16 +1,21 @@
 """Plans to numba source: straight-line scalar code per sample, looped by small kernels.
 
-A controller becomes one scalar function `c_<name>(x_0, ..., sr)` returning the tuple of its
-outputs for one sample. Numbers no slot can change are literals (`repr(float)`), so LLVM
-folds them; a tunable number is read from the sample's slot row `sr` (S,) at its slot's
-column. The source depends on the plan's structure and untunable numbers only, so a GA that
-changes slot values reuses one compiled kernel, and no slot resolution runs per call.
+A controller becomes one scalar function `c_<name>(x_0, ..., sl, r)` returning the tuple of
+its outputs for one sample. Numbers no slot can change are literals (`repr(float)`), so LLVM
+folds them; a tunable number is read from row `r` of the slot matrix `sl` (M, S) at its
+slot's column (indexing, not a row view: a view per sample costs atomic reference counts).
+The source depends on the plan's structure and untunable numbers only, so a GA that changes
+slot values reuses one compiled kernel, and no slot resolution runs per call.
+
+Sugeno outputs are weighted sums (separable over full grids); Mamdani outputs fold the
+aggregated set point by point over the output grid, with module-level constant arrays for
+the grid and the output terms' memberships on it.
 
 Kernels are serial over a range of samples and release the GIL; `kernels.run_parallel`
 spreads the ranges over threads (numba's `parallel=True` costs tens of seconds of compile
-time on these long straight-line bodies). The code follows `fuzzydsl.evaluate` operation by
-operation (clamping, membership formulas, firing, the separable grid sums, defaults), so
-results agree to rounding.
+time on these long straight-line bodies). The code follows `fuzzydsl.evaluate` and
+`fuzzydsl.mamdani` operation by operation (clamping, membership formulas, firing, the
+separable grid sums, the order of aggregation, defaults), so results agree to rounding.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import ir
+from .. import ir, mamdani
 from ..graph_compiler import AssignStage, GraphPlan, InstanceStage
 from ..plan import ControllerPlan
 
@@ -145,44 +150,50 @@ class _ControllerWriter:
         self.plan = plan
         self.tun = tunable(plan)
         self.lines: list[str] = []
+        self.constants: list[str] = []  # module-level arrays (numba freezes them)
 
     def emit(self, line: str = "") -> None:
         self.lines.append(f"    {line}" if line else "")
 
     def param(self, t: int, k: int) -> str:
         s = self.tun.params.get((t, k))
-        return lit(self.plan.term_params[t, k]) if s is None else f"sr[{s}]"
+        return lit(self.plan.term_params[t, k]) if s is None else f"sl[r, {s}]"
 
     def cons(self, r: int, o: int) -> str:
         s = self.tun.cons.get((r, o))
-        return lit(self.plan.cons[r, o]) if s is None else f"sr[{s}]"
+        return lit(self.plan.cons[r, o]) if s is None else f"sl[r, {s}]"
 
     def weight(self, r: int) -> str:
         s = self.tun.weights.get(r)
-        return lit(self.plan.rule_weight[r]) if s is None else f"sr[{s}]"
+        return lit(self.plan.rule_weight[r]) if s is None else f"sl[r, {s}]"
 
     def default(self, o: int) -> str:
         s = self.tun.defaults.get(o)
-        return lit(self.plan.default[o]) if s is None else f"sr[{s}]"
+        return lit(self.plan.default[o]) if s is None else f"sl[r, {s}]"
 
     def write(self) -> str:
         p = self.plan
         args = ", ".join(f"x_{j}" for j in range(len(p.inputs)))
-        head = f"def {func_name(p)}({args}, sr):"
+        head = f"def {func_name(p)}({args}, sl, r):"
         self.lines = ['@njit(cache=True, error_model="numpy")', head,
                       f'    """Controller {p.name!r}: ({", ".join(p.outputs)}) of one sample."""']
         for j in range(len(p.inputs)):
             self.emit(f"x_{j} = _clamp(x_{j}, {lit(p.input_lo[j])}, {lit(p.input_hi[j])})")
         self.memberships()
-        grid_outputs = self.grid_outputs()
-        rest = [o for o in range(len(p.outputs)) if o not in grid_outputs]
-        if rest:
-            self.firing(rest)
-        for o in rest:
-            self.weighted_output(o)
+        if p.kind == "mamdani":
+            self.firing([r for r in range(p.n_rules) if (p.cons_term[r] >= 0).any()])
+            for o in range(len(p.outputs)):
+                self.mamdani_output(o)
+        else:
+            grid_outputs = self.grid_outputs()
+            rest = [o for o in range(len(p.outputs)) if o not in grid_outputs]
+            if rest:
+                self.firing([r for r in range(p.n_rules) if p.cons_mask[r, rest].any()])
+            for o in rest:
+                self.weighted_output(o)
         outs = ", ".join(f"y_{o}" for o in range(len(p.outputs)))
         self.emit(f"return ({outs},)")
-        return "\n".join(self.lines) + "\n"
+        return "".join(self.constants) + "\n".join(self.lines) + "\n"
 
     def memberships(self) -> None:
         p = self.plan
@@ -314,9 +325,8 @@ class _ControllerWriter:
             expr = f"_fmin({expr}, {v})"
         return expr
 
-    def firing(self, outputs: list[int]) -> None:
+    def firing(self, needed: list[int]) -> None:
         p = self.plan
-        needed = [r for r in range(p.n_rules) if p.cons_mask[r, outputs].any()]
         starts = p.rule_clause_start.tolist()
         for r in needed:
             clauses = [self.clause(c) for c in range(starts[r], starts[r + 1])]
@@ -331,6 +341,103 @@ class _ControllerWriter:
             else:
                 fire = "_fmin(1.0, " + " + ".join(clauses) + ")"
             self.emit(f"f_{r} = ({fire}) * {self.weight(r)}")
+            if p.kind == "mamdani":  # NaN degrees (NaN inputs) count as not fired
+                self.emit(f"if f_{r} != f_{r}:")
+                self.emit(f"    f_{r} = 0.0")
+
+    def mamdani_output(self, o: int) -> None:
+        """`mamdani.mamdani_outputs` for output o, streamed over the grid: the aggregated set
+        is folded point by point in the same order of sets and operations, so it has the
+        same bits, and the defuzzifier keeps running sums, never the whole set."""
+        p = self.plan
+        rules = [r for r in range(p.n_rules) if p.cons_term[r, o] >= 0]
+        terms = [int(p.cons_term[r, o]) for r in rules]
+        if p.aggregation_code == mamdani.AGGREGATION_MAX:
+            # max_r (w_r op mu_t) = (max_r w_r) op mu_t, as mamdani.term_degrees merges them
+            sets = sorted(set(terms))
+            degrees = []
+            for i, t in enumerate(sets):
+                fs = [f"f_{r}" for r, tr in zip(rules, terms, strict=True) if tr == t]
+                self.emit(f"w{o}_{i} = {fs[0]}")
+                for f in fs[1:]:
+                    self.emit(f"w{o}_{i} = w{o}_{i} if w{o}_{i} >= {f} else {f}")
+                degrees.append(f"w{o}_{i}")
+        else:
+            sets, degrees = terms, [f"f_{r}" for r in rules]
+        grid = p.out_grid[o]
+        shapes = p.out_term_mu[o]
+        g_name, mu_name = f"_GRID_{p.name}_{o}", f"_MU_{p.name}_{o}"
+        self.constants.append(f"{g_name} = np.array([{', '.join(map(lit, grid))}])\n")
+        rows = ", ".join(f"[{', '.join(map(lit, row))}]" for row in shapes)
+        self.constants.append(f"{mu_name} = np.array([{rows}]).reshape({shapes.shape})\n\n")
+        support = mamdani.supports(shapes[sets]) if sets else []
+        parts = [(t, d, a, b) for t, d, (a, b) in zip(sets, degrees, support, strict=True)
+                 if a < b]
+        code = p.defuzz_code
+
+        def fold(indent: str) -> None:
+            """agg = the aggregated set at grid point k (mamdani.aggregate, one point)."""
+            self.emit(f"{indent}agg = 0.0")
+            for t, d, a, b in parts:
+                self.emit(f"{indent}if {a} <= k < {b}:")
+                m = f"{mu_name}[{t}, k]"
+                if p.implication_code == mamdani.IMPLICATION_MIN:
+                    self.emit(f"{indent}    act = {d} if {d} <= {m} else {m}")
+                else:
+                    self.emit(f"{indent}    act = {d} * {m}")
+                if p.aggregation_code == mamdani.AGGREGATION_MAX:
+                    self.emit(f"{indent}    agg = agg if agg >= act else act")
+                elif p.aggregation_code == mamdani.AGGREGATION_SUM:
+                    self.emit(f"{indent}    agg = agg + act")
+                else:  # (a + b) - a b, in fuzzylite's order of operations
+                    self.emit(f"{indent}    both = agg * act")
+                    self.emit(f"{indent}    agg = agg + act")
+                    self.emit(f"{indent}    agg = agg - both")
+
+        k_n = grid.shape[0]
+        if code == mamdani.CENTROID:
+            self.emit("m_x = 0.0")
+            self.emit("m_1 = 0.0")
+            self.emit(f"for k in range({k_n}):")
+            fold("    ")
+            self.emit(f"    m_x += agg * {g_name}[k]")
+            self.emit("    m_1 += agg")
+            self.emit(f"y_{o} = m_x / m_1 if m_1 > 0.0 else {self.default(o)}")
+            return
+        if code == mamdani.BISECTOR:
+            # the normalised cumulative area closest to one half, exact ties averaged
+            self.emit("total = 0.0")
+            self.emit(f"for k in range({k_n}):")
+            fold("    ")
+            self.emit("    total += agg")
+            self.emit("cum = 0.0")
+        self.emit("best = math.inf" if code == mamdani.BISECTOR else "best = 0.0")
+        self.emit("pick_sum = 0.0")
+        self.emit("pick_n = 0")
+        self.emit("first = 0")
+        self.emit("last = 0")
+        self.emit(f"for k in range({k_n}):")
+        fold("    ")
+        if code == mamdani.BISECTOR:
+            self.emit("    cum += agg")
+            self.emit("    score = abs(cum / total - 0.5)")
+            self.emit("    if score < best:")
+        else:  # maxima by exact equality, and only above zero
+            self.emit("    score = agg")
+            self.emit("    if score > best:")
+        self.emit("        best = score")
+        self.emit(f"        pick_sum = {g_name}[k]")
+        self.emit("        pick_n = 1")
+        self.emit("        first = k")
+        self.emit("        last = k")
+        self.emit("    elif score == best and pick_n > 0:")
+        self.emit(f"        pick_sum += {g_name}[k]")
+        self.emit("        pick_n += 1")
+        self.emit("        last = k")
+        value = {mamdani.BISECTOR: "pick_sum / pick_n", mamdani.MOM: "pick_sum / pick_n",
+                 mamdani.SOM: f"{g_name}[first]", mamdani.LOM: f"{g_name}[last]"}[code]
+        fired = "total > 0.0" if code == mamdani.BISECTOR else "pick_n > 0"
+        self.emit(f"y_{o} = {value} if {fired} else {self.default(o)}")
 
     def weighted_output(self, o: int) -> None:
         p = self.plan
@@ -351,10 +458,7 @@ class _ControllerWriter:
 
 
 def controller_function(plan: ControllerPlan) -> str:
-    """Source of the scalar function of one (Sugeno) controller."""
-    if plan.kind != "sugeno":
-        raise NotImplementedError(f"controller '{plan.name}' is {plan.kind}: only Sugeno "
-                                  "plans are compiled by the numba backend")
+    """Source of the scalar function of one controller (and its constant arrays)."""
     return _ControllerWriter(plan).write()
 
 
@@ -369,8 +473,7 @@ def kernel(lo, hi, x, member, sl, out):
     """out[n] = {plan.name}(x[n]) for lo <= n < hi, slot row member[n] (0 if empty)."""
     shared = member.shape[0] == 0
     for n in range(lo, hi):
-        sr = sl[0 if shared else member[n]]
-        {outs}, = {func_name(plan)}({args}, sr)
+        {outs}, = {func_name(plan)}({args}, sl, 0 if shared else member[n])
 '''
     return "\n".join([HEADER.format(what=f": controller {plan.name}"), HELPERS,
                       controller_function(plan), kernel])
@@ -400,7 +503,7 @@ class _ExprWriter:
                 return f"s_{name}"
             if name in self.graph.consts:
                 if name in self.graph.const_slots:
-                    return f"sr[{self.graph.const_slots[name]}]"
+                    return f"sl[r, {self.graph.const_slots[name]}]"
                 return lit(self.graph.consts[name])
             return f"in_{name}[n]"
         if op == "index":
@@ -458,6 +561,9 @@ class GraphBody:
     lines: list[str]
     outputs: dict[str, str]
     memo_width: int
+    # GraphPlan.evaluate's probes, in its order: key, whether it is an instance array
+    # (N, k) rather than (N,), and the local of each column
+    probes: list[tuple[str, bool, list[str]]]
 
 
 def graph_body(graph: GraphPlan, outputs: Iterable[str], *, memo: bool = False) -> GraphBody:
@@ -474,9 +580,13 @@ def graph_body(graph: GraphPlan, outputs: Iterable[str], *, memo: bool = False) 
     instance_vars: dict[str, list[str]] = {}
     ew = _ExprWriter(graph, signals, instance_vars)
     width = 0
+    probes: list[tuple[str, bool, list[str]]] = []
     for stage in graph.stages:
         if isinstance(stage, InstanceStage):
             plan = stage.plan
+            probes.extend((f"{stage.name}.{oname}", stage.index_var is not None,
+                           [f"v_{stage.name}_{i}_{o}" for i in range(stage.count)])
+                          for o, oname in enumerate(plan.outputs))
             for i in range(stage.count):
                 idx = stage.lo + i
                 loop = {stage.index_var: idx} if stage.index_var else {}
@@ -487,7 +597,8 @@ def graph_body(graph: GraphPlan, outputs: Iterable[str], *, memo: bool = False) 
                     instance_vars[f"{stage.name}[{idx}].{oname}"] = [local]
                     names.append(local)
                 if not memo or not args:  # no inputs: nothing to compare
-                    lines.append(f"{', '.join(names)}, = {func_name(plan)}({', '.join(args)}, sr)")
+                    call = f"{func_name(plan)}({', '.join(args)}, sl, r)"
+                    lines.append(f"{', '.join(names)}, = {call}")
                     continue
                 local_args = [f"a_{stage.name}_{i}_{j}" for j in range(len(args))]
                 lines.extend(f"{a} = {e}" for a, e in zip(local_args, args, strict=True))
@@ -500,38 +611,56 @@ def graph_body(graph: GraphPlan, outputs: Iterable[str], *, memo: bool = False) 
                 lines.extend(f"    {v} = mo[{k}]" for v, k in zip(names, outs, strict=True))
                 lines.append("else:")
                 lines.append(f"    {', '.join(names)}, = "
-                             f"{func_name(plan)}({', '.join(local_args)}, sr)")
+                             f"{func_name(plan)}({', '.join(local_args)}, sl, r)")
                 lines.extend(f"    mo[{k}] = {a}" for a, k in zip(local_args, ins, strict=True))
                 lines.extend(f"    mo[{k}] = {v}" for v, k in zip(names, outs, strict=True))
         else:
             assert isinstance(stage, AssignStage)
             lines.append(f"s_{stage.name} = {ew.write(stage.expr, {})}")
             signals.add(stage.name)
-    return GraphBody(lines, {name: f"s_{name}" for name in outputs}, width)
+            if stage.name not in graph.outputs:
+                probes.append((stage.name, False, [f"s_{stage.name}"]))
+    return GraphBody(lines, {name: f"s_{name}" for name in outputs}, width, probes)
+
+
+def probe_layout(graph: GraphPlan) -> tuple[tuple[str, bool, tuple[int, ...]], ...]:
+    """Each probe's key, whether it is an instance array, and its columns of the probe
+    matrix the graph kernel fills (the order GraphPlan.evaluate gives them)."""
+    layout = []
+    col = 0
+    for key, is_array, cols in graph_body(graph, graph.outputs).probes:
+        layout.append((key, is_array, tuple(range(col, col + len(cols)))))
+        col += len(cols)
+    return tuple(layout)
 
 
 def graph_module(graph: GraphPlan) -> str:
-    """Source of a module with every controller of a system and its batched kernel."""
-    for p in graph.controllers.values():
-        if p.kind != "sugeno":
-            raise NotImplementedError(f"system '{graph.name}' uses {p.kind} controller "
-                                      f"'{p.name}': only Sugeno plans are compiled")
+    """Source of a module with every controller of a system and its batched kernel.
+
+    `kernel(lo, hi, *inputs, member, sl, out, probe)` writes the outputs into out (N, O),
+    and every probe (instance outputs and signals, `probe_layout`) into probe (N, P) unless
+    probe has no rows."""
     gb = graph_body(graph, graph.outputs)
     body, outs = gb.lines, gb.outputs
     in_args = [f"in_{i.name}" for i in graph.inputs]
-    args = ", ".join(["lo", "hi", *in_args, "member", "sl", "out"])
+    args = ", ".join(["lo", "hi", *in_args, "member", "sl", "out", "probe"])
     stmt = "\n".join(f"        {line}" for line in body)
     store = "\n".join(f"        out[n, {k}] = {outs[name]}"
                       for k, name in enumerate(graph.outputs))
+    locals_ = [v for _, _, cols in gb.probes for v in cols]
+    probe = "\n".join(f"            probe[n, {c}] = {v}" for c, v in enumerate(locals_))
     kernel = f'''
 @njit(cache=True, nogil=True, error_model="numpy")
 def kernel({args}):
     """System {graph.name!r}: out[n] = ({", ".join(graph.outputs)}) for lo <= n < hi."""
     shared = member.shape[0] == 0
+    probing = probe.shape[0] > 0
     for n in range(lo, hi):
-        sr = sl[0 if shared else member[n]]
+        r = 0 if shared else member[n]
 {stmt}
 {store}
+        if probing:
+{probe or "            pass"}
 '''
     funcs = [controller_function(p) for p in graph.controllers.values()]
     return "\n".join([HEADER.format(what=f": system {graph.name}"), HELPERS, *funcs, kernel])

@@ -17,11 +17,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..batch import check_input_names
-from ..evaluate import evaluate_plan
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
 from .cache import load_source
-from .codegen import controller_module, graph_module
+from .codegen import controller_module, graph_module, probe_layout
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -102,17 +101,12 @@ class ControllerKernel:
     """`kernel(x, slots)` gives the outputs (N, O) of a controller for inputs (N, n_in)."""
 
     plan: ControllerPlan
-    backend: str  # "numba", or "numpy" where the plan is not compiled (see `note`)
-    note: str = ""
-    module: ModuleType | None = field(default=None, repr=False)
+    module: ModuleType = field(repr=False)
 
     def __call__(self, x: ArrayLike, slots: ArrayLike | None = None) -> F64:
         """Outputs (N, O) for inputs (N, n_in); slots (S,) or (N, S) override tunables."""
         p = self.plan
         xa = np.asarray(x, dtype=np.float64)
-        if self.module is None:
-            s = None if slots is None else np.asarray(slots, dtype=np.float64)
-            return evaluate_plan(p, xa, s)
         if xa.ndim == 1:
             xa = xa[None, :]
         if xa.ndim != 2 or xa.shape[1] != len(p.inputs):
@@ -140,12 +134,8 @@ def _memo(key: object, make: Callable[[], Any]) -> Any:
 
 
 def compile_controller_kernel(plan: ControllerPlan) -> ControllerKernel:
-    """The compiled evaluator of one controller (NumPy for Mamdani plans, with a note)."""
-    if plan.kind != "sugeno":
-        return ControllerKernel(plan, "numpy", f"controller '{plan.name}' is {plan.kind}: "
-                                "the numba backend compiles Sugeno plans; NumPy evaluates it")
-    return _memo(plan, lambda: ControllerKernel(plan, "numba", "",
-                                                load_source(controller_module(plan))))
+    """The compiled evaluator of one controller (Sugeno or Mamdani)."""
+    return _memo(plan, lambda: ControllerKernel(plan, load_source(controller_module(plan))))
 
 
 def _graph_inputs(graph: GraphPlan, values: Mapping[str, ArrayLike]) -> tuple[list[F64], int]:
@@ -178,27 +168,26 @@ class GraphKernel:
     """`kernel(slots, **inputs)` gives a system's outputs as GraphPlan.evaluate does."""
 
     graph: GraphPlan
-    backend: str
-    note: str = ""
-    module: ModuleType | None = field(default=None, repr=False)
+    module: ModuleType = field(repr=False)
+    probes: tuple[tuple[str, bool, tuple[int, ...]], ...] = field(default=(), repr=False)
 
     def __call__(self, slots: ArrayLike | None = None, *, probes: bool = False,
                  **inputs: ArrayLike) -> dict[str, F64]:
-        """System outputs {name: (N,)}; probes (every intermediate) come from NumPy."""
-        if self.module is None or probes:
-            return self.graph.evaluate(slots, probes=probes, **inputs)
+        """System outputs {name: (N,)}; with probes, every instance output and signal too."""
         arrays, n = _graph_inputs(self.graph, inputs)
         rows, member = slot_rows(slots, n, graph_slot_row(self.graph))
         out = np.empty((n, len(self.graph.outputs)))
-        run_parallel(self.module.kernel, n, (*arrays, member, rows, out))
-        return {name: out[:, k] for k, name in enumerate(self.graph.outputs)}
+        width = sum(len(cols) for _, _, cols in self.probes)
+        probe = np.empty((n, width) if probes else (0, 0))
+        run_parallel(self.module.kernel, n, (*arrays, member, rows, out, probe))
+        result = {name: out[:, k] for k, name in enumerate(self.graph.outputs)}
+        if probes:
+            for key, is_array, cols in self.probes:
+                result[key] = probe[:, cols[0]:cols[-1] + 1] if is_array else probe[:, cols[0]]
+        return result
 
 
 def compile_graph_kernel(graph: GraphPlan) -> GraphKernel:
-    """The compiled evaluator of a system (NumPy when it holds a Mamdani controller)."""
-    mamdani = [p.name for p in graph.controllers.values() if p.kind != "sugeno"]
-    if mamdani:
-        return GraphKernel(graph, "numpy", f"system '{graph.name}' uses Mamdani controllers "
-                           f"({', '.join(mamdani)}): NumPy evaluates it")
-    return _memo(graph, lambda: GraphKernel(graph, "numba", "",
-                                            load_source(graph_module(graph))))
+    """The compiled evaluator of a system."""
+    return _memo(graph, lambda: GraphKernel(graph, load_source(graph_module(graph)),
+                                            probe_layout(graph)))
