@@ -92,6 +92,12 @@ from numba import njit
 '''
 
 
+def indent(lines: Iterable[str], levels: int) -> list[str]:
+    """Source lines indented by `levels` of four spaces (blank lines kept blank)."""
+    pad = "    " * levels
+    return [f"{pad}{line}" if line else "" for line in lines]
+
+
 def tree_sum(terms: list[str]) -> str:
     """The sum of `terms` as a balanced tree: a chain of n additions waits n latencies,
     a tree log2(n) (the order moves results by rounding only)."""
@@ -153,7 +159,7 @@ class _ControllerWriter:
         self.constants: list[str] = []  # module-level arrays (numba freezes them)
 
     def emit(self, line: str = "") -> None:
-        self.lines.append(f"    {line}" if line else "")
+        self.lines.append(line)
 
     def param(self, t: int, k: int) -> str:
         s = self.tun.params.get((t, k))
@@ -171,12 +177,11 @@ class _ControllerWriter:
         s = self.tun.defaults.get(o)
         return lit(self.plan.default[o]) if s is None else f"sl[r, {s}]"
 
-    def write(self) -> str:
+    def body(self) -> list[str]:
+        """Statements computing y_0, ... from the inputs x_0, ... and slot row r of sl."""
         p = self.plan
-        args = ", ".join(f"x_{j}" for j in range(len(p.inputs)))
-        head = f"def {func_name(p)}({args}, sl, r):"
-        self.lines = ['@njit(cache=True, error_model="numpy")', head,
-                      f'    """Controller {p.name!r}: ({", ".join(p.outputs)}) of one sample."""']
+        self.lines = []
+        self.constants = []
         for j in range(len(p.inputs)):
             self.emit(f"x_{j} = _clamp(x_{j}, {lit(p.input_lo[j])}, {lit(p.input_hi[j])})")
         self.memberships()
@@ -191,9 +196,17 @@ class _ControllerWriter:
                 self.firing([r for r in range(p.n_rules) if p.cons_mask[r, rest].any()])
             for o in rest:
                 self.weighted_output(o)
+        return self.lines
+
+    def write(self) -> str:
+        """The controller's constant arrays and its scalar function."""
+        p = self.plan
+        args = ", ".join(f"x_{j}" for j in range(len(p.inputs)))
         outs = ", ".join(f"y_{o}" for o in range(len(p.outputs)))
-        self.emit(f"return ({outs},)")
-        return "".join(self.constants) + "\n".join(self.lines) + "\n"
+        lines = ['@njit(cache=True, error_model="numpy")', f"def {func_name(p)}({args}, sl, r):",
+                 f'    """Controller {p.name!r}: ({", ".join(p.outputs)}) of one sample."""',
+                 *indent(self.body(), 1), f"    return ({outs},)"]
+        return "".join(self.constants) + "\n".join(lines) + "\n"
 
     def memberships(self) -> None:
         p = self.plan
@@ -375,24 +388,24 @@ class _ControllerWriter:
                  if a < b]
         code = p.defuzz_code
 
-        def fold(indent: str) -> None:
+        def fold(pad: str) -> None:
             """agg = the aggregated set at grid point k (mamdani.aggregate, one point)."""
-            self.emit(f"{indent}agg = 0.0")
+            self.emit(f"{pad}agg = 0.0")
             for t, d, a, b in parts:
-                self.emit(f"{indent}if {a} <= k < {b}:")
+                self.emit(f"{pad}if {a} <= k < {b}:")
                 m = f"{mu_name}[{t}, k]"
                 if p.implication_code == mamdani.IMPLICATION_MIN:
-                    self.emit(f"{indent}    act = {d} if {d} <= {m} else {m}")
+                    self.emit(f"{pad}    act = {d} if {d} <= {m} else {m}")
                 else:
-                    self.emit(f"{indent}    act = {d} * {m}")
+                    self.emit(f"{pad}    act = {d} * {m}")
                 if p.aggregation_code == mamdani.AGGREGATION_MAX:
-                    self.emit(f"{indent}    agg = agg if agg >= act else act")
+                    self.emit(f"{pad}    agg = agg if agg >= act else act")
                 elif p.aggregation_code == mamdani.AGGREGATION_SUM:
-                    self.emit(f"{indent}    agg = agg + act")
+                    self.emit(f"{pad}    agg = agg + act")
                 else:  # (a + b) - a b, in fuzzylite's order of operations
-                    self.emit(f"{indent}    both = agg * act")
-                    self.emit(f"{indent}    agg = agg + act")
-                    self.emit(f"{indent}    agg = agg - both")
+                    self.emit(f"{pad}    both = agg * act")
+                    self.emit(f"{pad}    agg = agg + act")
+                    self.emit(f"{pad}    agg = agg - both")
 
         k_n = grid.shape[0]
         if code == mamdani.CENTROID:
@@ -463,20 +476,27 @@ def controller_function(plan: ControllerPlan) -> str:
 
 
 def controller_module(plan: ControllerPlan) -> str:
-    """Source of a module with the controller and its batched kernel `kernel`."""
-    n_in, n_out = len(plan.inputs), len(plan.outputs)
-    args = ", ".join(f"x[n, {j}]" for j in range(n_in))
-    outs = ", ".join(f"out[n, {o}]" for o in range(n_out))
+    """Source of a module with the controller's batched kernel `kernel`.
+
+    The controller's statements are written into the kernel's loop rather than called:
+    passing the slot matrix to a function costs an atomic reference-count pair per call,
+    and the loop body is short enough to compile quickly."""
+    writer = _ControllerWriter(plan)
+    body = writer.body()
+    loads = [f"x_{j} = x[n, {j}]" for j in range(len(plan.inputs))]
+    stores = [f"out[n, {o}] = y_{o}" for o in range(len(plan.outputs))]
+    loop = "\n".join(indent([*loads, *body, *stores], 2))
     kernel = f'''
 @njit(cache=True, nogil=True, error_model="numpy")
 def kernel(lo, hi, x, member, sl, out):
     """out[n] = {plan.name}(x[n]) for lo <= n < hi, slot row member[n] (0 if empty)."""
     shared = member.shape[0] == 0
     for n in range(lo, hi):
-        {outs}, = {func_name(plan)}({args}, sl, 0 if shared else member[n])
+        r = 0 if shared else member[n]
+{loop}
 '''
     return "\n".join([HEADER.format(what=f": controller {plan.name}"), HELPERS,
-                      controller_function(plan), kernel])
+                       "".join(writer.constants), kernel])
 
 
 # ---- graphs ------------------------------------------------------------------------------
