@@ -1,6 +1,6 @@
 """Mamdani evaluations per second: fuzzydsl beside pyfuzzylite on the same model (issue 7).
 
-    python bench/bench_mamdani.py [--n 100000] [--repeat 3] [MODEL.fz ...]
+    python bench/bench_mamdani.py [--n 100000] [--repeat 3] [--backend numba] [MODEL.fz ...]
 
 Each model is exported to FLL; pyfuzzylite evaluates it with one vectorised
 `engine.process()` (tests/peer/fll_eval.py --bench, the peer venv of .ci/peer-env.sh)
@@ -33,26 +33,27 @@ from fuzzydsl.formats import export_model  # noqa: E402
 MODELS = [ROOT / "bench" / "models" / "bench_mamdani.fz", ROOT / "bench" / "models" / "mamdani.fz"]
 
 
-def ours_per_second(ctrl: fuzzydsl.CompiledController, x: np.ndarray, repeat: int) -> float:
+def ours_per_second(ctrl: fuzzydsl.CompiledController, x: np.ndarray, repeat: int,
+                    backend: str) -> float:
     """Best-of-`repeat` evaluations per second of our evaluator on x (N, n_in)."""
-    ctrl.evaluate_array(x[:100])  # warm caches
+    ctrl.evaluate_array(x[:100], backend=backend)  # warm caches, compile a kernel
     times = []
     for _ in range(repeat):
         start = time.perf_counter()
-        ctrl.evaluate_array(x)
+        ctrl.evaluate_array(x, backend=backend)
         times.append(time.perf_counter() - start)
     return x.shape[0] / min(times)
 
 
-def bench(path: Path, n: int, repeat: int, rounds: int) -> dict[str, object]:
+def bench(path: Path, n: int, repeat: int, rounds: int, backend: str) -> dict[str, object]:
     model = fuzzydsl.load(path)
     ctrl = fuzzydsl.compile(model).controller()
     plan = ctrl.plan
     rng = np.random.default_rng(0)
     x = rng.uniform(plan.input_lo, plan.input_hi, (n, len(plan.inputs)))
-    row: dict[str, object] = {"model": path.name, "n": n}
+    row: dict[str, object] = {"model": path.name, "n": n, "backend": backend}
     if peer_python() is None:
-        row["ours_evals_per_s"] = ours_per_second(ctrl, x, repeat)
+        row["ours_evals_per_s"] = ours_per_second(ctrl, x, repeat, backend)
         row["peer"] = "absent: run .ci/peer-env.sh"
         return row
     ours, peers = [], []
@@ -60,11 +61,11 @@ def bench(path: Path, n: int, repeat: int, rounds: int) -> dict[str, object]:
         fll = Path(tmp) / "model.fll"
         fll.write_text(export_model(model, "fll"))
         for _ in range(rounds):
-            ours.append(ours_per_second(ctrl, x, repeat))
+            ours.append(ours_per_second(ctrl, x, repeat, backend))
             peers.append(float(run_peer_bench(fll, n, seed=0, repeat=repeat)["evals_per_s"]))
         check = {name: x[:2000, j] for j, name in enumerate(plan.inputs)}
         theirs = run_peer(fll, check)
-    mine = ctrl.evaluate(**check)
+    mine = ctrl.evaluate(backend=backend, **check)
     row["ours_evals_per_s"] = max(ours)
     row["peer_evals_per_s"] = max(peers)
     row["ratio"] = max(ours) / max(peers)
@@ -79,9 +80,10 @@ def main() -> int:
     parser.add_argument("--n", type=int, default=100_000)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--backend", default="numpy", choices=["numpy", "numba"])
     args = parser.parse_args()
     for path in args.models:
-        print(json.dumps(bench(path, args.n, args.repeat, args.rounds)))
+        print(json.dumps(bench(path, args.n, args.repeat, args.rounds, args.backend)))
     return 0
 
 
