@@ -143,20 +143,6 @@ def _expr(e: ir.Expr) -> tuple[str, int]:
     return f"{e.name}({', '.join(expr_text(a) for a in e.args)})", 6
 
 
-def condition_text(c: ir.Condition, need: int = 0) -> str:
-    """A rule antecedent (or < and < not/is)."""
-    if c.op == "is":
-        return f"{c.port} is {c.term}"
-    if c.op == "not":
-        inner = c.args[0]
-        if inner.op == "is":
-            return f"{inner.port} is not {inner.term}"
-        return f"not {condition_text(inner, 3)}"
-    prec = 1 if c.op == "or" else 2
-    text = f" {c.op} ".join(condition_text(a, prec + 1) for a in c.args)
-    return f"({text})" if prec < need else text
-
-
 def consequent_text(c: ir.Consequent) -> str:
     """`VR = S`, `VR = 20`, `V is fast`, or a first-order `VR = 2*d + 1`."""
     if c.term is not None:
@@ -172,7 +158,7 @@ def consequent_text(c: ir.Consequent) -> str:
 
 def rule_text(r: ir.Rule, value_set: str | None = None) -> str:
     """A rule as written in a `rules` block."""
-    text = f"if {condition_text(r.condition)} then "
+    text = f"if {r.condition.text()} then "
     text += ", ".join(consequent_text(c) for c in r.consequents)
     if r.weight is not None:
         text += f" weight {num_text(r.weight)}"

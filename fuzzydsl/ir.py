@@ -7,6 +7,7 @@ same, however they are laid out. That is what `fuzzydsl diff` and `fmt` rely on.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -126,6 +127,24 @@ class Condition(Node):
     port: str | None = None
     term: str | None = None
     args: list[Condition] = Field(default_factory=list)
+
+    def text(self, name: Callable[[str], str] = str, within: int = 0) -> str:
+        """The condition as .fz source, each port and term name written by `name`.
+
+        Parentheses only where needed (or < and < not): `within` is the precedence of
+        the operator around this one. Nested and-in-and or or-in-or are written flat,
+        which is how lowering reads them back.
+        """
+        if self.op == "is":
+            return f"{name(self.port or '')} is {name(self.term or '')}"
+        if self.op == "not":
+            inner = self.args[0]
+            if inner.op == "is":
+                return f"{name(inner.port or '')} is not {name(inner.term or '')}"
+            return f"not ({inner.text(name)})"
+        prec = 1 if self.op == "or" else 2
+        text = f" {self.op} ".join(a.text(name, prec) for a in self.args)
+        return f"({text})" if prec < within else text
 
 
 class Consequent(Node):

@@ -206,3 +206,39 @@ def test_token_limit(monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(FuzzyDslError) as exc:
         fuzzydsl.load(VALID / "long.fz", text=text)
     assert "more than 50 tokens" in exc.value.diagnostics[0].message
+
+
+# ---- rule conditions print as .fz text that reads back as the same tree --------------------
+
+LEAVES = st.builds(lambda p, t: fuzzydsl.ir.Condition(op="is", port=p, term=t),
+                   st.sampled_from(["temp", "hum"]), st.sampled_from(["low", "high"]))
+CONDITIONS = st.recursive(
+    LEAVES,
+    lambda inner: st.one_of(
+        st.builds(lambda a: fuzzydsl.ir.Condition(op="not", args=[a]), inner),
+        st.builds(lambda op, args: fuzzydsl.ir.Condition(op=op, args=args),
+                  st.sampled_from(["and", "or"]), st.lists(inner, min_size=2, max_size=3))),
+    max_leaves=8)
+
+
+def flattened(c: fuzzydsl.ir.Condition) -> fuzzydsl.ir.Condition:
+    """What lowering makes of a tree: and-in-and and or-in-or merged, `not is` kept."""
+    args = [flattened(a) for a in c.args]
+    if c.op in ("and", "or"):
+        args = [b for a in args for b in (a.args if a.op == c.op else [a])]
+    return fuzzydsl.ir.Condition(op=c.op, port=c.port, term=c.term, args=args)
+
+
+@given(CONDITIONS)
+@settings(max_examples=150, deadline=None)
+def test_condition_text_reads_back(cond: fuzzydsl.ir.Condition) -> None:
+    """Condition.text (diff output, the importers' .fz writer) parses back to the tree:
+    its parentheses are the ones precedence needs (or < and < not)."""
+    text = (
+        "input temp [0, 1] {\n  low = tri(0, 0, 1)\n  high = tri(0, 1, 1)\n}\n"
+        "input hum [0, 1] {\n  low = tri(0, 0, 1)\n  high = tri(0, 1, 1)\n}\n"
+        "output y [0, 1]\n"
+        "controller c(temp, hum) -> (y) {\n  default 0\n"
+        f"  rules {{\n    if {cond.text()} then y = 1\n  }}\n}}\n")
+    model = fuzzydsl.load("cond.fz", text=text)
+    assert model.ir.controllers["c"].rule_blocks[0].rules[0].condition == flattened(cond)

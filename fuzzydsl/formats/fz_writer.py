@@ -36,18 +36,6 @@ def _variable(role: str, var: Variable) -> list[str]:
     return [head + " {", *body, "}"]
 
 
-def _condition(cond: Condition, parent: str | None = None) -> str:
-    if cond.op == "is":
-        return f"{fz_name(cond.port or '')} is {fz_name(cond.term or '')}"
-    if cond.op == "not":
-        inner = cond.args[0]
-        if inner.op == "is":
-            return f"{fz_name(inner.port or '')} is not {fz_name(inner.term or '')}"
-        return f"not ({_condition(inner)})"
-    text = f" {cond.op} ".join(_condition(a, cond.op) for a in cond.args)
-    return f"({text})" if parent == "and" and cond.op == "or" else text
-
-
 def _linear(term: Term, inputs: tuple[Variable, ...]) -> str:
     """c_1 a + ... + c_0 as a .fz expression."""
     parts: list[str] = []
@@ -253,7 +241,7 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
                         value = fz_name(term.name)
                     else:
                         value = _signed(term.params[0])
-                    body.append(f"    if {_condition(rule.condition)} then "
+                    body.append(f"    if {rule.condition.text(fz_name)} then "
                                 f"{fz_name(var.name)} = {value}{_weight(rule)}")
             if body:
                 head = f"  rules : {set_name} {{" if set_name else "  rules {"
@@ -264,7 +252,7 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
             then = ", ".join(f"{fz_name(c.output)} is {fz_name(c.term)}"
                              for c in rule.conclusions if (r, c.output) not in taken)
             if then:
-                body.append(f"    if {_condition(rule.condition)} then {then}{_weight(rule)}")
+                body.append(f"    if {rule.condition.text(fz_name)} then {then}{_weight(rule)}")
         if body:
             lines += ["  rules {", *body, "  }"]
     lines.append("}")
