@@ -633,6 +633,11 @@ class Lowerer:
                 if not 0 <= weight.value <= 1:
                     self.sink.error("weight", f"a rule weight lies in [0, 1] "
                                     f"(got {weight.value:g})", weight.span)
+                b = weight.tunable
+                if b is not None and not 0 <= b.lo < b.hi <= 1:
+                    # a tuner must not reach a weight outside [0, 1] either
+                    self.sink.error("weight", f"a tunable rule weight's bounds lie in [0, 1] "
+                                    f"(got [{b.lo:g}, {b.hi:g}])", b.span)
             elif child.data == "conseq_term":
                 out_tok, term_tok = child.children
                 consequents.append(ir.Consequent(output=str(out_tok), term=str(term_tok),

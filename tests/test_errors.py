@@ -50,6 +50,8 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "bounds_order": ("bounds", 2, 20, "bounds need lo < hi (got [5, 2])"),
     "tunable_no_bounds": ("tunable", 1, 7, "table 't' has tunable cells but no bounds"),
     "weight_range": ("weight", 8, 39, "a rule weight lies in [0, 1] (got 1.5)"),
+    "weight_bounds": ("weight", 8, 51,
+                      "a tunable rule weight's bounds lie in [0, 1] (got [-1, 1])"),
     "operator_unknown": ("operator", 7, 7, "unknown and 'prodcut'"),
     "not_a_number": ("not-a-number", 1, 13, "'tau' is not a number here"),
     "linear_consequent": ("linear", 8, 30, "must be linear in the inputs"),

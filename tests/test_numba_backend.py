@@ -340,6 +340,60 @@ def test_closed_loop_memo_gives_the_uncached_outputs(paper_hierarchy: fuzzydsl.C
     assert not np.allclose(results[0], results[1])  # the slot rows really differ
 
 
+def test_mamdani_ties_choose_numpys_points() -> None:
+    """Maxima and bisector pick grid points by exact ties; at midpoints and centres of
+    evenly spaced Gaussians, symmetric terms tie, so the kernel needs NumPy's bits (the
+    Sugeno recurrence for such partitions would move them by an ulp)."""
+    from fuzzydsl.numba_backend import compile_graph_kernel
+
+    compiled = fuzzydsl.compile(fuzzydsl.load(FIXTURES / "numba" / "mamdani_ties.fz"))
+    graph = compiled.systems["ties"]
+    rng = np.random.default_rng(15)
+    x = np.concatenate([np.arange(0.0, 4.01, 0.5), np.arange(0.0, 4.0, 0.25) + 0.125,
+                        rng.uniform(0, 4, 200)])
+    got, want = compile_graph_kernel(graph)(x=x), graph.evaluate(x=x)
+    for name in want:
+        np.testing.assert_allclose(got[name], want[name], rtol=1e-12, atol=1e-12,
+                                   err_msg=name)
+    assert len(np.unique(want["mom"][:9])) > 2  # the tie points give different answers
+
+
+NEGATIVE_AREA = """
+input x [0, 4] {
+  a = tri(0, 0, 4)
+  b = tri(0, 4, 4)
+}
+output y [0, 10] resolution 50 {
+  lo = tri(0, 3, 6)
+  hi = tri(2, 5, 10)
+}
+controller m(x) -> (y) {
+  kind mamdani
+  implication product
+  aggregation sum
+  defuzzify mom
+  default 99
+  rules {
+    if x is a then y is lo weight 0.5 tunable [0, 1]
+    if x is b then y is hi weight 0.5 tunable [0, 1]
+  }
+}
+"""
+
+
+def test_mamdani_fired_by_area_with_slots_out_of_bounds(tmp_path: Path) -> None:
+    """Slot values past a weight's bounds (the API does not clip them) can make the summed
+    set negative somewhere: both backends call an output fired by its area, not by a peak."""
+    from fuzzydsl.numba_backend import compile_controller_kernel
+
+    plan = fuzzydsl.compile(fuzzydsl.load(tmp_path / "m.fz", text=NEGATIVE_AREA)).controller().plan
+    x = np.linspace(0.0, 4.0, 41)[:, None]
+    rows = np.array([1.0, -0.9])
+    want = evaluate_plan(plan, x, rows)
+    assert want[0, 0] != 99.0 and want[-1, 0] == 99.0  # a positive area, then a negative one
+    np.testing.assert_allclose(compile_controller_kernel(plan)(x, rows), want, rtol=1e-12)
+
+
 def test_mamdani_system_and_closed_loop() -> None:
     """A Mamdani controller inside a system: the graph kernel (probes too) and the
     closed loop give NumPy's results."""

@@ -251,6 +251,10 @@ class _ControllerWriter:
         changes and where no factor can overflow or underflow on the clamped universe.
         """
         p = self.plan
+        if p.kind == "mamdani":
+            # The recurrence moves memberships by an ulp, and Mamdani's maxima and bisector
+            # pick grid points by exact ties (symmetric terms at a midpoint): exp, as NumPy.
+            return False
         if len(terms) < 3 or any(int(p.term_shape[t]) != 0 for t in terms):
             return False
         if any((t, k) in self.tun.params for t in terms for k in (0, 1)):
@@ -417,9 +421,9 @@ class _ControllerWriter:
             self.emit("    m_1 += agg")
             self.emit(f"y_{o} = m_x / m_1 if m_1 > 0.0 else {self.default(o)}")
             return
+        self.emit("total = 0.0")  # fired where the set's area is positive, for every method
         if code == mamdani.BISECTOR:
             # the normalised cumulative area closest to one half, exact ties averaged
-            self.emit("total = 0.0")
             self.emit(f"for k in range({k_n}):")
             fold("    ")
             self.emit("    total += agg")
@@ -436,6 +440,7 @@ class _ControllerWriter:
             self.emit("    score = abs(cum / total - 0.5)")
             self.emit("    if score < best:")
         else:  # maxima by exact equality, and only above zero
+            self.emit("    total += agg")
             self.emit("    score = agg")
             self.emit("    if score > best:")
         self.emit("        best = score")
@@ -449,8 +454,7 @@ class _ControllerWriter:
         self.emit("        last = k")
         value = {mamdani.BISECTOR: "pick_sum / pick_n", mamdani.MOM: "pick_sum / pick_n",
                  mamdani.SOM: f"{g_name}[first]", mamdani.LOM: f"{g_name}[last]"}[code]
-        fired = "total > 0.0" if code == mamdani.BISECTOR else "pick_n > 0"
-        self.emit(f"y_{o} = {value} if {fired} else {self.default(o)}")
+        self.emit(f"y_{o} = {value} if total > 0.0 and pick_n > 0 else {self.default(o)}")
 
     def weighted_output(self, o: int) -> None:
         p = self.plan
