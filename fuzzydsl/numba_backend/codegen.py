@@ -647,24 +647,19 @@ def graph_body(graph: GraphPlan, outputs: Iterable[str], *, memo: bool = False) 
     return GraphBody(lines, {name: f"s_{name}" for name in outputs}, width, probes)
 
 
-def probe_layout(graph: GraphPlan) -> tuple[tuple[str, bool, tuple[int, ...]], ...]:
-    """Each probe's key, whether it is an instance array, and its columns of the probe
-    matrix the graph kernel fills (the order GraphPlan.evaluate gives them)."""
-    layout = []
-    col = 0
-    for key, is_array, cols in graph_body(graph, graph.outputs).probes:
-        layout.append((key, is_array, tuple(range(col, col + len(cols)))))
-        col += len(cols)
-    return tuple(layout)
-
-
 def graph_module(graph: GraphPlan) -> str:
     """Source of a module with every controller of a system and its batched kernel.
 
     `kernel(lo, hi, *inputs, member, sl, out, probe)` writes the outputs into out (N, O),
-    and every probe (instance outputs and signals, `probe_layout`) into probe (N, P) unless
-    probe has no rows."""
+    and every probe (instance outputs and signals) into probe (N, P) unless probe has no
+    rows. `PROBES` lists each probe's key, whether it is an instance array (N, k) rather
+    than (N,), and its columns, in the order GraphPlan.evaluate gives them."""
     gb = graph_body(graph, graph.outputs)
+    layout: list[tuple[str, bool, tuple[int, ...]]] = []
+    col = 0
+    for key, is_array, cols in gb.probes:
+        layout.append((key, is_array, tuple(range(col, col + len(cols)))))
+        col += len(cols)
     body, outs = gb.lines, gb.outputs
     in_args = [f"in_{i.name}" for i in graph.inputs]
     args = ", ".join(["lo", "hi", *in_args, "member", "sl", "out", "probe"])
@@ -687,4 +682,5 @@ def kernel({args}):
 {probe or "            pass"}
 '''
     funcs = [controller_function(p) for p in graph.controllers.values()]
-    return "\n".join([HEADER.format(what=f": system {graph.name}"), HELPERS, *funcs, kernel])
+    return "\n".join([HEADER.format(what=f": system {graph.name}"),
+                      f"PROBES = {tuple(layout)!r}\n", HELPERS, *funcs, kernel])

@@ -20,7 +20,7 @@ from ..batch import check_input_names
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
 from .cache import load_source
-from .codegen import controller_module, graph_module, probe_layout
+from .codegen import controller_module, graph_module
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -169,7 +169,6 @@ class GraphKernel:
 
     graph: GraphPlan
     module: ModuleType = field(repr=False)
-    probes: tuple[tuple[str, bool, tuple[int, ...]], ...] = field(default=(), repr=False)
 
     def __call__(self, slots: ArrayLike | None = None, *, probes: bool = False,
                  **inputs: ArrayLike) -> dict[str, F64]:
@@ -177,17 +176,17 @@ class GraphKernel:
         arrays, n = _graph_inputs(self.graph, inputs)
         rows, member = slot_rows(slots, n, graph_slot_row(self.graph))
         out = np.empty((n, len(self.graph.outputs)))
-        width = sum(len(cols) for _, _, cols in self.probes)
+        layout = self.module.PROBES
+        width = sum(len(cols) for _, _, cols in layout)
         probe = np.empty((n, width) if probes else (0, 0))
         run_parallel(self.module.kernel, n, (*arrays, member, rows, out, probe))
         result = {name: out[:, k] for k, name in enumerate(self.graph.outputs)}
         if probes:
-            for key, is_array, cols in self.probes:
+            for key, is_array, cols in layout:
                 result[key] = probe[:, cols[0]:cols[-1] + 1] if is_array else probe[:, cols[0]]
         return result
 
 
 def compile_graph_kernel(graph: GraphPlan) -> GraphKernel:
     """The compiled evaluator of a system."""
-    return _memo(graph, lambda: GraphKernel(graph, load_source(graph_module(graph)),
-                                            probe_layout(graph)))
+    return _memo(graph, lambda: GraphKernel(graph, load_source(graph_module(graph))))
