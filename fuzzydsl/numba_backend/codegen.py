@@ -367,94 +367,78 @@ class _ControllerWriter:
         is folded point by point in the same order of sets and operations, so it has the
         same bits, and the defuzzifier keeps running sums, never the whole set."""
         p = self.plan
-        rules = [r for r in range(p.n_rules) if p.cons_term[r, o] >= 0]
-        terms = [int(p.cons_term[r, o]) for r in rules]
-        if p.aggregation_code == mamdani.AGGREGATION_MAX:
-            # max_r (w_r op mu_t) = (max_r w_r) op mu_t, as mamdani.term_degrees merges them
-            sets = sorted(set(terms))
-            degrees = []
-            for i, t in enumerate(sets):
-                fs = [f"f_{r}" for r, tr in zip(rules, terms, strict=True) if tr == t]
-                self.emit(f"w{o}_{i} = {fs[0]}")
-                for f in fs[1:]:
-                    self.emit(f"w{o}_{i} = w{o}_{i} if w{o}_{i} >= {f} else {f}")
-                degrees.append(f"w{o}_{i}")
-        else:
-            sets, degrees = terms, [f"f_{r}" for r in rules]
-        grid = p.out_grid[o]
-        shapes = p.out_term_mu[o]
+        grid, shapes = p.out_grid[o], p.out_term_mu[o]
         g_name, mu_name = f"_GRID_{p.name}_{o}", f"_MU_{p.name}_{o}"
         self.constants.append(f"{g_name} = np.array([{', '.join(map(lit, grid))}])\n")
         rows = ", ".join(f"[{', '.join(map(lit, row))}]" for row in shapes)
         self.constants.append(f"{mu_name} = np.array([{rows}]).reshape({shapes.shape})\n\n")
-        support = mamdani.supports(shapes[sets]) if sets else []
-        parts = [(t, d, a, b) for t, d, (a, b) in zip(sets, degrees, support, strict=True)
-                 if a < b]
+        fold = indent(self._mamdani_fold(self._mamdani_sets(o), shapes, mu_name), 1)
+        loop = f"for k in range({grid.shape[0]}):"
         code = p.defuzz_code
-
-        def fold(pad: str) -> None:
-            """agg = the aggregated set at grid point k (mamdani.aggregate, one point)."""
-            self.emit(f"{pad}agg = 0.0")
-            for t, d, a, b in parts:
-                self.emit(f"{pad}if {a} <= k < {b}:")
-                m = f"{mu_name}[{t}, k]"
-                if p.implication_code == mamdani.IMPLICATION_MIN:
-                    self.emit(f"{pad}    act = {d} if {d} <= {m} else {m}")
-                else:
-                    self.emit(f"{pad}    act = {d} * {m}")
-                if p.aggregation_code == mamdani.AGGREGATION_MAX:
-                    self.emit(f"{pad}    agg = agg if agg >= act else act")
-                elif p.aggregation_code == mamdani.AGGREGATION_SUM:
-                    self.emit(f"{pad}    agg = agg + act")
-                else:  # (a + b) - a b, in fuzzylite's order of operations
-                    self.emit(f"{pad}    both = agg * act")
-                    self.emit(f"{pad}    agg = agg + act")
-                    self.emit(f"{pad}    agg = agg - both")
-
-        k_n = grid.shape[0]
         if code == mamdani.CENTROID:
-            self.emit("m_x = 0.0")
-            self.emit("m_1 = 0.0")
-            self.emit(f"for k in range({k_n}):")
-            fold("    ")
-            self.emit(f"    m_x += agg * {g_name}[k]")
-            self.emit("    m_1 += agg")
-            self.emit(f"y_{o} = m_x / m_1 if m_1 > 0.0 else {self.default(o)}")
+            self.lines += ["m_x = 0.0", "m_1 = 0.0", loop, *fold,
+                           f"    m_x += agg * {g_name}[k]", "    m_1 += agg",
+                           f"y_{o} = m_x / m_1 if m_1 > 0.0 else {self.default(o)}"]
             return
         self.emit("total = 0.0")  # fired where the set's area is positive, for every method
         if code == mamdani.BISECTOR:
             # the normalised cumulative area closest to one half, exact ties averaged
-            self.emit(f"for k in range({k_n}):")
-            fold("    ")
-            self.emit("    total += agg")
-            self.emit("cum = 0.0")
-        self.emit("best = math.inf" if code == mamdani.BISECTOR else "best = 0.0")
-        self.emit("pick_sum = 0.0")
-        self.emit("pick_n = 0")
-        self.emit("first = 0")
-        self.emit("last = 0")
-        self.emit(f"for k in range({k_n}):")
-        fold("    ")
-        if code == mamdani.BISECTOR:
-            self.emit("    cum += agg")
-            self.emit("    score = abs(cum / total - 0.5)")
-            self.emit("    if score < best:")
+            self.lines += [loop, *fold, "    total += agg", "cum = 0.0", "best = math.inf"]
+            score = ["    cum += agg", "    score = abs(cum / total - 0.5)",
+                     "    if score < best:"]
         else:  # maxima by exact equality, and only above zero
-            self.emit("    total += agg")
-            self.emit("    score = agg")
-            self.emit("    if score > best:")
-        self.emit("        best = score")
-        self.emit(f"        pick_sum = {g_name}[k]")
-        self.emit("        pick_n = 1")
-        self.emit("        first = k")
-        self.emit("        last = k")
-        self.emit("    elif score == best and pick_n > 0:")
-        self.emit(f"        pick_sum += {g_name}[k]")
-        self.emit("        pick_n += 1")
-        self.emit("        last = k")
+            self.emit("best = 0.0")
+            score = ["    total += agg", "    score = agg", "    if score > best:"]
+        self.lines += [
+            "pick_sum = 0.0", "pick_n = 0", "first = 0", "last = 0", loop, *fold, *score,
+            "        best = score", f"        pick_sum = {g_name}[k]", "        pick_n = 1",
+            "        first = k", "        last = k",
+            "    elif score == best and pick_n > 0:", f"        pick_sum += {g_name}[k]",
+            "        pick_n += 1", "        last = k"]
         value = {mamdani.BISECTOR: "pick_sum / pick_n", mamdani.MOM: "pick_sum / pick_n",
                  mamdani.SOM: f"{g_name}[first]", mamdani.LOM: f"{g_name}[last]"}[code]
         self.emit(f"y_{o} = {value} if total > 0.0 and pick_n > 0 else {self.default(o)}")
+
+    def _mamdani_sets(self, o: int) -> list[tuple[int, str]]:
+        """The activated sets of output o, in mamdani.aggregate's order: (term, degree)."""
+        p = self.plan
+        rules = [r for r in range(p.n_rules) if p.cons_term[r, o] >= 0]
+        terms = [int(p.cons_term[r, o]) for r in rules]
+        if p.aggregation_code != mamdani.AGGREGATION_MAX:
+            return [(t, f"f_{r}") for t, r in zip(terms, rules, strict=True)]
+        # max_r (w_r op mu_t) = (max_r w_r) op mu_t, as mamdani.term_degrees merges them
+        sets = []
+        for i, t in enumerate(sorted(set(terms))):
+            fs = [f"f_{r}" for r, tr in zip(rules, terms, strict=True) if tr == t]
+            self.emit(f"w{o}_{i} = {fs[0]}")
+            for f in fs[1:]:
+                self.emit(f"w{o}_{i} = w{o}_{i} if w{o}_{i} >= {f} else {f}")
+            sets.append((t, f"w{o}_{i}"))
+        return sets
+
+    def _mamdani_fold(self, sets: list[tuple[int, str]], shapes: np.ndarray,
+                      mu_name: str) -> list[str]:
+        """Statements setting agg to the aggregated set at grid point k (mamdani.aggregate
+        at one point: each set only over its support, where it is above zero)."""
+        p = self.plan
+        support = mamdani.supports(shapes[[t for t, _ in sets]]) if sets else []
+        lines = ["agg = 0.0"]
+        for (t, d), (a, b) in zip(sets, support, strict=True):
+            if a == b:
+                continue
+            m = f"{mu_name}[{t}, k]"
+            lines.append(f"if {a} <= k < {b}:")
+            if p.implication_code == mamdani.IMPLICATION_MIN:
+                lines.append(f"    act = {d} if {d} <= {m} else {m}")
+            else:
+                lines.append(f"    act = {d} * {m}")
+            if p.aggregation_code == mamdani.AGGREGATION_MAX:
+                lines.append("    agg = agg if agg >= act else act")
+            elif p.aggregation_code == mamdani.AGGREGATION_SUM:
+                lines.append("    agg = agg + act")
+            else:  # (a + b) - a b, in fuzzylite's order of operations
+                lines += ["    both = agg * act", "    agg = agg + act", "    agg = agg - both"]
+        return lines
 
     def weighted_output(self, o: int) -> None:
         p = self.plan
