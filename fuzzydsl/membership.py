@@ -37,11 +37,7 @@ def gauss_sd(x: Array, mean: Array, sd: Array) -> Array:
 
 def tri(x: Array, a: Array, b: Array, c: Array) -> Array:
     """Triangle with feet a, c and peak b (a == b or b == c make a shoulder)."""
-    rise = np.where(x < b, _safe_div(x - a, b - a), 1.0)
-    fall = np.where(x > b, _safe_div(c - x, c - b), 1.0)
-    mu = np.minimum(rise, fall)
-    mu = np.where((x < a) | (x > c), 0.0, mu)
-    return np.clip(mu, 0.0, 1.0)
+    return trap(x, a, b, b, c)  # a trapezoid whose shoulders meet: the same operations
 
 
 def trap(x: Array, a: Array, b: Array, c: Array, d: Array) -> Array:

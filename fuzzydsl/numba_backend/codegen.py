@@ -65,12 +65,8 @@ def _sdiv(n, d):
 
 @njit(cache=True, error_model="numpy")
 def _tri(x, a, b, c):
-    rise = _sdiv(x - a, b - a) if x < b else 1.0
-    fall = _sdiv(c - x, c - b) if x > b else 1.0
-    mu = _fmin(rise, fall)
-    if x < a or x > c:
-        mu = 0.0
-    return _clamp(mu, 0.0, 1.0)
+    """membership.tri: a trapezoid whose shoulders meet."""
+    return _trap(x, a, b, b, c)
 
 
 @njit(cache=True, error_model="numpy")
