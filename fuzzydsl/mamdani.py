@@ -33,7 +33,10 @@ def defuzzify(code: int, grid: F64, agg: F64) -> tuple[F64, NDArray[np.bool_]]:
         # one pass for both sums: agg @ [x, 1]
         moments = agg @ np.stack([grid, np.ones_like(grid)], axis=1)
         fired = moments[:, 1] > 0.0
-        return moments[:, 0] / np.where(fired, moments[:, 1], 1.0), fired
+        value = moments[:, 0] / np.where(fired, moments[:, 1], 1.0)
+        # A subnormal area loses the digits of its moment (5e-324 * 0.95 rounds back to
+        # 5e-324): the clip keeps the centroid on the grid, a no-op for any other set.
+        return np.clip(value, grid[0], grid[-1]), fired
     total = agg.sum(axis=1)
     fired = total > 0.0
     if code == BISECTOR:

@@ -374,7 +374,8 @@ class _ControllerWriter:
         if code == mamdani.CENTROID:
             self.lines += ["m_x = 0.0", "m_1 = 0.0", loop, *fold,
                            f"    m_x += agg * {g_name}[k]", "    m_1 += agg",
-                           f"y_{o} = m_x / m_1 if m_1 > 0.0 else {self.default(o)}"]
+                           f"y_{o} = _clamp(m_x / m_1, {g_name}[0], {g_name}[{grid.shape[0] - 1}])"
+                           f" if m_1 > 0.0 else {self.default(o)}"]  # as mamdani.defuzzify
             return
         self.emit("total = 0.0")  # fired where the set's area is positive, for every method
         if code == mamdani.BISECTOR:
