@@ -14,6 +14,8 @@ from .cli import COMMANDS, build_parser
 EXIT_STATUS: dict[str, str] = {
     "compile": "0 compiled; 2 the model (or an option) has an error",
     "run": "0 simulated (whether or not every robot reached); 2 bad model, scenarios or option",
+    "eval": "0 every row evaluated and written; 2 bad model, data file, output or option "
+            "(every bad cell reported at its line and column; nothing written to -o)",
     "tune": "0 tuned and written; 2 bad model, scenarios, settings, output or option; "
             "130 interrupted (the best so far is written and reported)",
     "graph": "0 drawn or printed; 2 no system, bad model or option",

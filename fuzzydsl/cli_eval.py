@@ -1,0 +1,241 @@
+"""`fuzzydsl eval`: evaluate a model on every row of a CSV data file, streamed in chunks."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import api
+from .cli import ExitCode, command, load_or_exit, print_diagnostics
+from .data import CHUNK_ROWS, Chunk, DataError, DataReader
+from .diagnostics import Diagnostic, FuzzyDslError, Severity, SourceCache, did_you_mean
+from .progress import Progress
+
+F64 = NDArray[np.float64]
+
+
+def _chunk_rows(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a whole number") from None
+    if not 1 <= n <= 10**7:
+        raise argparse.ArgumentTypeError(f"{n} is outside 1..10000000")
+    return n
+
+
+def _options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model", help="the .fz model file")
+    p.add_argument("data", help="a CSV file whose header names the inputs ('-': stdin)")
+    p.add_argument("-o", "--output", default="-",
+                   help="where the rows go, with one column per output added "
+                   "(default '-': stdout)")
+    p.add_argument("--controller", metavar="NAME",
+                   help="evaluate this controller instead of the model's main system")
+    p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="numpy",
+                   help="the evaluator backend (default numpy)")
+    p.add_argument("--chunk-rows", type=_chunk_rows, default=CHUNK_ROWS, metavar="N",
+                   help=f"rows evaluated at a time (default {CHUNK_ROWS})")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+
+
+@dataclass(frozen=True)
+class Evaluator:
+    """What `eval` evaluates: its input columns, output columns and a batch function."""
+
+    name: str
+    columns: tuple[str, ...]  # data columns read, in order
+    outputs: tuple[str, ...]
+    run: Callable[[F64], F64]  # (N, len(columns)) -> (N, len(outputs))
+
+
+def evaluator_for(compiled: api.CompiledModel, controller: str | None, backend: str
+                  ) -> Evaluator:
+    """The named controller, or the model's main system or controller, as an Evaluator."""
+    if controller is not None:
+        if controller not in compiled.controllers:
+            hint = did_you_mean(controller, compiled.controllers)
+            raise _error(f"no controller '{controller}' in {compiled.model.path}"
+                         + (f"; {hint}" if hint else
+                            f"; it has {', '.join(compiled.controllers) or 'none'}"))
+        return _controller(compiled.controllers[controller], backend)
+    if compiled.main is None or (compiled.main not in compiled.systems
+                                 and compiled.main not in compiled.controllers):
+        raise _error(f"{compiled.model.path} has no controller or system to evaluate")
+    main = compiled.main_evaluator()
+    if isinstance(main, api.CompiledController):
+        return _controller(main, backend)
+    from .backend import system_evaluator_for
+
+    graph = main
+    f = system_evaluator_for(graph, backend)
+    columns: list[str] = []
+    widths: list[tuple[str, int | None, int]] = []
+    for spec in graph.inputs:
+        if spec.lo is None or spec.hi is None:
+            columns.append(spec.name)
+            widths.append((spec.name, None, 1))
+        else:
+            columns.extend(f"{spec.name}[{i}]" for i in range(spec.lo, spec.hi + 1))
+            widths.append((spec.name, spec.lo, spec.width))
+
+    def run(x: F64) -> F64:
+        inputs: dict[str, F64] = {}
+        at = 0
+        for name, lo, width in widths:
+            inputs[name] = x[:, at] if lo is None else x[:, at:at + width]
+            at += width
+        out = f(**inputs)
+        return np.stack([np.broadcast_to(np.asarray(out[o], dtype=np.float64), (len(x),))
+                         for o in graph.outputs], axis=1)
+
+    return Evaluator(graph.name, tuple(columns), tuple(graph.outputs), run)
+
+
+def _controller(c: api.CompiledController, backend: str) -> Evaluator:
+    def run(x: F64) -> F64:
+        return c.evaluate_array(x, backend=backend)
+
+    return Evaluator(c.plan.name, c.inputs, c.outputs, run)
+
+
+def _error(message: str) -> FuzzyDslError:
+    return FuzzyDslError([Diagnostic(Severity.ERROR, "eval", message, None)])
+
+
+def output_names(header: Sequence[str], outputs: Sequence[str]) -> list[str]:
+    """Each output's column name: its own, or NAME.predicted where DATA has that column."""
+    taken = set(header)
+    return [f"{o}.predicted" if o in taken else o for o in outputs]
+
+
+class _ErrorLines(SourceCache):
+    """The lines that errors point at, kept while streaming (the file may be stdin)."""
+
+    def __init__(self, file: str, lines: dict[int, str]) -> None:
+        super().__init__()
+        self._file = file
+        self._lines = lines
+
+    def line(self, file: str, line: int) -> str | None:
+        return self._lines.get(line) if file == self._file else super().line(file, line)
+
+
+@contextlib.contextmanager
+def _open_output(path: str, force: bool, reads: Sequence[str]) -> Iterator[TextIO]:
+    """The output stream: stdout, or a temporary file renamed over `path` on success."""
+    if path == "-":
+        yield sys.stdout
+        sys.stdout.flush()
+        return
+    target = Path(path)
+    problems = _output_problems(target, force, reads)
+    if problems:
+        raise _error(problems)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _output_problems(target: Path, force: bool, reads: Sequence[str]) -> str | None:
+    """Why `target` cannot be written, or None."""
+    real = os.path.realpath(target)
+    if any(r != "-" and os.path.realpath(r) == real for r in reads):
+        return f"'{target}' is a file this command reads; choose another output"
+    if target.is_dir():
+        return f"'{target}' is a directory; -o takes a file"
+    if not target.parent.is_dir():
+        return f"cannot write '{target}': folder '{target.parent}' does not exist"
+    if (target.exists() or target.is_symlink()) and not force:
+        return f"'{target}' exists; pass --force to overwrite it"
+    if not os.access(target.parent, os.W_OK):
+        return f"cannot write '{target}': folder '{target.parent}' is not writable"
+    return None
+
+
+@command("eval", _options)
+def cmd_eval(args: argparse.Namespace) -> int:
+    """Evaluate a model on every row of a CSV data file; write the rows with its outputs."""
+    model = load_or_exit(args.model)
+    from .backend import choose
+
+    backend = choose(args.backend)
+    compiled = api.compile(model)
+    ev = evaluator_for(compiled, args.controller, backend)
+    reads = [args.data, *model.sources.files()]
+    try:
+        reader = DataReader.open(args.data, ev.columns, chunk_rows=args.chunk_rows)
+    except DataError as exc:
+        print_diagnostics(exc.diagnostics, _ErrorLines(args.data, exc.lines))
+        return ExitCode.ERROR
+    with reader, _open_output(args.output, args.force, reads) as out:
+        return _stream(reader, ev, out)
+
+
+def _stream(reader: DataReader, ev: Evaluator, out: TextIO) -> int:
+    """Evaluate chunk by chunk; after the first bad chunk, only look for more errors."""
+    names = ",".join(_csv_field(n) for n in output_names(reader.header, ev.outputs))
+    header = f"{reader.header_line},{names}\n"
+    wrote_header = False
+    total = reader.size or 0
+    with Progress(total or 1, "eval", enabled=None if total else False) as bar:
+        for chunk in reader.chunks():
+            if reader.errors:
+                continue
+            y = _evaluate(ev, chunk, reader)
+            if y is None:
+                continue
+            if not wrote_header:  # not before the first good chunk: stdout gets no half file
+                out.write(header)
+                wrote_header = True
+            # repr is the shortest text that reads back to the same float (nan, inf too).
+            added = [",".join(map(repr, row)) for row in y.tolist()]
+            out.write("".join(f"{line},{vals}\n"
+                              for line, vals in zip(chunk.lines, added, strict=True)))
+            bar.update(reader.bytes_read, rows=reader.rows_read)
+    if reader.errors:
+        print_diagnostics(reader.errors, _ErrorLines(reader.file, reader.error_lines))
+        return ExitCode.ERROR
+    if not wrote_header:
+        out.write(header)
+    return ExitCode.OK
+
+
+def _csv_field(text: str) -> str:
+    """`text` as one CSV field, quoted where it must be."""
+    if any(c in text for c in ',"\r\n'):
+        return '"' + text.replace('"', '""') + '"'
+    return text
+
+
+def _evaluate(ev: Evaluator, chunk: Chunk, reader: DataReader) -> F64 | None:
+    try:
+        return ev.run(chunk.columns)
+    except (ValueError, FuzzyDslError) as exc:
+        reader.errors.append(Diagnostic(Severity.ERROR, "eval",
+                                        f"rows from line {chunk.first_line}: {exc}", None))
+        return None
+
+
+__all__ = ["Evaluator", "cmd_eval", "evaluator_for", "output_names"]
