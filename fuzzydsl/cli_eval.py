@@ -7,8 +7,7 @@ import contextlib
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TextIO
 
@@ -17,8 +16,9 @@ from numpy.typing import NDArray
 
 from . import api
 from .cli import ExitCode, command, load_or_exit, print_diagnostics
-from .data import CHUNK_ROWS, Chunk, DataError, DataReader
-from .diagnostics import Diagnostic, FuzzyDslError, Severity, SourceCache, did_you_mean
+from .columns import Evaluator, evaluator_for
+from .data import CHUNK_ROWS, Chunk, DataError, DataReader, error_sources
+from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .progress import Progress
 
 F64 = NDArray[np.float64]
@@ -49,86 +49,14 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
 
-@dataclass(frozen=True)
-class Evaluator:
-    """What `eval` evaluates: its input columns, output columns and a batch function."""
-
-    name: str
-    columns: tuple[str, ...]  # data columns read, in order
-    outputs: tuple[str, ...]
-    run: Callable[[F64], F64]  # (N, len(columns)) -> (N, len(outputs))
-
-
-def evaluator_for(compiled: api.CompiledModel, controller: str | None, backend: str
-                  ) -> Evaluator:
-    """The named controller, or the model's main system or controller, as an Evaluator."""
-    if controller is not None:
-        if controller not in compiled.controllers:
-            hint = did_you_mean(controller, compiled.controllers)
-            raise _error(f"no controller '{controller}' in {compiled.model.path}"
-                         + (f"; {hint}" if hint else
-                            f"; it has {', '.join(compiled.controllers) or 'none'}"))
-        return _controller(compiled.controllers[controller], backend)
-    if compiled.main is None or (compiled.main not in compiled.systems
-                                 and compiled.main not in compiled.controllers):
-        raise _error(f"{compiled.model.path} has no controller or system to evaluate")
-    main = compiled.main_evaluator()
-    if isinstance(main, api.CompiledController):
-        return _controller(main, backend)
-    from .backend import system_evaluator_for
-
-    graph = main
-    f = system_evaluator_for(graph, backend)
-    columns: list[str] = []
-    widths: list[tuple[str, int | None, int]] = []
-    for spec in graph.inputs:
-        if spec.lo is None or spec.hi is None:
-            columns.append(spec.name)
-            widths.append((spec.name, None, 1))
-        else:
-            columns.extend(f"{spec.name}[{i}]" for i in range(spec.lo, spec.hi + 1))
-            widths.append((spec.name, spec.lo, spec.width))
-
-    def run(x: F64) -> F64:
-        inputs: dict[str, F64] = {}
-        at = 0
-        for name, lo, width in widths:
-            inputs[name] = x[:, at] if lo is None else x[:, at:at + width]
-            at += width
-        out = f(**inputs)
-        return np.stack([np.broadcast_to(np.asarray(out[o], dtype=np.float64), (len(x),))
-                         for o in graph.outputs], axis=1)
-
-    return Evaluator(graph.name, tuple(columns), tuple(graph.outputs), run)
-
-
-def _controller(c: api.CompiledController, backend: str) -> Evaluator:
-    def run(x: F64) -> F64:
-        return c.evaluate_array(x, backend=backend)
-
-    return Evaluator(c.plan.name, c.inputs, c.outputs, run)
-
-
-def _error(message: str) -> FuzzyDslError:
-    return FuzzyDslError([Diagnostic(Severity.ERROR, "eval", message, None)])
-
-
 def output_names(header: Sequence[str], outputs: Sequence[str]) -> list[str]:
     """Each output's column name: its own, or NAME.predicted where DATA has that column."""
     taken = set(header)
     return [f"{o}.predicted" if o in taken else o for o in outputs]
 
 
-class _ErrorLines(SourceCache):
-    """The lines that errors point at, kept while streaming (the file may be stdin)."""
-
-    def __init__(self, file: str, lines: dict[int, str]) -> None:
-        super().__init__()
-        self._file = file
-        self._lines = lines
-
-    def line(self, file: str, line: int) -> str | None:
-        return self._lines.get(line) if file == self._file else super().line(file, line)
+def _error(message: str) -> FuzzyDslError:
+    return FuzzyDslError([Diagnostic(Severity.ERROR, "eval", message, None)])
 
 
 @contextlib.contextmanager
@@ -187,7 +115,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     try:
         reader = DataReader.open(args.data, ev.columns, chunk_rows=args.chunk_rows)
     except DataError as exc:
-        print_diagnostics(exc.diagnostics, _ErrorLines(args.data, exc.lines))
+        print_diagnostics(exc.diagnostics, error_sources(args.data, exc.lines))
         return ExitCode.ERROR
     with reader, _open_output(args.output, args.force, reads) as out:
         return _stream(reader, ev, out)
@@ -215,7 +143,7 @@ def _stream(reader: DataReader, ev: Evaluator, out: TextIO) -> int:
                               for line, vals in zip(chunk.lines, added, strict=True)))
             bar.update(reader.bytes_read, rows=reader.rows_read)
     if reader.errors:
-        print_diagnostics(reader.errors, _ErrorLines(reader.file, reader.error_lines))
+        print_diagnostics(reader.errors, error_sources(reader.file, reader.error_lines))
         return ExitCode.ERROR
     if not wrote_header:
         out.write(header)
@@ -231,11 +159,11 @@ def _csv_field(text: str) -> str:
 
 def _evaluate(ev: Evaluator, chunk: Chunk, reader: DataReader) -> F64 | None:
     try:
-        return ev.run(chunk.columns)
+        return ev.run(chunk.columns, None)
     except (ValueError, FuzzyDslError) as exc:
         reader.errors.append(Diagnostic(Severity.ERROR, "eval",
                                         f"rows from line {chunk.first_line}: {exc}", None))
         return None
 
 
-__all__ = ["Evaluator", "cmd_eval", "evaluator_for", "output_names"]
+__all__ = ["cmd_eval", "output_names"]

@@ -18,6 +18,8 @@ from . import api
 from .atomic import write_text_atomic
 from .cli import ExitCode, command, load_or_exit
 from .cli_sim import scenarios_for
+from .cli_tune_data import add_options as add_data_options
+from .cli_tune_data import misplaced_options, tune_on_data
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .loader import display_path
 from .progress import Progress
@@ -64,6 +66,7 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-max", type=float)
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="auto",
                    help="evaluator backend; auto: numba when installed (pip install .[fast])")
+    add_data_options(p)
 
 
 def settings_from(args: argparse.Namespace) -> GASettings:
@@ -225,6 +228,12 @@ def _paths_plot_name(path: str) -> str:
 @command("tune", _options)
 def cmd_tune(args: argparse.Namespace) -> int:
     """Tune the model's tunable slots with a GA; write the tuned model and a report."""
+    wrong = misplaced_options(args)
+    if wrong:
+        print(f"fuzzydsl: error: {wrong}", file=sys.stderr)
+        return ExitCode.ERROR
+    if args.data:
+        return tune_on_data(args, settings_from(args))
     if args.in_place and args.output:
         print("fuzzydsl: error: give -o or --in-place, not both", file=sys.stderr)
         return ExitCode.ERROR

@@ -32,7 +32,7 @@ from typing import BinaryIO
 import numpy as np
 from numpy.typing import NDArray
 
-from .diagnostics import Diagnostic, Severity, Span, did_you_mean
+from .diagnostics import Diagnostic, Severity, SourceCache, Span, did_you_mean
 
 F64 = NDArray[np.float64]
 
@@ -94,9 +94,11 @@ class DataReader:
     """A CSV data file opened for chunked reading of the named numeric columns."""
 
     def __init__(self, stream: BinaryIO, file: str, names: Sequence[str], *,
-                 chunk_rows: int = CHUNK_ROWS, size: int | None = None) -> None:
+                 chunk_rows: int = CHUNK_ROWS, size: int | None = None,
+                 optional: Sequence[str] = ()) -> None:
         self.file = file
         self.names = tuple(names)
+        self._optional = tuple(n for n in optional if n not in self.names)
         self.chunk_rows = chunk_rows
         self.size = size  # bytes, when known: for a progress bar
         self.bytes_read = 0
@@ -110,11 +112,14 @@ class DataReader:
         self.header_line, self.header, self.index = self._read_header()
 
     @classmethod
-    def open(cls, path: str, names: Sequence[str], *, chunk_rows: int = CHUNK_ROWS
-             ) -> DataReader:
-        """Open `path` ('-' for standard input); a missing or unreadable file is an error."""
+    def open(cls, path: str, names: Sequence[str], *, chunk_rows: int = CHUNK_ROWS,
+             optional: Sequence[str] = ()) -> DataReader:
+        """Open `path` ('-' for standard input) to read the columns `names` and those of
+        `optional` that the header has (they follow `names` in `self.names`); a missing or
+        unreadable file, or a missing column of `names`, is an error."""
         if path == "-":
-            return cls(sys.stdin.buffer, "<stdin>", names, chunk_rows=chunk_rows)
+            return cls(sys.stdin.buffer, "<stdin>", names, chunk_rows=chunk_rows,
+                       optional=optional)
         try:
             mode = os.stat(path).st_mode
             # A named pipe is a stream like stdin; a folder or a device is not data.
@@ -126,7 +131,7 @@ class DataReader:
         except OSError as exc:
             raise _one(f"cannot read '{path}': {exc.strerror or exc}") from None
         try:
-            return cls(raw, path, names, chunk_rows=chunk_rows,
+            return cls(raw, path, names, chunk_rows=chunk_rows, optional=optional,
                        size=os.fstat(raw.fileno()).st_size if stat.S_ISREG(mode) else None)
         except BaseException:
             raw.close()
@@ -195,6 +200,7 @@ class DataReader:
             problems.append(self._missing(missing, [c for c in names if c not in self.names]))
         if problems:
             raise DataError(problems, self.error_lines)
+        self.names += tuple(n for n in self._optional if n in where)
         return text, names, [where[n] for n in self.names]
 
     def _missing(self, missing: list[str], others: list[str]) -> Diagnostic:
@@ -327,6 +333,36 @@ def _bad_utf8(file: str, first: int, raw: list[bytes]) -> Diagnostic:
             column = len(line[:exc.start].decode("utf-8", errors="replace")) + 1
             return _error(file, first + i, column, "not valid UTF-8 text")
     return _error(file, first, 1, "not valid UTF-8 text")  # a character split across lines
+
+
+class _ErrorLines(SourceCache):
+    """The lines that errors point at, kept while streaming (the file may be stdin)."""
+
+    def __init__(self, file: str, lines: dict[int, str]) -> None:
+        super().__init__()
+        self._file = file
+        self._lines = lines
+
+    def line(self, file: str, line: int) -> str | None:
+        return self._lines.get(line) if file == self._file else super().line(file, line)
+
+
+def error_sources(file: str, lines: dict[int, str]) -> SourceCache:
+    """Sources for printing a data file's errors: `lines` (number -> text) of `file`."""
+    return _ErrorLines(file, lines)
+
+
+def read_all(path: str, names: Sequence[str], optional: Sequence[str] = ()
+             ) -> tuple[tuple[str, ...], F64]:
+    """(the columns read, their values (N, columns)) of a whole data file: `names` and the
+    `optional` columns it has. Every problem of the file raises one DataError."""
+    with DataReader.open(path, names, optional=optional) as reader:
+        parts = [c.columns for c in reader.chunks()]
+        if reader.errors:
+            raise DataError(reader.errors, reader.error_lines)
+        if not parts:
+            raise DataError([_error(reader.file, 2, 1, "the data file has no data rows")])
+        return reader.names, np.concatenate(parts)
 
 
 def _names(names: Sequence[str]) -> str:

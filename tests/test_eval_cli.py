@@ -199,7 +199,7 @@ def test_bad_options(tmp_path: Path, argv: list[str], message: str) -> None:
 def test_any_numbers_round_trip_to_the_api(rows: list[tuple[float, float]]) -> None:
     compiled = _TARGET_CACHE.setdefault("m", fuzzydsl.compile(fuzzydsl.load(TARGET)))
     text = "d,phi\n" + "".join(f"{a!r},{b!r}\n" for a, b in rows)
-    from fuzzydsl.cli_eval import evaluator_for
+    from fuzzydsl.columns import evaluator_for
     from fuzzydsl.data import DataReader
 
     ev = evaluator_for(compiled, None, "numpy")
@@ -208,7 +208,7 @@ def test_any_numbers_round_trip_to_the_api(rows: list[tuple[float, float]]) -> N
     a = np.array(rows)
     expected = compiled.evaluate(d=a[:, 0], phi=a[:, 1])
     assert np.array_equal(chunk.columns, a)
-    assert np.array_equal(ev.run(chunk.columns)[:, 0], expected["VR"])
+    assert np.array_equal(ev.run(chunk.columns, None)[:, 0], expected["VR"])
 
 
 _TARGET_CACHE: dict[str, fuzzydsl.CompiledModel] = {}

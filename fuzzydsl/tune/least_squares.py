@@ -83,27 +83,32 @@ def linear_map(evaluate: Callable[[F64], F64], slots: F64, free: Sequence[int],
 def _check(m: LinearMap, evaluate: Callable[[F64], F64], origin: F64, far: F64,
            rng: np.random.Generator) -> None:
     """Raise NotLinear unless the map predicts `evaluate` at a random point of the ranges;
-    name the slots along whose own line the outputs bend (all of them when none does, as
-    for a product of two slots)."""
+    name the slots along whose own line through that point the outputs bend (all of them
+    when none does, as for a product of two slots)."""
     idx = m.free
     start = origin[idx]
+    point = start + rng.uniform(0.0, 1.0, len(idx)) * (far - start)
 
-    def misses(values: F64) -> bool:
+    def outputs(values: F64) -> F64:
         s = origin.copy()
         s[idx] = values
-        got = np.asarray(evaluate(s), dtype=np.float64).T.reshape(-1)
-        want = m.a @ values + m.b
-        scale = max(1.0, float(np.max(np.abs(want), initial=0.0)))
-        return not np.allclose(got, want, rtol=LINEAR_RTOL, atol=LINEAR_RTOL * scale,
-                               equal_nan=True)
+        return np.asarray(evaluate(s), dtype=np.float64).T.reshape(-1)
 
-    if not misses(start + rng.uniform(0.0, 1.0, len(idx)) * (far - start)):
+    def close(got: F64, want: F64) -> bool:
+        scale = max(1.0, float(np.max(np.abs(want), initial=0.0)))
+        return bool(np.allclose(got, want, rtol=LINEAR_RTOL, atol=LINEAR_RTOL * scale,
+                                equal_nan=True))
+
+    if close(outputs(point), m.a @ point + m.b):
         return
     bent = []
     for k in range(len(idx)):
-        midway = start.copy()
-        midway[k] = (start[k] + far[k]) / 2
-        if misses(midway):
+        ends = []
+        for v in (start[k], far[k], (start[k] + far[k]) / 2):
+            p = point.copy()
+            p[k] = v
+            ends.append(outputs(p))
+        if not close(ends[2], (ends[0] + ends[1]) / 2):
             bent.append(int(idx[k]))
     raise NotLinear(bent or [int(j) for j in idx])
 

@@ -1,0 +1,254 @@
+"""`fuzzydsl tune MODEL --data TRAIN`: fit a model's tunable slots to a data set.
+
+The consequent slots are solved by bounded least squares; membership parameters and
+weights, if selected, are searched by the GA with that solve inside every evaluation (see
+`fuzzydsl.tune.data_fit`). The tuned values are written into the model's source as `tune`
+does for the robot; the report gives the loss and each output's RMSE before and after, on
+the training set and on `--validate`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import api
+from .atomic import write_text_atomic
+from .cli import ExitCode, load_or_exit, print_diagnostics
+from .columns import Evaluator, evaluator_for
+from .data import DataError, error_sources, read_all
+from .diagnostics import Diagnostic, FuzzyDslError, Severity
+from .loader import display_path
+from .progress import Progress
+from .tune import GASettings, GenerationStats, run_ga
+from .tune.data_fit import LOSSES, DataSet, FitProblem, split_linear
+from .tune.splice import plan_outputs, tuned_texts, write_tuned, written_value
+
+F64 = NDArray[np.float64]
+
+
+def add_options(p: argparse.ArgumentParser) -> None:
+    """The options of `tune` that fitting to data adds."""
+    g = p.add_argument_group("fitting to data (instead of scenarios)")
+    g.add_argument("--data", metavar="TRAIN",
+                   help="fit to this CSV file: the model's inputs and one or more of its "
+                   "outputs as observed columns (see docs/data.md)")
+    g.add_argument("--validate", metavar="VAL",
+                   help="a second CSV file the loss is reported on, not fitted to")
+    g.add_argument("--loss", choices=LOSSES, default="mse",
+                   help="the loss between outputs and observed columns (default mse)")
+    g.add_argument("--output-weight", action="append", metavar="NAME=W", default=[],
+                   help="weigh an observed output in the loss (default 1 each)")
+    g.add_argument("--ridge", type=_ridge, default=0.0, metavar="LAMBDA",
+                   help="pull the least-squares consequents toward their current values "
+                   "(default 0)")
+    g.add_argument("--controller", metavar="NAME",
+                   help="fit this controller instead of the model's main system")
+
+
+def _ridge(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not (v >= 0 and np.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"{text} is not a finite number >= 0")
+    return v
+
+
+def _error(message: str) -> FuzzyDslError:
+    return FuzzyDslError([Diagnostic(Severity.ERROR, "tune", message, None)])
+
+
+def _read(path: str, ev: Evaluator) -> DataSet:
+    """The data set of `path`: the evaluator's columns and its observed outputs."""
+    try:
+        names, values = read_all(path, ev.columns, optional=ev.outputs)
+    except DataError as exc:
+        print_diagnostics(exc.diagnostics, error_sources(path, exc.lines))
+        raise _Reported from None
+    observed = names[len(ev.columns):]
+    if not observed:
+        raise _error(f"{path} has no column named after an output of '{ev.name}' "
+                     f"({', '.join(ev.outputs)}): nothing to fit")
+    k = len(ev.columns)
+    return DataSet(values[:, :k], values[:, k:],
+                   tuple(ev.outputs.index(o) for o in observed))
+
+
+class _Reported(Exception):
+    """The errors were printed already."""
+
+
+def _weights(given: list[str], names: tuple[str, ...]) -> F64 | None:
+    if not given:
+        return None
+    w = np.ones(len(names))
+    for item in given:
+        name, _, value = item.partition("=")
+        if name not in names:
+            raise _error(f"--output-weight {item}: '{name}' is not an observed output "
+                         f"({', '.join(names)})")
+        try:
+            w[names.index(name)] = float(value)
+        except ValueError:
+            raise _error(f"--output-weight {item}: '{value}' is not a number") from None
+        if not (w[names.index(name)] >= 0 and np.isfinite(w[names.index(name)])):
+            raise _error(f"--output-weight {item}: a weight is a finite number >= 0")
+    if not w.any():
+        raise _error("--output-weight: at least one weight must be above 0")
+    return w
+
+
+def _rmse(problem: FitProblem, data: DataSet, slots: F64) -> list[float]:
+    err = problem.predict(data, slots) - data.observed
+    return [float(np.sqrt(np.nanmean(err[:, k] ** 2))) for k in range(err.shape[1])]
+
+
+def tune_on_data(args: argparse.Namespace, settings: GASettings) -> int:
+    """`tune --data`: fit, report, write; exit status as `tune`'s."""
+    try:
+        return _tune_on_data(args, settings)
+    except _Reported:
+        return ExitCode.ERROR
+
+
+SCENARIO_ONLY = ("scenarios", "dt", "t_max", "plot")
+DATA_ONLY = ("validate", "controller", "ridge", "output_weight")
+
+
+def misplaced_options(args: argparse.Namespace) -> str | None:
+    """Why the options given don't go together (scenario tuning and data fitting), or None."""
+    def given(name: str) -> bool:
+        v = getattr(args, name, None)
+        return v not in (None, [], 0.0, False)
+
+    if args.data:
+        wrong = [n for n in SCENARIO_ONLY if given(n)]
+        if wrong:
+            return (f"{', '.join('--' + n.replace('_', '-') for n in wrong)} apply to tuning "
+                    "on scenarios, not to --data")
+    else:
+        wrong = [n for n in DATA_ONLY if given(n)]
+        if wrong:
+            return f"{', '.join('--' + n.replace('_', '-') for n in wrong)} need --data TRAIN"
+    return None
+
+
+def _tune_on_data(args: argparse.Namespace, settings: GASettings) -> int:
+    if args.in_place and args.output:
+        print("fuzzydsl: error: give -o or --in-place, not both", file=sys.stderr)
+        return ExitCode.ERROR
+    model = load_or_exit(args.model)
+    compiled = api.compile(model)
+    from .backend import choose
+
+    ev = evaluator_for(compiled, args.controller, choose(args.backend))
+    slots = model.slots
+    indices = slots.select(args.slots)
+    if not indices:
+        what = f"matching {' '.join(args.slots)}" if args.slots else "marked tunable"
+        raise _error(f"no slots {what} in {model.path}")
+    targets = None
+    if args.output or args.in_place:  # checked before any work
+        targets = plan_outputs(model.path, model.ir.files, Path(args.output)
+                               if args.output else None, args.in_place)
+    train = _read(args.data, ev)
+    val = _read(args.validate, ev) if args.validate else None
+    if val is not None and val.outputs != train.outputs:
+        raise _error(f"{args.validate} observes other outputs than {args.data}")
+    observed = tuple(ev.outputs[i] for i in train.outputs)
+    values = slots.values.astype(np.float64)
+    lower, upper = slots.lower.astype(np.float64), slots.upper.astype(np.float64)
+    linear, searched = split_linear(ev.run, train, values, lower, upper, indices)
+    problem = FitProblem(ev.run, train, values, lower, upper, tuple(linear), tuple(searched),
+                         args.loss, _weights(args.output_weight, observed), args.ridge)
+    method = "least squares" if not searched else "GA with least squares inside"
+    print(f"fitting {len(indices)} of {len(slots)} slots of {model.path} to "
+          f"{len(train.x)} rows of {args.data}: {len(linear)} by least squares"
+          + (f", {len(searched)} by the GA (population {settings.population}, "
+             f"{settings.generations} generations, seed {settings.seed})" if searched else ""),
+          file=sys.stderr)
+    started = time.monotonic()
+    interrupted = False
+    generations = 0
+    if searched:
+        with Progress(settings.generations, "gen") as bar:
+            def on_generation(stats: GenerationStats) -> None:
+                fields: dict[str, object] = {"loss": stats.best_cost}
+                if val is not None:
+                    fields["validate"] = problem.score(val, problem.solve(stats.best_individual))
+                bar.update(stats.generation, **fields)
+
+            result = run_ga(problem.cost, lower[searched], upper[searched], settings,
+                            current=values[searched], checkpoint=args.checkpoint,
+                            resume=args.resume, on_generation=on_generation)
+        if not result.evaluated:
+            print("fuzzydsl: interrupted before the first generation was scored; nothing "
+                  "written", file=sys.stderr)
+            return ExitCode.INTERRUPTED
+        best = problem.solve(result.best)
+        interrupted, generations = result.interrupted, result.generations_done
+    else:
+        best = problem.solve()
+    seconds = time.monotonic() - started
+    # The figures after: the values as written (rounded), not the solver's floats.
+    rounded = values.copy()
+    for i in indices:
+        rounded[i] = written_value(float(best[i]), slots.slots[i].lo, slots.slots[i].hi)
+    rows = _report_rows(problem, observed, {"train": train, "validate": val}, values, rounded)
+    written: list[Path] = []
+    if targets is not None:
+        tuned = tuned_texts(slots, [float(best[i]) for i in indices], indices,
+                            {f: model.sources.text(f) or "" for f in model.ir.files})
+        written = write_tuned(tuned, targets, args.in_place, args.force)
+    print(_report_text(rows, args.loss))
+    print(f"{method}: {len(indices)} slots in {seconds:.2f} s"
+          + (f", {generations} generations" if searched else "")
+          + (" - interrupted" if interrupted else ""))
+    for p in written:
+        print(f"wrote {display_path(p)}", file=sys.stderr)
+    if targets is None:
+        print("no model written: give -o FILE.fz or --in-place", file=sys.stderr)
+    if args.report:
+        meta = {"model": model.path, "data": args.data, "validate": args.validate,
+                "loss": args.loss, "method": method, "slots": len(indices),
+                "linear_slots": len(linear), "searched_slots": len(searched),
+                "seconds": seconds, "written": [display_path(p) for p in written]}
+        write_text_atomic(args.report, json.dumps({**meta, "rows": rows}, indent=2) + "\n")
+        print(f"wrote {args.report}", file=sys.stderr)
+    return ExitCode.INTERRUPTED if interrupted else ExitCode.OK
+
+
+def _report_rows(problem: FitProblem, observed: tuple[str, ...],
+                 sets: dict[str, DataSet | None], before: F64, after: F64
+                 ) -> list[dict[str, Any]]:
+    rows = []
+    for name, data in sets.items():
+        if data is None:
+            continue
+        rb, ra = _rmse(problem, data, before), _rmse(problem, data, after)
+        rows.append({"set": name, "rows": len(data.x),
+                     "loss_before": problem.score(data, before),
+                     "loss_after": problem.score(data, after),
+                     "rmse_before": dict(zip(observed, rb, strict=True)),
+                     "rmse_after": dict(zip(observed, ra, strict=True))})
+    return rows
+
+
+def _report_text(rows: list[dict[str, Any]], loss_name: str) -> str:
+    out = [f"{'set':<9} {'rows':>7}  {loss_name + ' before':>14} {loss_name + ' after':>14}  "
+           "RMSE per output, before -> after"]
+    for r in rows:
+        rmse = ", ".join(f"{o} {r['rmse_before'][o]:.4g} -> {r['rmse_after'][o]:.4g}"
+                         for o in r["rmse_before"])
+        out.append(f"{r['set']:<9} {r['rows']:>7}  {r['loss_before']:>14.6g} "
+                   f"{r['loss_after']:>14.6g}  {rmse}")
+    return "\n".join(out)

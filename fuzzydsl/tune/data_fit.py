@@ -1,0 +1,94 @@
+"""Fitting a model to a data set: the consequents by least squares, the rest by the GA.
+
+The slots to tune split in two. Those the outputs are linear in (table cells, rule
+consequents, defaults of a weighted-average Sugeno controller) are solved exactly by
+bounded least squares; those they are not (membership parameters, rule weights) are
+searched by the GA, with the least-squares solve inside every evaluation: ANFIS's hybrid
+forward pass, with the paper's GA in place of gradient descent. With no nonlinear slot the
+fit is one solve, no search at all.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .least_squares import NotLinear, fit_linear_slots, linear_map, loss
+
+F64 = NDArray[np.float64]
+
+LOSSES = ("mse", "mae", "max")
+
+
+@dataclass(frozen=True)
+class DataSet:
+    """Inputs (N, columns) and the observed outputs (N, O) that a fit compares with."""
+
+    x: F64
+    observed: F64  # NaN where a row has no observation of that output
+    outputs: tuple[int, ...]  # which of the evaluator's outputs each observed column is
+
+
+@dataclass(frozen=True)
+class FitProblem:
+    """The model as a function of its slots, a training set and the slots to tune."""
+
+    run: Callable[[F64, F64 | None], F64]  # (x, slot vector) -> (N, all outputs)
+    train: DataSet
+    values: F64  # every slot's current value
+    lower: F64  # every slot's bounds
+    upper: F64
+    linear: tuple[int, ...]  # slot indices solved by least squares
+    searched: tuple[int, ...]  # slot indices searched by the GA
+    loss: str = "mse"
+    weights: F64 | None = None  # per observed output
+    ridge: float = 0.0
+
+    def predict(self, data: DataSet, slots: F64) -> F64:
+        """The evaluator's outputs that `data` observes, (N, O)."""
+        return self.run(data.x, slots)[:, list(data.outputs)]
+
+    def score(self, data: DataSet, slots: F64) -> float:
+        """The loss on `data`, rows without an observation of an output left out of it."""
+        p = self.predict(data, slots)
+        if not np.isnan(data.observed).any():
+            return loss(p, data.observed, self.loss, self.weights)
+        per = [loss(p[m, [k]], data.observed[m, [k]], self.loss)
+               for k in range(p.shape[1]) for m in [~np.isnan(data.observed[:, k])]]
+        w = np.ones(len(per)) if self.weights is None else self.weights
+        return float(np.sum(w * np.array(per)) / np.sum(w))
+
+    def solve(self, searched_values: F64 | None = None) -> F64:
+        """Every slot: the searched ones as given, the linear ones solved for them."""
+        s = self.values.copy()
+        if searched_values is not None:
+            s[list(self.searched)] = searched_values
+        if not self.linear:
+            return s
+        lin = list(self.linear)
+        d = self.train
+        return fit_linear_slots(lambda v: self.predict(d, v), s, lin, self.lower[lin],
+                                self.upper[lin], d.observed, ridge=self.ridge,
+                                output_weights=self.weights)
+
+    def cost(self, population: F64) -> F64:
+        """The GA's cost of each row of searched values: the loss after the linear solve."""
+        return np.array([self.score(self.train, self.solve(row)) for row in population])
+
+
+def split_linear(run: Callable[[F64, F64 | None], F64], data: DataSet, values: F64,
+                 lower: F64, upper: F64, indices: Sequence[int]) -> tuple[list[int], list[int]]:
+    """(slots the outputs are linear in, the others) among `indices`."""
+    linear = list(indices)
+    while linear:
+        try:
+            linear_map(lambda v: run(data.x, v)[:, list(data.outputs)], values, linear,
+                       lo=lower[linear], hi=upper[linear])
+            break
+        except NotLinear as exc:
+            bent = set(exc.slots)
+            linear = [i for i in linear if i not in bent]
+    return linear, [i for i in indices if i not in linear]
