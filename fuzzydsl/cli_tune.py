@@ -7,6 +7,7 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -55,6 +56,9 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mutation-scale", type=float)
     p.add_argument("--tournament-size", type=int)
     p.add_argument("--elite", type=int)
+    p.add_argument("--method", choices=["ga", "cmaes"], default="ga",
+                   help="the search: the paper's GA (default) or CMA-ES (pip install "
+                   "'.[cmaes]'); both take --population, --generations and --seed")
     p.add_argument("--init", choices=["random", "current"],
                    help="generation 0: all random, or seeded with the model's own values "
                    "(default: current)")
@@ -67,6 +71,16 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="auto",
                    help="evaluator backend; auto: numba when installed (pip install .[fast])")
     add_data_options(p)
+
+
+def search_for(method: str) -> Callable[..., GAResult]:
+    """The optimiser `--method` names, with `run_ga`'s signature."""
+    if method == "cmaes":
+        from .tune.cmaes import cma_module, run_cmaes
+
+        cma_module()
+        return run_cmaes
+    return run_ga
 
 
 def settings_from(args: argparse.Namespace) -> GASettings:
@@ -232,8 +246,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if wrong:
         print(f"fuzzydsl: error: {wrong}", file=sys.stderr)
         return ExitCode.ERROR
+    search = search_for(args.method)  # a missing optional package is said before any work
     if args.data:
-        return tune_on_data(args, settings_from(args))
+        return tune_on_data(args, settings_from(args), search)
     if args.in_place and args.output:
         print("fuzzydsl: error: give -o or --in-place, not both", file=sys.stderr)
         return ExitCode.ERROR
@@ -266,7 +281,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         def on_generation(stats: GenerationStats) -> None:
             bar.update(stats.generation, best=stats.best_cost, mean=stats.mean_cost)
 
-        result = run_ga(problem.cost, slots.lower[indices], slots.upper[indices], settings,
+        result = search(problem.cost, slots.lower[indices], slots.upper[indices], settings,
                         current=slots.values[indices], checkpoint=args.checkpoint,
                         resume=args.resume, on_generation=on_generation)
     seconds = time.monotonic() - started

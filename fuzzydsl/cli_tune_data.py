@@ -13,6 +13,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -27,11 +28,12 @@ from .data import DataError, error_sources, read_all
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .loader import display_path
 from .progress import Progress
-from .tune import GASettings, GenerationStats, run_ga
+from .tune import GAResult, GASettings, GenerationStats
 from .tune.data_fit import LOSSES, DataSet, FitProblem, split_linear
 from .tune.splice import plan_outputs, tuned_texts, write_tuned, written_value
 
 F64 = NDArray[np.float64]
+Search = Callable[..., GAResult]
 
 
 def add_options(p: argparse.ArgumentParser) -> None:
@@ -112,10 +114,11 @@ def _rmse(problem: FitProblem, data: DataSet, slots: F64) -> list[float]:
     return [float(np.sqrt(np.nanmean(err[:, k] ** 2))) for k in range(err.shape[1])]
 
 
-def tune_on_data(args: argparse.Namespace, settings: GASettings) -> int:
-    """`tune --data`: fit, report, write; exit status as `tune`'s."""
+def tune_on_data(args: argparse.Namespace, settings: GASettings, search: Search) -> int:
+    """`tune --data`: fit, report, write; exit status as `tune`'s. `search` is the
+    optimiser of the slots that are not solved (run_ga or run_cmaes)."""
     try:
-        return _tune_on_data(args, settings)
+        return _tune_on_data(args, settings, search)
     except _Reported:
         return ExitCode.ERROR
 
@@ -142,7 +145,7 @@ def misplaced_options(args: argparse.Namespace) -> str | None:
     return None
 
 
-def _tune_on_data(args: argparse.Namespace, settings: GASettings) -> int:
+def _tune_on_data(args: argparse.Namespace, settings: GASettings, search: Search) -> int:
     if args.in_place and args.output:
         print("fuzzydsl: error: give -o or --in-place, not both", file=sys.stderr)
         return ExitCode.ERROR
@@ -170,10 +173,11 @@ def _tune_on_data(args: argparse.Namespace, settings: GASettings) -> int:
     linear, searched = split_linear(ev.run, train, values, lower, upper, indices)
     problem = FitProblem(ev.run, train, values, lower, upper, tuple(linear), tuple(searched),
                          args.loss, _weights(args.output_weight, observed), args.ridge)
-    method = "least squares" if not searched else "GA with least squares inside"
+    searcher = "CMA-ES" if args.method == "cmaes" else "the GA"
+    method = f"{searcher} with least squares inside" if searched else "least squares"
     print(f"fitting {len(indices)} of {len(slots)} slots of {model.path} to "
           f"{len(train.x)} rows of {args.data}: {len(linear)} by least squares"
-          + (f", {len(searched)} by the GA (population {settings.population}, "
+          + (f", {len(searched)} by {searcher} (population {settings.population}, "
              f"{settings.generations} generations, seed {settings.seed})" if searched else ""),
           file=sys.stderr)
     started = time.monotonic()
@@ -187,7 +191,7 @@ def _tune_on_data(args: argparse.Namespace, settings: GASettings) -> int:
                     fields["validate"] = problem.score(val, problem.solve(stats.best_individual))
                 bar.update(stats.generation, **fields)
 
-            result = run_ga(problem.cost, lower[searched], upper[searched], settings,
+            result = search(problem.cost, lower[searched], upper[searched], settings,
                             current=values[searched], checkpoint=args.checkpoint,
                             resume=args.resume, on_generation=on_generation)
         if not result.evaluated:
