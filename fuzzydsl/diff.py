@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Literal, TypeVar
 
 from . import ir
 from .diagnostics import Span
 from .fmt import align_grid
+from .fz_print import SHORT, grid_segments
 
 Kind = Literal["add", "remove", "change"]
 NO_CHANGE = "no semantic change"
@@ -60,132 +61,19 @@ class ModelDiff:
         return not self.changes
 
 
-# ---- IR to text ---------------------------------------------------------------------------
+# ---- locations ---------------------------------------------------------------------------
 
 
 def _at(span: Span | None) -> str | None:
     return f"{span.file}:{span.line}" if span is not None else None
 
 
-def number_text(value: float) -> str:
-    """A number as a reviewer reads it: short, exact for integers."""
-    if value == int(value) and abs(value) < 1e15:
-        return str(int(value))
-    return f"{value:.6g}"
-
-
-def num_text(n: ir.Num | None, precise: bool = False) -> str:
-    """A number as written (or computed), with its tunable marker."""
-    if n is None:
-        return "none"
-    text = n.text or (repr(n.value) if precise else number_text(n.value))
-    if n.tunable is not None:
-        text += f" tunable [{number_text(n.tunable.lo)}, {number_text(n.tunable.hi)}]"
-    return text
-
-
 def _num_pair(a: ir.Num | None, b: ir.Num | None) -> tuple[str, str]:
     """Texts of two different numbers that never read the same."""
-    old, new = num_text(a), num_text(b)
+    old, new = SHORT.num(a), SHORT.num(b)
     if old == new:
-        old, new = num_text(a, precise=True), num_text(b, precise=True)
+        old, new = SHORT.num(a, precise=True), SHORT.num(b, precise=True)
     return old, new
-
-
-def term_text(t: ir.Term) -> str:
-    """`gauss(0, 175)` (a partition's terms show their computed parameters)."""
-    return f"{t.shape}({', '.join(num_text(p) for p in t.params)})"
-
-
-def cell_text(c: ir.Cell | None) -> str:
-    """A grid cell as printed: a label, a number or `.`, with `~` when tunable."""
-    if c is None or c.empty:
-        return "."
-    text = c.label if c.label is not None else num_text(c.value)
-    return text + ("~" if c.tunable else "")
-
-
-EXPR_PREC = {"+": 1, "-": 1, "*": 2, "/": 2, "neg": 3, "^": 4, "attr": 5, "index": 5}
-
-
-def expr_text(e: ir.Expr) -> str:
-    """A system expression with minimal parentheses."""
-    return _expr(e)[0]
-
-
-def _paren(text: str, prec: int, need: int) -> str:
-    return f"({text})" if prec < need else text
-
-
-def _expr(e: ir.Expr) -> tuple[str, int]:
-    if e.op == "num":
-        return num_text(e.num), 6
-    if e.op == "ref":
-        return str(e.name), 6
-    if e.op in ("+", "-", "*", "/"):
-        prec = EXPR_PREC[e.op]
-        (a, ap), (b, bp) = _expr(e.args[0]), _expr(e.args[1])
-        return f"{_paren(a, ap, prec)} {e.op} {_paren(b, bp, prec + 1)}", prec
-    if e.op == "neg":
-        a, ap = _expr(e.args[0])
-        return f"-{_paren(a, ap, 3)}", 3
-    if e.op == "^":
-        (a, ap), (b, bp) = _expr(e.args[0]), _expr(e.args[1])
-        return f"{_paren(a, ap, 5)}^{_paren(b, bp, 3)}", 4
-    if e.op == "attr":
-        a, ap = _expr(e.args[0])
-        return f"{_paren(a, ap, 5)}.{e.name}", 5
-    if e.op == "index":
-        a, ap = _expr(e.args[0])
-        return f"{_paren(a, ap, 5)}[{expr_text(e.args[1])}]", 5
-    if e.op == "sum":
-        return f"sum({expr_text(e.args[0])} for {e.name} in {e.lo}..{e.hi})", 6
-    return f"{e.name}({', '.join(expr_text(a) for a in e.args)})", 6
-
-
-def consequent_text(c: ir.Consequent) -> str:
-    """`VR = S`, `VR = 20`, `V is fast`, or a first-order `VR = 2*d + 1`."""
-    if c.term is not None:
-        return f"{c.output} is {c.term}"
-    if c.label is not None:
-        return f"{c.output} = {c.label}"
-    if c.linear:
-        parts = [f"{number_text(v.value)}*{k}" for k, v in c.linear.items()]
-        parts.append(num_text(c.value))
-        return f"{c.output} = {' + '.join(parts)}"
-    return f"{c.output} = {num_text(c.value)}"
-
-
-def rule_text(r: ir.Rule, value_set: str | None = None) -> str:
-    """A rule as written in a `rules` block."""
-    text = f"if {r.condition.text()} then "
-    text += ", ".join(consequent_text(c) for c in r.consequents)
-    if r.weight is not None:
-        text += f" weight {num_text(r.weight)}"
-    return f"[{value_set}] {text}" if value_set else text
-
-
-def ports_text(ports: Sequence[ir.Port]) -> str:
-    """`d, VR: V_R`."""
-    return ", ".join(p.name if p.name == p.var else f"{p.name}: {p.var}" for p in ports)
-
-
-def sys_ports_text(ports: Sequence[ir.SysPort]) -> str:
-    """`d_t: d, d_o[1..8]: d_obs`."""
-    return ", ".join(f"{p.name}{f'[{p.count[0]}..{p.count[1]}]' if p.count else ''}: {p.var}"
-                     for p in ports)
-
-
-def instance_text(i: ir.Instance) -> str:
-    """`sensor(d_o[i], phi_o[i]) for i in 1..8`."""
-    text = f"{i.controller}({', '.join(expr_text(a) for a in i.args)})"
-    return text + (f" for {i.index_var} in {i.lo}..{i.hi}" if i.index_var else "")
-
-
-def use_text(u: ir.TableUse) -> str:
-    """`copy table VR(d, phi)`."""
-    binds = f"({', '.join(u.bindings)})" if u.bindings else ""
-    return f"{'copy ' if u.copy_ else ''}table {u.table}{binds}"
 
 
 # ---- comparing --------------------------------------------------------------------------------
@@ -249,7 +137,7 @@ def _variable(name: str, a: ir.Variable | None, b: ir.Variable | None) -> list[C
     def summary(v: ir.Variable) -> str:
         unit = f" {v.unit}" if v.unit else ""
         terms = " ".join(v.term_names())
-        return f"{v.role} {name} [{num_text(v.lo)}, {num_text(v.hi)}]{unit}" + (
+        return f"{v.role} {name} [{SHORT.num(v.lo)}, {SHORT.num(v.hi)}]{unit}" + (
             f" {{{terms}}}" if terms else "")
 
     whole = _added_removed("variable", name, a, b, summary)
@@ -276,9 +164,9 @@ def _variable(name: str, a: ir.Variable | None, b: ir.Variable | None) -> list[C
         tpath = (*path, "term", tname)
         if x is None:
             assert y is not None
-            out.append(Change("add", tpath, None, term_text(y), None, _at(y.span)))
+            out.append(Change("add", tpath, None, SHORT.term(y), None, _at(y.span)))
         elif y is None:
-            out.append(Change("remove", tpath, term_text(x), None, _at(x.span), None))
+            out.append(Change("remove", tpath, SHORT.term(x), None, _at(x.span), None))
         elif x != y:
             out.extend(_term(tpath, x, y))
     return out
@@ -288,7 +176,7 @@ def _term(path: tuple[str, ...], x: ir.Term, y: ir.Term) -> list[Change]:
     from .membership import SHAPES
 
     if x.shape != y.shape or len(x.params) != len(y.params):
-        return [_value(path, term_text(x), term_text(y), x, y)]
+        return [_value(path, SHORT.term(x), SHORT.term(y), x, y)]
     names = SHAPES[x.shape].params if x.shape in SHAPES else ()
     out = []
     for k, (p, q) in enumerate(zip(x.params, y.params, strict=True)):
@@ -303,7 +191,7 @@ def _term(path: tuple[str, ...], x: ir.Term, y: ir.Term) -> list[Change]:
 
 def _const_set(name: str, a: ir.ConstSet | None, b: ir.ConstSet | None) -> list[Change]:
     def summary(s: ir.ConstSet) -> str:
-        return ", ".join(f"{c.name} = {num_text(c.value)}" for c in s.consts)
+        return ", ".join(f"{c.name} = {SHORT.num(c.value)}" for c in s.consts)
 
     whole = _added_removed("consts", name, a, b, summary)
     if whole is not None:
@@ -318,9 +206,9 @@ def _const_set(name: str, a: ir.ConstSet | None, b: ir.ConstSet | None) -> list[
         path = ("consts", name, cname)
         if x is None:
             assert y is not None
-            out.append(Change("add", path, None, num_text(y.value), None, _at(y.span)))
+            out.append(Change("add", path, None, SHORT.num(y.value), None, _at(y.span)))
         elif y is None:
-            out.append(Change("remove", path, num_text(x.value), None, _at(x.span), None))
+            out.append(Change("remove", path, SHORT.num(x.value), None, _at(x.span), None))
         elif x != y:
             out.append(_value(path, *_num_pair(x.value, y.value), x, y))
     return out
@@ -348,7 +236,7 @@ def _table(name: str, a: ir.Table | None, b: ir.Table | None
                           str(b.all_tunable).lower(), a, b))
     if a.bounds != b.bounds:
         def btext(x: ir.Bounds | None) -> str:
-            return "none" if x is None else f"[{number_text(x.lo)}, {number_text(x.hi)}]"
+            return "none" if x is None else SHORT.bounds(x)
 
         out.append(_value((*path, "bounds"), btext(a.bounds), btext(b.bounds), a, b))
     for axis in b.axes:
@@ -366,8 +254,8 @@ def _table(name: str, a: ir.Table | None, b: ir.Table | None
             continue
         kind: Kind = "add" if x is None else "remove" if y is None else "change"
         cell_changes.append(Change(kind, (*path, "cell", *key),
-                                   None if x is None else cell_text(x),
-                                   None if y is None else cell_text(y),
+                                   None if x is None else SHORT.cell(x),
+                                   None if y is None else SHORT.cell(y),
                                    _at(x.span if x else None), _at(y.span if y else None)))
     out.extend(cell_changes)
     grid = None
@@ -380,7 +268,7 @@ def _table(name: str, a: ir.Table | None, b: ir.Table | None
 def _controller(name: str, a: ir.Controller | None, b: ir.Controller | None) -> list[Change]:
     def summary(c: ir.Controller) -> str:
         n = sum(len(blk.rules) for blk in c.rule_blocks)
-        return (f"controller {name}({ports_text(c.inputs)}) -> ({ports_text(c.outputs)}): "
+        return (f"controller {name}({SHORT.ports(c.inputs)}) -> ({SHORT.ports(c.outputs)}): "
                 f"{_count(len(c.tables), 'table use')}, {_count(n, 'rule')}")
 
     whole = _added_removed("controller", name, a, b, summary)
@@ -394,7 +282,7 @@ def _controller(name: str, a: ir.Controller | None, b: ir.Controller | None) -> 
     for ports in ("inputs", "outputs"):
         pa, pb = getattr(a, ports), getattr(b, ports)
         if pa != pb:
-            out.append(_value((*path, ports), ports_text(pa), ports_text(pb), a, b))
+            out.append(_value((*path, ports), SHORT.ports(pa), SHORT.ports(pb), a, b))
     for setting in ("kind", "and_op", "or_op", "implication", "aggregation"):
         va, vb = getattr(a, setting), getattr(b, setting)
         if va != vb:
@@ -404,19 +292,19 @@ def _controller(name: str, a: ir.Controller | None, b: ir.Controller | None) -> 
     for out_name, x, y in _keyed(a.defaults, b.defaults):
         if x != y:
             kind: Kind = "add" if x is None else "remove" if y is None else "change"
-            old: str | None = None if x is None else num_text(x)
-            new: str | None = None if y is None else num_text(y)
+            old: str | None = None if x is None else SHORT.num(x)
+            new: str | None = None if y is None else SHORT.num(y)
             if x is not None and y is not None:
                 old, new = _num_pair(x, y)
             out.append(Change(kind, (*path, "default", out_name), old, new,
                               _at(x.span if x else None), _at(y.span if y else None)))
     out.extend(_multiset((*path, "table use"),
-                         [(f"{u.output} = {use_text(u)}", u) for u in a.tables],
-                         [(f"{u.output} = {use_text(u)}", u) for u in b.tables]))
+                         [(f"{u.output} = {SHORT.use(u)}", u) for u in a.tables],
+                         [(f"{u.output} = {SHORT.use(u)}", u) for u in b.tables]))
     out.extend(_multiset((*path, "rule"),
-                         [(rule_text(r, blk.value_set), r) for blk in a.rule_blocks
+                         [(SHORT.rule(r, blk.value_set), r) for blk in a.rule_blocks
                           for r in blk.rules],
-                         [(rule_text(r, blk.value_set), r) for blk in b.rule_blocks
+                         [(SHORT.rule(r, blk.value_set), r) for blk in b.rule_blocks
                           for r in blk.rules]))
     return out
 
@@ -442,7 +330,7 @@ def _multiset(path: tuple[str, ...], old: list[tuple[str, ir.Node]],
 
 def _system(name: str, a: ir.System | None, b: ir.System | None) -> list[Change]:
     def summary(s: ir.System) -> str:
-        return (f"system {name}({sys_ports_text(s.inputs)}) -> ({sys_ports_text(s.outputs)}): "
+        return (f"system {name}({SHORT.sys_ports(s.inputs)}) -> ({SHORT.sys_ports(s.outputs)}): "
                 f"{_count(len(s.instances), 'instance')}")
 
     whole = _added_removed("system", name, a, b, summary)
@@ -456,7 +344,7 @@ def _system(name: str, a: ir.System | None, b: ir.System | None) -> list[Change]
     for ports in ("inputs", "outputs"):
         pa, pb = getattr(a, ports), getattr(b, ports)
         if pa != pb:
-            out.append(_value((*path, ports), sys_ports_text(pa), sys_ports_text(pb), a, b))
+            out.append(_value((*path, ports), SHORT.sys_ports(pa), SHORT.sys_ports(pb), a, b))
     groups: list[tuple[str, Mapping[str, ir.Node], Mapping[str, ir.Node]]] = [
         ("instance", {i.name: i for i in a.instances}, {i.name: i for i in b.instances}),
         ("const", {c.name: c for c in a.consts}, {c.name: c for c in b.consts}),
@@ -476,11 +364,11 @@ def _sys_text(node: ir.Node | None) -> str | None:
     if node is None:
         return None
     if isinstance(node, ir.Instance):
-        return instance_text(node)
+        return SHORT.instance(node)
     if isinstance(node, ir.SysConst):
-        return num_text(node.value)
+        return SHORT.num(node.value)
     assert isinstance(node, ir.Assign)
-    return expr_text(node.expr)
+    return SHORT.expr(node.expr)
 
 
 # ---- rendering ------------------------------------------------------------------------------
@@ -502,31 +390,10 @@ def _cell_shown(c: Change) -> str:
 
 def grid_rows(grid: TableGrid, cells: Mapping[tuple[str, ...], str]) -> list[list[list[str]]]:
     """The grid as segments (see fmt.align_grid): changed cells shown, others `.`."""
-    layout = grid.layout
-    labels = grid.labels
-
     def at(placed: dict[str, str]) -> str:
         return cells.get(tuple(placed[a] for a in grid.axes), ".")
 
-    if len(grid.axes) == 1:
-        axis = grid.axes[0]
-        return [[[f"{axis} \\ {grid.name}"], list(labels[axis])],
-                [[grid.name], [at({axis: lab}) for lab in labels[axis]]]]
-    row_axis, col_axis = layout[0], layout[1]
-    rows: list[list[list[str]]] = []
-    if len(grid.axes) == 2:
-        rows.append([[f"{row_axis} \\ {col_axis}"], list(labels[col_axis])])
-        for r in labels[row_axis]:
-            rows.append([[r], [at({row_axis: r, col_axis: c}) for c in labels[col_axis]]])
-        return rows
-    sub_axis = layout[2]
-    groups, subs = labels[col_axis], labels[sub_axis]
-    rows.append([[f"{row_axis} \\ {col_axis} / {sub_axis}"], *[[g] for g in groups]])
-    rows.append([[], *[list(subs) for _ in groups]])
-    for r in labels[row_axis]:
-        rows.append([[r], *[[at({row_axis: r, col_axis: g, sub_axis: s}) for s in subs]
-                            for g in groups]])
-    return rows
+    return grid_segments(grid.name, grid.axes, grid.layout, grid.labels, at)
 
 
 def _cells_by_table(d: ModelDiff) -> dict[str, dict[tuple[str, ...], str]]:

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..diagnostics import Diagnostic, FuzzyDslError, Severity, Span
+from ..fz_print import exact_number
 from ..ir import Condition
 
 SUGENO_TERM_KINDS = ("constant", "linear")
@@ -101,13 +102,8 @@ def leaves(cond: Condition) -> list[Condition]:
     return [leaf for a in cond.args for leaf in leaves(a)]
 
 
-def number(value: float) -> str:
-    """Shortest text that reads back as exactly `value` (Python's repr), integers bare."""
-    if not math.isfinite(value):
-        return repr(float(value))  # nan, inf, -inf
-    if value == int(value) and abs(value) < 1e15:
-        return str(int(value)) if value != 0 or math.copysign(1, value) > 0 else "0"
-    return repr(float(value))
+# Numbers are written as the .fz printer writes them: exact, integers bare.
+number = exact_number
 
 
 class SourceText:

@@ -3,6 +3,8 @@
 Mamdani rules become one rule block; Takagi-Sugeno rules one block per output, with the
 output's Constant terms as a named constant set (`consts OUT_values`) and Linear terms
 written inline (`then y = 2*a - b + 1`). Names that are .fz keywords get a trailing `_`.
+The engine is turned into IR nodes here and spelled by `fuzzydsl.fz_print`, the printer
+`diff` uses too, so a construct is written the same way wherever .fz text comes from.
 """
 
 from __future__ import annotations
@@ -10,51 +12,49 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from functools import partial
+from typing import Literal
 
+from .. import ir
+from ..fz_print import EXACT
 from ..ir import Condition
 from .engine import Engine, FormatError, Rule, Term, Variable, fz_name, leaves, number
 
 
-def _params(term: Term) -> str:
-    return ", ".join(_signed(v) for v in term.params)
-
-
-def _signed(v: float) -> str:
+def _signed(v: float) -> ir.Num:
+    """A number of the engine as an IR number spelled exactly; .fz has no inf or nan."""
     if not math.isfinite(v):
         raise FormatError(f"fuzzydsl needs finite numbers, got {v}")
-    return number(v)
+    return ir.Num(value=v, text=number(v))
 
 
-def _variable(role: str, var: Variable) -> list[str]:
-    head = f"{role} {fz_name(var.name)} [{_signed(var.lo)}, {_signed(var.hi)}]"
-    if var.resolution is not None:
-        head += f" resolution {var.resolution}"
-    if not var.terms:
-        return [head]
-    width = max(len(fz_name(t.name)) for t in var.terms)
-    body = [f"  {fz_name(t.name):<{width}} = {t.shape}({_params(t)})" for t in var.terms]
-    return [head + " {", *body, "}"]
+def _term(term: Term) -> ir.Term:
+    return ir.Term(name=fz_name(term.name), shape=term.shape,
+                   params=[_signed(v) for v in term.params])
 
 
-def _linear(term: Term, inputs: tuple[Variable, ...]) -> str:
-    """c_1 a + ... + c_0 as a .fz expression."""
-    parts: list[str] = []
-    for c, var in zip(term.params, inputs, strict=False):
-        if c == 0.0:
-            continue
-        name = fz_name(var.name)
-        mag = abs(c)
-        piece = name if mag == 1.0 else f"{number(mag)}*{name}"
-        parts.append(("- " if c < 0 else "+ ") + piece)
+def _variable(role: Literal["input", "output"], var: Variable) -> ir.Variable:
+    return ir.Variable(name=fz_name(var.name), role=role, lo=_signed(var.lo),
+                       hi=_signed(var.hi), terms=[_term(t) for t in var.terms],
+                       resolution=var.resolution)
+
+
+def _linear(term: Term, inputs: tuple[Variable, ...]) -> ir.Consequent:
+    """The right side c_1 a + ... + c_0 of a Linear term (the output is filled in later)."""
+    coeffs = {fz_name(var.name): ir.Num(value=c)
+              for c, var in zip(term.params, inputs, strict=False)}
     const = term.params[len(inputs)] if len(term.params) > len(inputs) else 0.0
-    if const != 0.0 or not parts:
-        parts.append(("- " if const < 0 else "+ ") + number(abs(const)))
-    text = " ".join(parts)
-    return text[2:] if text.startswith("+ ") else "-" + text[2:]
+    return ir.Consequent(output="", value=ir.Num(value=const), linear=coeffs)
 
 
-def _weight(rule: Rule) -> str:
-    return "" if rule.weight == 1.0 else f" weight {number(rule.weight)}"
+def _weight(rule: Rule) -> ir.Num | None:
+    return None if rule.weight == 1.0 else ir.Num(value=rule.weight, text=number(rule.weight))
+
+
+def _renamed(cond: Condition) -> Condition:
+    """The condition with every port and term name made a .fz identifier."""
+    return Condition(op=cond.op, port=None if cond.port is None else fz_name(cond.port),
+                     term=None if cond.term is None else fz_name(cond.term),
+                     args=[_renamed(a) for a in cond.args])
 
 
 def _check_and_over_or(engine: Engine) -> None:
@@ -139,30 +139,42 @@ def grid_tables(engine: Engine) -> dict[str, tuple[tuple[str, str], dict[tuple[s
     return found
 
 
-def _table_text(name: str, engine: Engine, axes: tuple[str, str],
-                cells: dict[tuple[str, str], str], value_set: str | None,
-                label: Callable[[str], str]) -> list[str]:
+def _table(name: str, engine: Engine, axes: tuple[str, str],
+           cells: dict[tuple[str, str], str], value_set: str | None,
+           label: Callable[[str], ir.Cell]) -> ir.Table:
     a, b = (engine.input(x) for x in axes)
     assert a is not None and b is not None
-    rows = [[f"{fz_name(a.name)} \\ {fz_name(b.name)}", *(fz_name(t.name) for t in b.terms)]]
-    rows += [[fz_name(ta.name), *(label(cells[(ta.name, tb.name)]) for tb in b.terms)]
-             for ta in a.terms]
-    widths = [max(len(row[k]) for row in rows) for k in range(len(rows[0]))]
-    head = f"table {name}({fz_name(a.name)}, {fz_name(b.name)})"
-    head += f" : {value_set} {{" if value_set else " {"
-    body = [f"  {row[0]:<{widths[0]}} | " + "  ".join(
-        f"{cell:<{w}}" for cell, w in zip(row[1:], widths[1:], strict=True)).rstrip()
-        for row in rows]
-    return [head, *body, "}", ""]
+    row, col = fz_name(a.name), fz_name(b.name)
+    grid = [label(cells[(ta.name, tb.name)]).model_copy(
+        update={"key": (fz_name(ta.name), fz_name(tb.name))}) for ta in a.terms for tb in b.terms]
+    return ir.Table(name=name, axes=[row, col], layout=(row, col),
+                    labels={row: [fz_name(t.name) for t in a.terms],
+                            col: [fz_name(t.name) for t in b.terms]},
+                    value_set=value_set, cells=grid)
 
 
-def _sugeno_label(term: str, var: Variable, set_name: str | None, clash: set[str]) -> str:
+def _mamdani_label(term: str) -> ir.Cell:
+    return ir.Cell(key=(), label=fz_name(term))
+
+
+def _sugeno_label(term: str, var: Variable, set_name: str | None, clash: set[str]) -> ir.Cell:
     """A Sugeno cell: the constant's name where the set holds it, else its number."""
     if set_name is not None and fz_name(term) not in clash:
-        return fz_name(term)
+        return ir.Cell(key=(), label=fz_name(term))
     found = var.term(term)
     assert found is not None
-    return _signed(found.params[0])
+    return ir.Cell(key=(), value=_signed(found.params[0]))
+
+
+def _sugeno_value(term: Term, var: Variable, engine: Engine, set_name: str | None,
+                  clash: set[str]) -> ir.Consequent:
+    """`y = 2*a + 1`, `y = FAST` (a constant of the output's set) or `y = 20`."""
+    out = fz_name(var.name)
+    if term.shape == "linear":
+        return _linear(term, engine.inputs).model_copy(update={"output": out})
+    if set_name is not None and fz_name(term.name) not in clash:
+        return ir.Consequent(output=out, label=fz_name(term.name))
+    return ir.Consequent(output=out, value=_signed(term.params[0]))
 
 
 def write_fz(engine: Engine, source: str, controller: str) -> str:
@@ -175,12 +187,12 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
     lines += [f"# {note}" for note in engine.notes]
     lines.append("")
     for var in engine.inputs:
-        lines += [*_variable("input", var), ""]
+        lines += [*EXACT.variable(_variable("input", var)), ""]
     sugeno = engine.kind == "sugeno"
     for out_var in engine.outputs:
         shown = Variable(out_var.name, out_var.lo, out_var.hi,
                          () if sugeno else out_var.terms, resolution=out_var.resolution)
-        lines += [*_variable("output", shown), ""]
+        lines += [*EXACT.variable(_variable("output", shown)), ""]
     const_sets: dict[str, str] = {}
     clash = {fz_name(v.name) for v in engine.inputs}  # a const named as an input reads as it
     if sugeno:
@@ -189,71 +201,61 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
                       and fz_name(t.name) not in clash]
             if consts:
                 const_sets[var.name] = f"{fz_name(var.name)}_values"
-                lines.append(f"consts {const_sets[var.name]} {{")
-                width = max(len(fz_name(t.name)) for t in consts)
-                lines += [f"  {fz_name(t.name):<{width}} = {_signed(t.params[0])}"
-                          for t in consts]
-                lines += ["}", ""]
+                lines += [*EXACT.const_set(ir.ConstSet(
+                    name=const_sets[var.name],
+                    consts=[ir.Const(name=fz_name(t.name), value=_signed(t.params[0]))
+                            for t in consts])), ""]
     tables = grid_tables(engine)
     taken = {(r, out) for out, (_, _, rules) in tables.items() for r in rules}
     uses = []
     for out, (axes, cells, _) in tables.items():
         table_out = engine.output(out)
         assert table_out is not None
-        label: Callable[[str], str] = fz_name
+        label: Callable[[str], ir.Cell] = _mamdani_label
         value_set: str | None = fz_name(out)
         if sugeno:
             value_set = const_sets.get(out)
             label = partial(_sugeno_label, var=table_out, set_name=value_set, clash=clash)
         name = f"{fz_name(out)}_table"
-        lines += _table_text(name, engine, axes, cells, value_set, label)
-        uses.append(f"  {fz_name(out)} = table {name}")
-    ins = ", ".join(fz_name(v.name) for v in engine.inputs)
-    outs = ", ".join(fz_name(v.name) for v in engine.outputs)
-    lines.append(f"controller {fz_name(controller)}({ins}) -> ({outs}) {{")
-    lines.append(f"  kind {engine.kind}")
-    settings = {"and_op": ("and", engine.and_op), "or_op": ("or", engine.or_op)}
-    if not sugeno:
-        settings["implication"] = ("implication", engine.implication)
-        settings["aggregation"] = ("aggregation", engine.aggregation)
-    for word, setting in settings.values():
-        lines.append(f"  {word} {setting}")
+        lines += [*EXACT.table(_table(name, engine, axes, cells, value_set, label)), ""]
+        uses.append(ir.TableUse(output=fz_name(out), table=name, bindings=[]))
     default_kind = "weighted_average" if sugeno else "centroid"
-    if engine.defuzzifier != default_kind:
-        lines.append(f"  defuzzify {engine.defuzzifier}")
-    defaults = ", ".join(f"{fz_name(v.name)} = {_signed(v.default)}" for v in engine.outputs)
-    lines.append(f"  default {defaults}")
-    lines += uses
+    settings = {"and_op": engine.and_op, "or_op": engine.or_op}
+    if not sugeno:
+        settings |= {"implication": engine.implication, "aggregation": engine.aggregation}
+    defaults = {fz_name(v.name): _signed(v.default) for v in engine.outputs}
+    blocks: list[ir.RuleBlock] = []
     if sugeno:
         for var in engine.outputs:
             set_name = const_sets.get(var.name)
-            body = []
+            rules = []
             for r, rule in enumerate(engine.rules):
                 for c in rule.conclusions:
                     if c.output != var.name or (r, c.output) in taken:
                         continue
                     term = var.term(c.term)
                     assert term is not None
-                    value: str
-                    if term.shape == "linear":
-                        value = _linear(term, engine.inputs)
-                    elif set_name is not None and fz_name(term.name) not in clash:
-                        value = fz_name(term.name)
-                    else:
-                        value = _signed(term.params[0])
-                    body.append(f"    if {rule.condition.text(fz_name)} then "
-                                f"{fz_name(var.name)} = {value}{_weight(rule)}")
-            if body:
-                head = f"  rules : {set_name} {{" if set_name else "  rules {"
-                lines += [head, *body, "  }"]
+                    then = _sugeno_value(term, var, engine, set_name, clash)
+                    rules.append(ir.Rule(condition=_renamed(rule.condition),
+                                         consequents=[then], weight=_weight(rule)))
+            if rules:
+                blocks.append(ir.RuleBlock(value_set=set_name, rules=rules))
     else:
-        body = []
+        rules = []
         for r, rule in enumerate(engine.rules):
-            then = ", ".join(f"{fz_name(c.output)} is {fz_name(c.term)}"
-                             for c in rule.conclusions if (r, c.output) not in taken)
-            if then:
-                body.append(f"    if {rule.condition.text(fz_name)} then {then}{_weight(rule)}")
-        if body:
-            lines += ["  rules {", *body, "  }"]
-    lines.append("}")
+            thens = [ir.Consequent(output=fz_name(c.output), term=fz_name(c.term))
+                     for c in rule.conclusions if (r, c.output) not in taken]
+            if thens:
+                rules.append(ir.Rule(condition=_renamed(rule.condition), consequents=thens,
+                                     weight=_weight(rule)))
+        if rules:
+            blocks.append(ir.RuleBlock(rules=rules))
+    ports = [[ir.Port(name=fz_name(v.name), var=fz_name(v.name)) for v in vs]
+             for vs in (engine.inputs, engine.outputs)]
+    ctrl = ir.Controller(
+        name=fz_name(controller), inputs=ports[0], outputs=ports[1],
+        kind="sugeno" if sugeno else "mamdani", **settings,
+        defuzzify=None if engine.defuzzifier == default_kind else engine.defuzzifier,
+        defaults=defaults, tables=uses, rule_blocks=blocks)
+    lines += EXACT.controller(ctrl)
     return "\n".join(lines) + "\n"

@@ -1,0 +1,276 @@
+""".fz text from IR nodes: the one printer behind `fuzzydsl diff` and `import`'s writer.
+
+Every IR construct is spelled here once. `FzPrinter` differs between its users only in how
+a computed number (one with no source text) is written: a reviewer's short form for
+`diff` (`SHORT`), the exact shortest round-trip form for files (`EXACT`). A number that
+came from the source keeps its text as written. `fmt` is separate on purpose: it works on
+the parse tree, so comments and layout choices survive.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+from . import ir
+from .fmt import align_grid
+
+Segments = list[list[str]]
+
+
+def short_number(value: float) -> str:
+    """A number as a reviewer reads it: short, exact for integers."""
+    if value == int(value) and abs(value) < 1e15:
+        return str(int(value))
+    return f"{value:.6g}"
+
+
+def exact_number(value: float) -> str:
+    """Shortest text that reads back as exactly `value` (Python's repr), integers bare."""
+    if not math.isfinite(value):
+        return repr(float(value))  # nan, inf, -inf
+    if value == int(value) and abs(value) < 1e15:
+        return str(int(value)) if value != 0 or math.copysign(1, value) > 0 else "0"
+    return repr(float(value))
+
+
+# Binding strength of system-expression operators; atoms (numbers, names, calls) bind tightest.
+EXPR_PREC = {"+": 1, "-": 1, "*": 2, "/": 2, "neg": 3, "^": 4, "attr": 5, "index": 5}
+ATOM = 6
+
+
+def grid_segments(name: str, axes: Sequence[str], layout: Sequence[str],
+                  labels: Mapping[str, Sequence[str]], at: Callable[[dict[str, str]], str]
+                  ) -> list[Segments]:
+    """A table's grid as segments for `fmt.align_grid`; `at` gives the text of each cell.
+
+    One input: a header of labels over one row named after the table. Two: rows by
+    columns. Three: a group header over sub-columns, one group per column label.
+    """
+    if len(axes) == 1:
+        axis = axes[0]
+        return [[[f"{axis} \\ {name}"], list(labels[axis])],
+                [[name], [at({axis: lab}) for lab in labels[axis]]]]
+    row_axis, col_axis = layout[0], layout[1]
+    rows: list[Segments] = []
+    if len(axes) == 2:
+        rows.append([[f"{row_axis} \\ {col_axis}"], list(labels[col_axis])])
+        for r in labels[row_axis]:
+            rows.append([[r], [at({row_axis: r, col_axis: c}) for c in labels[col_axis]]])
+        return rows
+    sub_axis = layout[2]
+    groups, subs = labels[col_axis], labels[sub_axis]
+    rows.append([[f"{row_axis} \\ {col_axis} / {sub_axis}"], *[[g] for g in groups]])
+    rows.append([[], *[list(subs) for _ in groups]])
+    for r in labels[row_axis]:
+        rows.append([[r], *[[at({row_axis: r, col_axis: g, sub_axis: s}) for s in subs]
+                            for g in groups]])
+    return rows
+
+
+@dataclass(frozen=True)
+class FzPrinter:
+    """Spells IR nodes as .fz text; `number` writes the numbers that carry no source text."""
+
+    number: Callable[[float], str] = short_number
+
+    # ---- numbers and terms --------------------------------------------------------------
+
+    def num(self, n: ir.Num | None, precise: bool = False) -> str:
+        """A number as written (or computed), with its tunable marker; `none` for None."""
+        if n is None:
+            return "none"
+        text = n.text or (repr(n.value) if precise else self.number(n.value))
+        if n.tunable is not None:
+            text += f" tunable {self.bounds(n.tunable)}"
+        return text
+
+    def bounds(self, b: ir.Bounds) -> str:
+        """`[0, 100]`."""
+        return f"[{self.number(b.lo)}, {self.number(b.hi)}]"
+
+    def term(self, t: ir.Term) -> str:
+        """`gauss(0, 175)` (a partition's terms show their computed parameters)."""
+        return f"{t.shape}({', '.join(self.num(p) for p in t.params)})"
+
+    # ---- declarations ----------------------------------------------------------------
+
+    def variable(self, v: ir.Variable) -> list[str]:
+        """`input d [0, 1000] mm resolution 201 { ... }`, each term on its own line."""
+        head = f"{v.role} {v.name} [{self.num(v.lo)}, {self.num(v.hi)}]"
+        head += f" {v.unit}" if v.unit else ""
+        if v.resolution is not None:
+            head += f" resolution {v.resolution}"
+        if not v.terms:
+            return [head]
+        width = max(len(t.name) for t in v.terms)
+        return [head + " {", *(f"  {t.name:<{width}} = {self.term(t)}" for t in v.terms), "}"]
+
+    def const_set(self, s: ir.ConstSet) -> list[str]:
+        """`consts speed mm/s { S = 20 ... }`."""
+        head = f"consts {s.name}" + (f" {s.unit}" if s.unit else "")
+        if not s.consts:
+            return [head + " {}"]
+        width = max(len(c.name) for c in s.consts)
+        return [head + " {", *(f"  {c.name:<{width}} = {self.num(c.value)}" for c in s.consts),
+                "}"]
+
+    def cell(self, c: ir.Cell | None) -> str:
+        """A grid cell as printed: a label, a number or `.`, with `~` when marked tunable."""
+        if c is None or c.empty:
+            return "."
+        text = c.label if c.label is not None else self.num(c.value)
+        return text + ("~" if c.tunable else "")
+
+    def table(self, t: ir.Table) -> list[str]:
+        """`table V(d, a) : speed { ... }` with its grid aligned."""
+        head = f"table {t.name}({', '.join(t.axes)})"
+        head += f" : {t.value_set}" if t.value_set else ""
+        if t.all_tunable:
+            head += " tunable" + (f" {self.bounds(t.bounds)}" if t.bounds else "")
+        elif t.bounds is not None:
+            head += f" bounds {self.bounds(t.bounds)}"
+        if not t.cells:
+            return [head + " {}"]
+        cells = {c.key: c for c in t.cells}
+        # A cell marked `~` in a table that is tunable as a whole reads the same unmarked.
+        shown = {k: (c.model_copy(update={"tunable": False}) if t.all_tunable else c)
+                 for k, c in cells.items()}
+
+        def at(placed: dict[str, str]) -> str:
+            return self.cell(shown.get(tuple(placed[a] for a in t.axes)))
+
+        rows = grid_segments(t.name, t.axes, t.layout, t.labels, at)
+        return [head + " {", *("  " + row for row in align_grid(rows, uniform=False)), "}"]
+
+    # ---- controllers -----------------------------------------------------------------
+
+    def linear(self, c: ir.Consequent) -> str:
+        """A first-order consequent's right side, `2*a - b + 1`: zero terms left out."""
+        parts: list[str] = []
+        for name, coef in (c.linear or {}).items():
+            if coef.value == 0.0:
+                continue
+            mag = abs(coef.value)
+            piece = name if mag == 1.0 else f"{self.number(mag)}*{name}"
+            parts.append(("- " if coef.value < 0 else "+ ") + piece)
+        const = c.value.value if c.value is not None else 0.0
+        if const != 0.0 or not parts:
+            parts.append(("- " if const < 0 else "+ ") + self.number(abs(const)))
+        text = " ".join(parts)
+        return text[2:] if text.startswith("+ ") else "-" + text[2:]
+
+    def consequent(self, c: ir.Consequent) -> str:
+        """`VR = S`, `VR = 20`, `V is fast`, or a first-order `VR = 2*d + 1`."""
+        if c.term is not None:
+            return f"{c.output} is {c.term}"
+        if c.label is not None:
+            return f"{c.output} = {c.label}"
+        if c.linear:
+            return f"{c.output} = {self.linear(c)}"
+        return f"{c.output} = {self.num(c.value)}"
+
+    def rule(self, r: ir.Rule, value_set: str | None = None) -> str:
+        """A rule as written in a `rules` block (`[set] ` before it when `value_set`)."""
+        text = f"if {r.condition.text()} then "
+        text += ", ".join(self.consequent(c) for c in r.consequents)
+        if r.weight is not None:
+            text += f" weight {self.num(r.weight)}"
+        return f"[{value_set}] {text}" if value_set else text
+
+    def ports(self, ports: Sequence[ir.Port]) -> str:
+        """`d, VR: V_R`."""
+        return ", ".join(p.name if p.name == p.var else f"{p.name}: {p.var}" for p in ports)
+
+    def use(self, u: ir.TableUse) -> str:
+        """`copy table VR(d, phi)`."""
+        binds = f"({', '.join(u.bindings)})" if u.bindings else ""
+        return f"{'copy ' if u.copy_ else ''}table {u.table}{binds}"
+
+    def controller(self, c: ir.Controller) -> list[str]:
+        """The whole declaration; every operator written out, the defuzzifier when chosen."""
+        lines = [f"controller {c.name}({self.ports(c.inputs)}) -> ({self.ports(c.outputs)}) {{",
+                 f"  kind {c.kind}", f"  and {c.and_op}", f"  or {c.or_op}"]
+        if c.kind == "mamdani":
+            lines += [f"  implication {c.implication}", f"  aggregation {c.aggregation}"]
+        if c.defuzzify is not None:
+            lines.append(f"  defuzzify {c.defuzzify}")
+        if c.defaults:
+            lines.append("  default " + ", ".join(f"{k} = {self.num(v)}"
+                                                  for k, v in c.defaults.items()))
+        lines += [f"  {u.output} = {self.use(u)}" for u in c.tables]
+        for block in c.rule_blocks:
+            head = f"  rules : {block.value_set} {{" if block.value_set else "  rules {"
+            lines += [head, *(f"    {self.rule(r)}" for r in block.rules), "  }"]
+        return [*lines, "}"]
+
+    # ---- systems ---------------------------------------------------------------------
+
+    def expr(self, e: ir.Expr) -> str:
+        """A system expression with the parentheses precedence needs, no more."""
+        return self._expr(e)[0]
+
+    def _expr(self, e: ir.Expr) -> tuple[str, int]:
+        def paren(text: str, prec: int, need: int) -> str:
+            return f"({text})" if prec < need else text
+
+        if e.op == "num":
+            return self.num(e.num), ATOM
+        if e.op == "ref":
+            return str(e.name), ATOM
+        if e.op in ("+", "-", "*", "/"):
+            prec = EXPR_PREC[e.op]
+            (a, ap), (b, bp) = self._expr(e.args[0]), self._expr(e.args[1])
+            return f"{paren(a, ap, prec)} {e.op} {paren(b, bp, prec + 1)}", prec
+        if e.op == "neg":
+            a, ap = self._expr(e.args[0])
+            return f"-{paren(a, ap, 3)}", 3
+        if e.op == "^":  # right-associative, and binds tighter than unary minus on its left
+            (a, ap), (b, bp) = self._expr(e.args[0]), self._expr(e.args[1])
+            return f"{paren(a, ap, 5)}^{paren(b, bp, 3)}", 4
+        if e.op == "attr":
+            a, ap = self._expr(e.args[0])
+            return f"{paren(a, ap, 5)}.{e.name}", 5
+        if e.op == "index":
+            a, ap = self._expr(e.args[0])
+            return f"{paren(a, ap, 5)}[{self.expr(e.args[1])}]", 5
+        if e.op == "sum":
+            return f"sum({self.expr(e.args[0])} for {e.name} in {e.lo}..{e.hi})", ATOM
+        return f"{e.name}({', '.join(self.expr(a) for a in e.args)})", ATOM
+
+    def sys_ports(self, ports: Sequence[ir.SysPort]) -> str:
+        """`d_t: d, d_o[1..8]: d_obs`."""
+        return ", ".join(f"{p.name}{f'[{p.count[0]}..{p.count[1]}]' if p.count else ''}: "
+                         f"{p.var}" for p in ports)
+
+    def instance(self, i: ir.Instance) -> str:
+        """`sensor(d_o[i], phi_o[i]) for i in 1..8` (the right side of its line)."""
+        text = f"{i.controller}({', '.join(self.expr(a) for a in i.args)})"
+        return text + (f" for {i.index_var} in {i.lo}..{i.hi}" if i.index_var else "")
+
+    def system(self, s: ir.System) -> list[str]:
+        """The whole declaration: constants, instances, then signals."""
+        lines = [f"system {s.name}({self.sys_ports(s.inputs)}) -> ({self.sys_ports(s.outputs)})"
+                 " {"]
+        lines += [f"  const {c.name} = {self.num(c.value)}" for c in s.consts]
+        for i in s.instances:
+            target = f"{i.name}[{i.index_var}]" if i.index_var else i.name
+            lines.append(f"  {target} = {self.instance(i)}")
+        lines += [f"  {a.name} = {self.expr(a.expr)}" for a in s.assigns]
+        return [*lines, "}"]
+
+    # ---- a whole model ---------------------------------------------------------------
+
+    def model(self, m: ir.Model) -> str:
+        """One file declaring everything `m` holds (imports merged), in dependency order."""
+        blocks = [self.variable(v) for v in m.variables.values()]
+        blocks += [self.const_set(s) for s in m.const_sets.values()]
+        blocks += [self.table(t) for t in m.tables.values()]
+        blocks += [self.controller(c) for c in m.controllers.values()]
+        blocks += [self.system(s) for s in m.systems.values()]
+        return "\n".join("\n".join(b) + "\n" for b in blocks)
+
+
+SHORT = FzPrinter(short_number)
+EXACT = FzPrinter(exact_number)
