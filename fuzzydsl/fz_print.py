@@ -131,15 +131,12 @@ class FzPrinter:
             head += " tunable" + (f" {self.bounds(t.bounds)}" if t.bounds else "")
         elif t.bounds is not None:
             head += f" bounds {self.bounds(t.bounds)}"
-        if not t.cells:
+        if not all(t.labels.get(a) for a in t.axes):
             return [head + " {}"]
         cells = {c.key: c for c in t.cells}
-        # A cell marked `~` in a table that is tunable as a whole reads the same unmarked.
-        shown = {k: (c.model_copy(update={"tunable": False}) if t.all_tunable else c)
-                 for k, c in cells.items()}
 
         def at(placed: dict[str, str]) -> str:
-            return self.cell(shown.get(tuple(placed[a] for a in t.axes)))
+            return self.cell(cells.get(tuple(placed[a] for a in t.axes)))
 
         rows = grid_segments(t.name, t.axes, t.layout, t.labels, at)
         return [head + " {", *("  " + row for row in align_grid(rows, uniform=False)), "}"]
