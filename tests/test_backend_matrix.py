@@ -1,0 +1,357 @@
+"""Every model through every backend, against the NumPy evaluator (like lark's `_TO_TEST`).
+
+One test function, one case per (model, controller or system, backend); ids read
+`models/target_flc.fz:target-python`. The models: every bundled model that defines a
+controller or system (models/**/*.fz), every valid fixture (tests/fixtures/valid/*.fz)
+and every Mamdani combination (2 implications x 3 aggregations x 5 defuzzifiers, as
+variants of tests/fixtures/formats/mamdani.fz). The backends:
+
+- `numpy`: the evaluator itself, the batch cut into chunks of 1, 7 and the rest, and a
+  shared slot vector given as one row per sample (its vectorised paths agree);
+- `python`: the module `fuzzydsl compile --emit python` writes, imported and called;
+- `numba`: the kernels of `backend="numba"`.
+
+Each case evaluates 300 seeded points (85 % inside each input universe, the rest up to
+25 % beyond either end, plus rows with a NaN input), with the model's slot values, one
+random slot vector and one random slot row per sample. Results must have NaN in the same
+places and agree to 1e-12 relative (absolute 1e-12 times the largest magnitude, since
+sums of mixed signs cancel).
+
+Numba compiles one kernel in about 2.5 s, so the numba column is a covering subset,
+about 15 kernels: every system (the graph kernel compiles the controllers it
+instantiates), every controller that no system of its model instantiates, and 6 Mamdani
+combinations that take each implication, aggregation and defuzzifier at least once (the
+same texts as tests/test_numba_backend.py, so the two files share kernels through the
+disk cache). Skipped on numba: controllers inside a system (compiled as part of it), the
+models in models/variants/tuned/ (their originals with other numbers), and 24 Mamdani
+combinations, all of which run on `numpy` and `python`.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib.util
+import itertools
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import FIXTURES, ROOT, VALID, run_cli
+
+import fuzzydsl
+from fuzzydsl import ir
+from fuzzydsl.backend import numba_available, system_evaluator_for
+from fuzzydsl.slots import SlotTable
+
+BACKENDS = ("numpy", "python", "numba")
+IMPLICATIONS = ("min", "product")
+AGGREGATIONS = ("max", "sum", "probor")
+DEFUZZIFIERS = ("centroid", "bisector", "mom", "som", "lom")
+# Each implication, aggregation and defuzzifier at least once (tests/test_numba_backend.py).
+NUMBA_MAMDANI = {("min", "max", "centroid"), ("min", "sum", "bisector"),
+                 ("min", "probor", "mom"), ("product", "max", "som"),
+                 ("product", "sum", "lom"), ("product", "probor", "bisector")}
+MAMDANI = FIXTURES / "formats" / "mamdani.fz"
+N_POINTS = 300
+
+
+def mamdani_variant(implication: str, aggregation: str, defuzzify: str) -> str:
+    """mamdani.fz with the controller's three operators replaced."""
+    text = (MAMDANI.read_text(encoding="utf-8")
+            .replace("implication min", f"implication {implication}")
+            .replace("aggregation max", f"aggregation {aggregation}")
+            .replace("defuzzify centroid", f"defuzzify {defuzzify}"))
+    assert f"implication {implication}" in text and f"defuzzify {defuzzify}" in text
+    return text
+
+
+@dataclass(frozen=True)
+class Source:
+    """A model to run: a file, or a text written to `name` in a scratch folder."""
+
+    label: str
+    path: Path | None = None
+    text: str | None = None
+
+
+def _sources() -> list[Source]:
+    files = [*sorted((ROOT / "models").rglob("*.fz")), *sorted(VALID.glob("*.fz"))]
+    found = [Source(str(p.relative_to(ROOT)), path=p) for p in files]
+    found += [Source(f"mamdani[{i}-{a}-{d}]", text=mamdani_variant(i, a, d))
+              for i, a, d in itertools.product(IMPLICATIONS, AGGREGATIONS, DEFUZZIFIERS)]
+    return found
+
+
+SOURCES = {s.label: s for s in _sources()}
+
+
+def _load(source: Source, folder: Path) -> fuzzydsl.LoadedModel:
+    if source.path is not None:
+        return fuzzydsl.load(source.path)
+    return fuzzydsl.load(folder / "variant.fz", text=source.text)
+
+
+@functools.cache
+def _ir(label: str) -> ir.Model:
+    return _load(SOURCES[label], MAMDANI.parent).ir
+
+
+def _declarations(source: Source) -> list[tuple[str, str]]:
+    """(kind, name) of each controller and system of the model's IR."""
+    model = _ir(source.label)
+    return [*(("controller", n) for n in model.controllers),
+            *(("system", n) for n in model.systems)]
+
+
+def _on_numba(source: Source, kind: str, name: str) -> bool:
+    """The covering subset the module docstring describes."""
+    if source.text is not None:
+        combo = tuple(source.label.removeprefix("mamdani[").removesuffix("]").split("-"))
+        return combo in NUMBA_MAMDANI
+    if "variants/tuned" in source.label:
+        return False
+    if kind == "system":
+        return True
+    model = _ir(source.label)
+    used = {i.controller for s in model.systems.values() for i in s.instances}
+    return name not in used
+
+
+def _cases() -> list[Any]:
+    cases = []
+    for source in SOURCES.values():
+        for kind, name in _declarations(source):
+            for backend in BACKENDS:
+                marks = []
+                if backend == "numba":
+                    if not numba_available():
+                        marks.append(pytest.mark.skip(reason="numba is not installed"))
+                    elif not _on_numba(source, kind, name):
+                        continue
+                cases.append(pytest.param(source.label, kind, name, backend, marks=marks,
+                                          id=f"{source.label}:{name}-{backend}"))
+    return cases
+
+
+# ---- inputs, slots and the comparison -----------------------------------------------------
+
+
+def _points(rng: np.random.Generator, lo: float, hi: float, shape: tuple[int, ...]
+            ) -> np.ndarray:
+    """85 % inside [lo, hi], the rest up to 25 % of its width beyond either end."""
+    width = hi - lo
+    x = rng.uniform(lo, hi, shape)
+    outside = rng.random(shape) < 0.15
+    x[outside] = rng.uniform(lo - 0.25 * width, hi + 0.25 * width, shape)[outside]
+    return x
+
+
+def _universe(model: ir.Model, var: str) -> tuple[float, float]:
+    v = model.variables[var]
+    return v.lo.value, v.hi.value
+
+
+def controller_inputs(model: ir.Model, name: str, seed: int) -> np.ndarray:
+    """(N, inputs) in port order; a few rows with one NaN input."""
+    rng = np.random.default_rng(seed)
+    ports = model.controllers[name].inputs
+    x = np.stack([_points(rng, *_universe(model, p.var), (N_POINTS,)) for p in ports], axis=1)
+    x[:3, 0] = np.nan
+    return x
+
+
+def system_inputs(model: ir.Model, name: str, seed: int) -> dict[str, Any]:
+    """{input: (N,) or (N, k)} over each port's universe; a few rows with a NaN."""
+    rng = np.random.default_rng(seed)
+    out = {}
+    for p in model.systems[name].inputs:
+        shape = (N_POINTS,) if p.count is None else (N_POINTS, p.count[1] - p.count[0] + 1)
+        out[p.name] = _points(rng, *_universe(model, p.var), shape)
+    first = model.systems[name].inputs[0].name
+    out[first][:3] = np.nan
+    return out
+
+
+def slot_sets(table: SlotTable, seed: int) -> list[np.ndarray | None]:
+    """The model's own values, a random vector and a random row per sample, in bounds."""
+    if not len(table):
+        return [None]
+    rng = np.random.default_rng(seed)
+    return [None, rng.uniform(table.lower, table.upper),
+            rng.uniform(table.lower, table.upper, (N_POINTS, len(table)))]
+
+
+def agree(got: np.ndarray, want: np.ndarray, what: str) -> None:
+    """Same NaN positions; equal to 1e-12 relative to the largest magnitude elsewhere."""
+    got, want = np.asarray(got, dtype=np.float64), np.asarray(want, dtype=np.float64)
+    assert got.shape == want.shape, what
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want), err_msg=f"{what}: NaN")
+    scale = max(1.0, float(np.max(np.abs(np.nan_to_num(want)), initial=0.0)))
+    np.testing.assert_allclose(np.nan_to_num(got), np.nan_to_num(want), rtol=1e-12,
+                               atol=1e-12 * scale, err_msg=what)
+
+
+# ---- the backends -------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("matrix")
+
+
+@pytest.fixture(scope="module")
+def compiled(folder: Path) -> dict[str, fuzzydsl.CompiledModel]:
+    """Each model compiled once for the module, loaded on first use."""
+
+    class Lazy(dict):
+        def __missing__(self, label: str) -> fuzzydsl.CompiledModel:
+            self[label] = fuzzydsl.compile(_load(SOURCES[label], folder / _slug(label)))
+            return self[label]
+
+    return Lazy()
+
+
+@pytest.fixture(scope="module")
+def emitted(folder: Path) -> dict[str, ModuleType]:
+    """Each model's `compile --emit python` module, written and imported on first use."""
+
+    class Lazy(dict):
+        def __missing__(self, label: str) -> ModuleType:
+            self[label] = _emit(SOURCES[label], folder / _slug(label))
+            return self[label]
+
+    return Lazy()
+
+
+def _slug(label: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in label)
+
+
+def _emit(source: Source, where: Path) -> ModuleType:
+    where.mkdir(parents=True, exist_ok=True)
+    path = source.path
+    if path is None:
+        path = where / "variant.fz"
+        path.write_text(source.text or "", encoding="utf-8")
+    target = where / f"gen_{_slug(source.label)}.py"
+    run = run_cli(["compile", str(path), "--emit", "python", str(target)])
+    assert run.status == 0, run.stderr
+    spec = importlib.util.spec_from_file_location(target.stem, target)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+# The numpy column: chunks of the batch, one of a single sample.
+CHUNKS = (slice(0, 1), slice(1, 8), slice(8, None))
+
+
+def _rows(slots: np.ndarray | None, chunk: slice) -> np.ndarray | None:
+    """The slots of a chunk, always as one row per sample (a shared vector repeated)."""
+    if slots is None:
+        return None
+    if slots.ndim == 1:
+        slots = np.tile(slots, (N_POINTS, 1))
+    return slots[chunk]
+
+
+def _controller_on(backend: str, ctrl: fuzzydsl.CompiledController, module: Any,
+                   x: np.ndarray, slots: np.ndarray | None) -> np.ndarray:
+    if backend == "python":
+        out = getattr(module, ctrl.plan.name)(*x.T, slots=slots)
+        return np.stack([out[o] for o in ctrl.outputs], axis=1)
+    if backend == "numba":
+        return ctrl.evaluate_array(x, slots, backend="numba")
+    return np.concatenate([ctrl.evaluate_array(x[c], _rows(slots, c)) for c in CHUNKS])
+
+
+def _system_on(backend: str, model: fuzzydsl.CompiledModel, name: str, module: Any,
+               inputs: dict[str, Any], slots: np.ndarray | None
+               ) -> dict[str, np.ndarray]:
+    graph = model.systems[name]
+    if backend == "python":
+        ports = [p.name for p in model.model.ir.systems[name].inputs]
+        return dict(getattr(module, name)(*(inputs[p] for p in ports), slots=slots))
+    if backend == "numba":
+        return system_evaluator_for(graph, "numba")(slots, **inputs)
+    parts = [graph.evaluate(_rows(slots, c), **{k: v[c] for k, v in inputs.items()})
+             for c in CHUNKS]
+    return {out: np.concatenate([p[out] for p in parts]) for out in parts[0]}
+
+
+# Rows 0-2 hold a NaN input; they are compared after the others, so a known NaN
+# disagreement leaves every other point checked.
+NAN_ROWS = slice(0, 3)
+FINITE_ROWS = slice(3, None)
+
+
+def known_nan_disagreement(label: str, backend: str) -> str | None:
+    """Why a case's NaN rows are expected to differ, or None (reported, not papered over).
+
+    The NumPy evaluator (and numba) count a NaN firing degree as not fired
+    (mamdani.mamdani_outputs); the emitted module's Mamdani pipeline stacks the degrees
+    without that step, the NaN spreads through the aggregated set and the defuzzifier
+    reports nothing fired, so the output is its default. valid/mamdani.fz agrees only
+    because every rule of it reads the NaN input.
+    """
+    if backend == "python" and label.startswith("mamdani["):
+        return ("emitted Python: a NaN input turns a Mamdani output into its default, where "
+                "NumPy and numba count only the NaN rules as not fired")
+    return None
+
+
+def _compare(got: np.ndarray, want: np.ndarray, what: str, known: str | None) -> bool:
+    """Every finite row agrees; True when the NaN rows do too (raises unless `known`)."""
+    agree(got[FINITE_ROWS], want[FINITE_ROWS], what)
+    try:
+        agree(got[NAN_ROWS], want[NAN_ROWS], f"{what}, rows with a NaN input")
+    except AssertionError:
+        if known is None:
+            raise
+        return False
+    return True
+
+
+@pytest.mark.parametrize(("label", "kind", "name", "backend"), _cases())
+def test_backend_agrees_with_numpy(label: str, kind: str, name: str, backend: str,
+                                   compiled: dict[str, fuzzydsl.CompiledModel],
+                                   emitted: dict[str, ModuleType]) -> None:
+    model = compiled[label]
+    module = emitted[label] if backend == "python" else None
+    seed = sum(map(ord, f"{label}:{name}"))
+    if backend == "python":
+        assert module is not None and model.slots.names == module.SLOTS
+    known = known_nan_disagreement(label, backend)
+    nan_rows_agree = []
+    for k, slots in enumerate(slot_sets(model.slots, seed)):
+        what = f"{label}:{name} on {backend}, slots {['model', 'vector', 'rows'][k]}"
+        if kind == "controller":
+            ctrl = model.controllers[name]
+            x = controller_inputs(model.model.ir, name, seed)
+            nan_rows_agree.append(_compare(_controller_on(backend, ctrl, module, x, slots),
+                                           ctrl.evaluate_array(x, slots), what, known))
+        else:
+            inputs = system_inputs(model.model.ir, name, seed)
+            want = model.systems[name].evaluate(slots, **inputs)
+            got = _system_on(backend, model, name, module, inputs, slots)
+            assert sorted(got) == sorted(want), what
+            for out in want:
+                nan_rows_agree.append(_compare(got[out], want[out], f"{what}, output {out}",
+                                               known))
+    if known is not None:  # strict: a fixed disagreement must leave the list
+        if all(nan_rows_agree):
+            pytest.fail("the known NaN disagreement is gone: remove it from "
+                        "known_nan_disagreement")
+        pytest.xfail(known)
+
+
+def test_matrix_covers_every_operator_on_numba() -> None:
+    """The numba subset takes each implication, aggregation and defuzzifier."""
+    for position, options in enumerate((IMPLICATIONS, AGGREGATIONS, DEFUZZIFIERS)):
+        assert {combo[position] for combo in NUMBA_MAMDANI} == set(options)
+    labels = {c.values[0] for c in _cases() if c.values[3] == "numba"}
+    assert {f"mamdani[{'-'.join(c)}]" for c in NUMBA_MAMDANI} <= labels
