@@ -259,22 +259,21 @@ def _rows(slots: np.ndarray | None, chunk: slice) -> np.ndarray | None:
     return slots[chunk]
 
 
-def _controller_on(backend: str, ctrl: fuzzydsl.CompiledController, module: Any,
+def _controller_on(backend: str, ctrl: fuzzydsl.CompiledController, name: str, module: Any,
                    x: np.ndarray, slots: np.ndarray | None) -> np.ndarray:
     if backend == "python":
-        out = getattr(module, ctrl.plan.name)(*x.T, slots=slots)
+        out = getattr(module, name)(*x.T, slots=slots)
         return np.stack([out[o] for o in ctrl.outputs], axis=1)
     if backend == "numba":
         return ctrl.evaluate_array(x, slots, backend="numba")
     return np.concatenate([ctrl.evaluate_array(x[c], _rows(slots, c)) for c in CHUNKS])
 
 
-def _system_on(backend: str, model: fuzzydsl.CompiledModel, name: str, module: Any,
-               inputs: dict[str, Any], slots: np.ndarray | None
+def _system_on(backend: str, model: fuzzydsl.CompiledModel, ports: list[str], name: str,
+               module: Any, inputs: dict[str, Any], slots: np.ndarray | None
                ) -> dict[str, np.ndarray]:
     graph = model.systems[name]
     if backend == "python":
-        ports = [p.name for p in model.model.ir.systems[name].inputs]
         return dict(getattr(module, name)(*(inputs[p] for p in ports), slots=slots))
     if backend == "numba":
         return system_evaluator_for(graph, "numba")(slots, **inputs)
@@ -331,13 +330,14 @@ def test_backend_agrees_with_numpy(label: str, kind: str, name: str, backend: st
         what = f"{label}:{name} on {backend}, slots {['model', 'vector', 'rows'][k]}"
         if kind == "controller":
             ctrl = model.controllers[name]
-            x = controller_inputs(model.model.ir, name, seed)
-            nan_rows_agree.append(_compare(_controller_on(backend, ctrl, module, x, slots),
+            x = controller_inputs(_ir(label), name, seed)
+            nan_rows_agree.append(_compare(_controller_on(backend, ctrl, name, module, x, slots),
                                            ctrl.evaluate_array(x, slots), what, known))
         else:
-            inputs = system_inputs(model.model.ir, name, seed)
+            inputs = system_inputs(_ir(label), name, seed)
+            ports = [p.name for p in _ir(label).systems[name].inputs]
             want = model.systems[name].evaluate(slots, **inputs)
-            got = _system_on(backend, model, name, module, inputs, slots)
+            got = _system_on(backend, model, ports, name, module, inputs, slots)
             assert sorted(got) == sorted(want), what
             for out in want:
                 nan_rows_agree.append(_compare(got[out], want[out], f"{what}, output {out}",
