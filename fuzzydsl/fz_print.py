@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from . import ir
 from .fmt import align_grid
+from .membership import PARTITIONS, partition_params
 
 Segments = list[list[str]]
 
@@ -69,6 +70,44 @@ def grid_segments(name: str, axes: Sequence[str], layout: Sequence[str],
     return rows
 
 
+def _term_lines(v: ir.Variable, term: Callable[[ir.Term], str]) -> list[tuple[str, str]]:
+    """(names, right side) per line: a partition's run of terms as its shorthand."""
+    out: list[tuple[str, str]] = []
+    k = 0
+    while k < len(v.terms):
+        run = [v.terms[k]]
+        while (run[0].partition is not None and k + len(run) < len(v.terms)
+               and v.terms[k + len(run)].partition == run[0].partition):
+            run.append(v.terms[k + len(run)])
+        if _is_partition(run, v):
+            out.append((" ".join(t.name for t in run), str(run[0].partition)))
+        else:
+            out += [(t.name, term(t)) for t in run]
+        k += len(run)
+    return out
+
+
+def _is_partition(run: list[ir.Term], v: ir.Variable) -> bool:
+    """Whether the shorthand `run[0].partition` lays exactly these terms over v's universe.
+
+    The partition's text keeps its crossing level to 6 digits only; where that does not
+    give back the very parameters (or one was made tunable), the terms are written out.
+    """
+    text = run[0].partition
+    if text is None or not text.endswith(")") or "(" not in text:
+        return False
+    fn, _, arg = text[:-1].partition("(")
+    if fn not in PARTITIONS:
+        return False
+    try:
+        cross = float(arg) if arg else 0.5
+        rows = partition_params(fn, v.lo.value, v.hi.value, len(run), cross)
+    except (ValueError, ZeroDivisionError):
+        return False
+    return all(t.shape == PARTITIONS[fn] and all(p.tunable is None for p in t.params)
+               and [p.value for p in t.params] == row for t, row in zip(run, rows, strict=True))
+
+
 @dataclass(frozen=True)
 class FzPrinter:
     """Spells IR nodes as .fz text; `number` writes the numbers that carry no source text."""
@@ -97,15 +136,16 @@ class FzPrinter:
     # ---- declarations ----------------------------------------------------------------
 
     def variable(self, v: ir.Variable) -> list[str]:
-        """`input d [0, 1000] mm resolution 201 { ... }`, each term on its own line."""
+        """`input d [0, 1000] mm resolution 201 { ... }`, a line per term or partition."""
         head = f"{v.role} {v.name} [{self.num(v.lo)}, {self.num(v.hi)}]"
         head += f" {v.unit}" if v.unit else ""
         if v.resolution is not None:
             head += f" resolution {v.resolution}"
         if not v.terms:
             return [head]
-        width = max(len(t.name) for t in v.terms)
-        return [head + " {", *(f"  {t.name:<{width}} = {self.term(t)}" for t in v.terms), "}"]
+        items = _term_lines(v, self.term)
+        width = max(len(lhs) for lhs, _ in items)
+        return [head + " {", *(f"  {lhs:<{width}} = {rhs}" for lhs, rhs in items), "}"]
 
     def const_set(self, s: ir.ConstSet) -> list[str]:
         """`consts speed mm/s { S = 20 ... }`."""

@@ -24,16 +24,6 @@ MODELS = [*sorted((ROOT / "models").rglob("*.fz")), *sorted(VALID.glob("*.fz"))]
 EXAMPLES = settings(max_examples=80, deadline=None)
 
 
-def _without_partitions(m: ir.Model) -> dict[str, Any]:
-    """The model's meaning with each term's partition tag dropped: the printer writes a
-    partition's terms one by one, which means the same."""
-    dump = m.model_dump()
-    for var in dump["variables"].values():
-        for term in var["terms"]:
-            term["partition"] = None
-    return dump
-
-
 def _load(text: str, where: Path = VALID / "printed.fz") -> ir.Model:
     return fuzzydsl.load(where, text=text).ir
 
@@ -43,7 +33,7 @@ def test_whole_models_read_back(path: Path) -> None:
     model = fuzzydsl.load(path).ir
     text = EXACT.model(model)
     back = _load(text, path.with_name(f"printed_{path.name}"))
-    assert _without_partitions(back) == _without_partitions(model)
+    assert back == model  # partitions too: written as their shorthand
     assert back.main == model.main
 
 
@@ -78,7 +68,9 @@ def test_short_numbers_for_reviewers(value: float, short: str) -> None:
 
 # ---- variables and tables -------------------------------------------------------------------
 
-UNIT_POINTS = st.floats(0, 1, allow_nan=False)
+# Points on a 1e-6 grid: a subnormal gap between two parameters (tri(0, 5e-324, 1)) makes
+# the membership code overflow, a problem of its own (reported), not of printing.
+UNIT_POINTS = st.integers(0, 10**6).map(lambda k: k / 10**6)
 
 
 @st.composite
@@ -281,3 +273,15 @@ def test_shapes_of_interest_print_as_written() -> None:
     assert EXACT.num(ir.Num(value=math.pi)) == repr(math.pi)
     term = ir.Term(name="N", shape="gauss", params=[ir.Num(value=0), ir.Num(value=60.05612)])
     assert SHORT.term(term) == "gauss(0, 60.0561)"
+
+
+@pytest.mark.parametrize(("call", "shorthand"), [
+    ("gauss_partition()", True), ("gauss_partition(0.25)", True), ("tri_partition()", True),
+    ("gauss_partition(0.123456789)", False)])  # kept to 6 digits: the terms are written out
+def test_partitions_print_as_their_shorthand_when_exact(call: str, shorthand: bool) -> None:
+    text = f"input x [-1, 3] {{\n  A B C = {call}\n}}\n"
+    var = _load(text).variables["x"]
+    printed = "\n".join(EXACT.variable(var)) + "\n"
+    assert (printed == text) is shorthand
+    back = _load(printed).variables["x"]
+    assert [t.params for t in back.terms] == [t.params for t in var.terms]
