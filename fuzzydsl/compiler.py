@@ -332,6 +332,7 @@ class _ControllerCompiler:
             grid_blocks=blocks, slot_target=target, n_slots=len(self.slots),
             rule_spans=tuple(r.span for r in self.rules),
             rule_text=tuple(r.text for r in self.rules),
+            nan_policy=ctrl.nan,
         )
 
 

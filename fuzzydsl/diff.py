@@ -401,6 +401,8 @@ def _controller(name: str, a: ir.Controller | None, b: ir.Controller | None) -> 
             out.append(_value((*path, setting.removesuffix("_op")), va, vb, a, b))
     if a.defuzzifier != b.defuzzifier:
         out.append(_value((*path, "defuzzify"), a.defuzzifier, b.defuzzifier, a, b))
+    if a.nan != b.nan:
+        out.append(_value((*path, "nan"), a.nan, b.nan, a, b))
     for out_name, x, y in _keyed(a.defaults, b.defaults):
         if x != y:
             kind: Kind = "add" if x is None else "remove" if y is None else "change"

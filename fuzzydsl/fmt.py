@@ -463,7 +463,7 @@ class Printer:
     def _ctrl_item(self, node: Node) -> Item:
         simple = {"ctrl_kind": "kind", "ctrl_and": "and", "ctrl_or": "or",
                   "ctrl_implication": "implication", "ctrl_aggregation": "aggregation",
-                  "ctrl_defuzzify": "defuzzify"}
+                  "ctrl_defuzzify": "defuzzify", "ctrl_nan": "nan"}
         if node.data in simple:
             return Item(f"{simple[node.data]} {node.children[0]}", node)
         if node.data == "ctrl_default":

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
 
 from .diagnostics import Span
 
@@ -181,6 +181,9 @@ class Port(Node):
     var: str
 
 
+# What a controller does with a NaN input (docs/language.md, "NaN inputs").
+NAN_POLICIES = ("error", "default", "ignore")
+
 SUGENO_DEFUZZIFIERS = ("weighted_average", "weighted_sum")
 MAMDANI_DEFUZZIFIERS = ("centroid", "bisector", "mom", "som", "lom")
 
@@ -199,6 +202,20 @@ class Controller(Node):
     defaults: dict[str, Num] = Field(default_factory=dict)
     tables: list[TableUse] = Field(default_factory=list)
     rule_blocks: list[RuleBlock] = Field(default_factory=list)
+    # None: `error`, the default; left out of dumps then, so they read as before the clause.
+    nan_policy: Literal["default", "ignore"] | None = None
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        data: dict[str, Any] = handler(self)
+        if self.nan_policy is None:
+            data.pop("nan_policy", None)
+        return data
+
+    @property
+    def nan(self) -> str:
+        """The declared NaN policy: error, default or ignore."""
+        return self.nan_policy or "error"
 
     @property
     def defuzzifier(self) -> str:

@@ -556,6 +556,7 @@ class Lowerer:
                 "weighted_average", "weighted_sum", "centroid", "bisector", "mom", "som",
                 "lom",
             }),
+            "ctrl_nan": ("nan policy", set(ir.NAN_POLICIES)),  # the field nan_policy
         }
         seen_setting: dict[str, Span] = {}
         input_names = {p.name for p in inputs}
@@ -577,6 +578,9 @@ class Lowerer:
                     self.sink.error("operator", f"unknown {key.removesuffix('_op')} '{value}'",
                                     vspan, did_you_mean(value, allowed)
                                     or f"expected one of {', '.join(sorted(allowed))}")
+                    continue
+                if key == "nan policy":  # None is the default, error: dumps stay as they were
+                    fields["nan_policy"] = None if value == "error" else value
                     continue
                 fields[key] = value
             elif item.data == "ctrl_default":

@@ -178,6 +178,7 @@ class ControllerPlan:
     n_slots: int = 0
     rule_spans: tuple[Span | None, ...] = field(default=(), repr=False)
     rule_text: tuple[str, ...] = field(default=(), repr=False)
+    nan_policy: str = "error"  # what a NaN input does: error, default or ignore
 
     @property
     def n_rules(self) -> int:
