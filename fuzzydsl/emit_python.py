@@ -53,13 +53,13 @@ def _sdiv(n, d):
 def _tri(x, a, b, c):
     r = np.where(x < b, _sdiv(x - a, b - a), 1.0)
     f = np.where(x > b, _sdiv(c - x, c - b), 1.0)
-    return np.clip(np.where((x < a) | (x > c), 0.0, np.minimum(r, f)), 0.0, 1.0)
+    return np.clip(np.where((x >= a) & (x <= c), np.minimum(r, f), 0.0), 0.0, 1.0)
 
 
 def _trap(x, a, b, c, d):
     r = np.where(x < b, _sdiv(x - a, b - a), 1.0)
     f = np.where(x > c, _sdiv(d - x, d - c), 1.0)
-    return np.clip(np.where((x < a) | (x > d), 0.0, np.minimum(r, f)), 0.0, 1.0)
+    return np.clip(np.where((x >= a) & (x <= d), np.minimum(r, f), 0.0), 0.0, 1.0)
 
 
 def _bell(x, a, b, c):

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from . import nan_policy
 from .membership import SHAPES
 from .plan import ControllerPlan, ProductGrid
 
@@ -369,6 +370,9 @@ def evaluate_plan(plan: ControllerPlan, x: F64, slots: F64 | None = None, *,
         raise ValueError(f"slot rows ({s.shape[0]}) must match the batch ({n})")
     if s is None or s.ndim == 1:
         group = 1
+    mask = nan_policy.check(plan, x)  # raises under the `error` policy
+    if mask is not None:
+        return nan_policy.evaluate_with_nan(plan, x, s, group, mask)
     chunk = max(group, CHUNK // group * group)
     if n <= chunk:
         return _evaluate_block(plan, x, s, group)

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import ir
+from . import ir, nan_policy
 from .evaluate import clamp_inputs, evaluate_plan, firing, memberships
 from .graph_compiler import Env, GraphPlan, InstanceStage
 from .plan import ControllerPlan
@@ -106,9 +106,12 @@ def explain_controller(plan: ControllerPlan, values: Sequence[float], node: str 
     if x.shape[1] != len(plan.inputs):
         raise ExplainError(f"controller '{plan.name}' takes {len(plan.inputs)} inputs "
                            f"({', '.join(plan.inputs)}), got {x.shape[1]}")
+    nan = nan_policy.check(plan, x)  # raises under the `error` policy
     used = clamp_inputs(plan, x)
     mu = memberships(plan, used, plan.term_params)[0]
     fire = firing(plan, mu[None, :], plan.rule_weight)[0]
+    if nan is not None:  # the rules the policy drops show as not fired
+        fire = np.where(nan_policy.dropped(plan, nan)[0], 0.0, fire)
     inputs = []
     starts = plan.input_term_start
     for j, name in enumerate(plan.inputs):

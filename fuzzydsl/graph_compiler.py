@@ -19,6 +19,7 @@ from . import ir
 from .batch import check_input_names
 from .diagnostics import DiagnosticSink, Span
 from .evaluate import evaluate_plan
+from .nan_policy import NanInputError, node_error
 from .graph import resolve_system
 from .plan import ControllerPlan
 from .slots import SlotTable
@@ -165,7 +166,11 @@ class GraphPlan:
                 block[:, :, a] = v.reshape(n, -1) if v.ndim > 1 else v.reshape(-1, 1)
             x = block.reshape(n * k, n_args)
         # One slot row per robot serves its k members: no (N k, S) copy of the slots.
-        y = evaluate_plan(stage.plan, x, slots, slot_group=k)
+        try:
+            y = evaluate_plan(stage.plan, x, slots, slot_group=k)
+        except NanInputError as exc:  # say which node and system sample
+            lo = stage.lo if stage.index_var is not None else None
+            raise node_error(exc, self.name, stage.name, lo, k) from None
         return y.reshape(env.n, k, len(stage.plan.outputs))
 
 

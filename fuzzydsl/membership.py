@@ -45,7 +45,8 @@ def trap(x: Array, a: Array, b: Array, c: Array, d: Array) -> Array:
     rise = np.where(x < b, _safe_div(x - a, b - a), 1.0)
     fall = np.where(x > c, _safe_div(d - x, d - c), 1.0)
     mu = np.minimum(rise, fall)
-    mu = np.where((x < a) | (x > d), 0.0, mu)
+    # Outside [a, d], and at NaN (no comparison holds), 0: never the shoulders' 1.
+    mu = np.where((x >= a) & (x <= d), mu, 0.0)
     return np.clip(mu, 0.0, 1.0)
 
 

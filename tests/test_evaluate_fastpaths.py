@@ -23,6 +23,7 @@ from fuzzydsl import evaluate
 from fuzzydsl.api import CompiledModel
 from fuzzydsl.evaluate import evaluate_plan
 from fuzzydsl.graph_compiler import GraphPlan, InstanceStage
+from fuzzydsl.nan_policy import NanInputError
 from fuzzydsl.plan import ControllerPlan
 
 F64 = NDArray[np.float64]
@@ -213,13 +214,18 @@ def test_nothing_fires_gives_the_default(small: CompiledModel) -> None:
         assert_close(evaluate_plan(plan, row[None]), evaluate_plan(general(plan), row[None]))
 
 
-def test_nan_inputs_match_the_general_path(hierarchy: CompiledModel) -> None:
+def test_nan_inputs_follow_the_policy_on_every_path(hierarchy: CompiledModel) -> None:
     plan = hierarchy.controllers["target"].plan
-    x = np.array([[np.nan, 0.2], [300.0, 0.1]])
-    got, want = evaluate_plan(plan, x), evaluate_plan(general(plan), x)
-    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
-    np.testing.assert_array_equal(got[0], want[0])
-    assert_close(evaluate_plan(plan, x[:1]), want[:1])
+    x = np.array([[300.0, 0.1], [np.nan, 0.2]])
+    with pytest.raises(NanInputError, match="input 'd' is NaN at sample 1"):
+        evaluate_plan(plan, x)  # error: the default policy, on the fast path too
+    for policy in ("default", "ignore"):
+        fast = dataclasses.replace(plan, nan_policy=policy)
+        slow = dataclasses.replace(general(plan), nan_policy=policy)
+        got, want = evaluate_plan(fast, x), evaluate_plan(slow, x)
+        assert not np.isnan(got).any()
+        assert_close(got, want)
+        assert_close(evaluate_plan(fast, x[1:]), want[1:])
 
 
 def test_slot_groups_equal_repeated_rows(small: CompiledModel, hierarchy: CompiledModel,

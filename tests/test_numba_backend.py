@@ -6,6 +6,7 @@ first run on a machine pays numba's compile time; the cache tests use a folder o
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -146,10 +147,11 @@ def test_mamdani_matches_numpy(implication: str, aggregation: str, defuzzify_: s
             .replace("defuzzify centroid", f"defuzzify {defuzzify_}"))
     assert text.count(implication) and text.count(defuzzify_)
     compiled = fuzzydsl.compile(fuzzydsl.load(tmp_path / "variant.fz", text=text))
-    plan = compiled.controller().plan
+    # NaN inputs drop the rules that read them (`nan ignore`), on both backends
+    plan = dataclasses.replace(compiled.controller().plan, nan_policy="ignore")
     kernel = compile_controller_kernel(plan)
     x = random_inputs(plan, 3000, seed=5)
-    x[:5] = np.nan  # NaN degrees count as not fired
+    x[:5] = np.nan
     want = evaluate_plan(plan, x)
     got = kernel(x)
     assert np.isnan(want).sum() == np.isnan(got).sum()

@@ -74,7 +74,7 @@ def _trap(x, a, b, c, d):
     rise = _sdiv(x - a, b - a) if x < b else 1.0
     fall = _sdiv(d - x, d - c) if x > c else 1.0
     mu = _fmin(rise, fall)
-    if x < a or x > d:
+    if not (x >= a and x <= d):  # outside, or NaN: 0, as membership.trap
         mu = 0.0
     return _clamp(mu, 0.0, 1.0)
 '''
