@@ -17,7 +17,7 @@ import keyword
 
 import numpy as np
 
-from . import ir
+from . import ir, nan_policy
 from .graph_compiler import AssignStage, GraphPlan, InstanceStage
 from .membership import SHAPES
 from .plan import ControllerPlan
@@ -79,6 +79,15 @@ def _rect(x, a, b):
     return np.where((x >= a) & (x <= b), 1.0, 0.0)
 
 
+def _nan_error(name, inputs, *xs):
+    """A controller whose NaN policy is error: a NaN input raises, naming the first."""
+    if any(np.isnan(x).any() for x in xs):
+        bad = np.isnan(np.stack(xs, axis=1))
+        row = int(np.argmax(bad.any(axis=1)))
+        raise ValueError(f"controller {{name!r}}: input {{inputs[int(np.argmax(bad[row]))]!r}} "
+                         f"is NaN at sample {{row}} ({nan_hint})")
+
+
 def _slot(slots, i, default):
     if slots is None:
         return default
@@ -133,6 +142,7 @@ class _Emitter:
         self.w(f"    {', '.join(xs)}, = np.broadcast_arrays("
                + ", ".join(f"np.atleast_1d(np.asarray({_ident(n)}, dtype=np.float64)).ravel()"
                            for n in p.inputs) + ")")
+        self._nan_start(xs)
         for j, x in enumerate(xs):
             self.w(f"    {x} = np.minimum(np.maximum({x}, {_f(p.input_lo[j])}), "
                    f"{_f(p.input_hi[j])})")
@@ -174,6 +184,7 @@ class _Emitter:
                 fire = f"({fire}) * {self.value(weight, weight_s.get(r))}"
             label = p.rule_text[r] if r < len(p.rule_text) else f"rule {r}"
             self.w(f"    w{r} = {fire}  # {label}")
+            self._nan_drop(r)
         out_names = []
         for o, oname in enumerate(p.outputs):
             var = f"y_{_ident(oname)}"
@@ -201,9 +212,36 @@ class _Emitter:
                        f"{default})")
             else:
                 self.w(f"    {var} = np.where(den > 0.0, num, {default})")
+        self._nan_end(out_names)
         self.w("    return {" + ", ".join(f"{n!r}: {v}" for n, v in out_names) + "}")
         self.w()
         return self.lines
+
+    # ---- the NaN policy (fuzzydsl.nan_policy): at the start, per rule, at the end -----------
+    def _nan_start(self, xs: list[str]) -> None:
+        p = self.p
+        if p.nan_policy == "error":
+            self.w(f"    _nan_error({p.name!r}, {p.inputs!r}, {', '.join(xs)})")
+            return
+        for j, x in enumerate(xs):  # no NaN enters the arithmetic: dropped rules weigh 0
+            self.w(f"    n{j} = np.isnan({x})")
+            self.w(f"    {x} = np.where(n{j}, {_f(p.input_lo[j])}, {x})")
+        self.w(f"    nan_ = {' | '.join(f'n{j}' for j in range(len(xs)))}")
+
+    def _nan_drop(self, r: int) -> None:
+        if self.p.nan_policy != "ignore":
+            return
+        reads = np.flatnonzero(nan_policy.rule_reads(self.p)[r])
+        if reads.size:
+            self.w(f"    w{r} = np.where({' | '.join(f'n{j}' for j in reads)}, 0.0, w{r})")
+
+    def _nan_end(self, out_names: list[tuple[str, str]]) -> None:
+        if self.p.nan_policy != "default":
+            return
+        _cons, _params, _weights, default_s = self.slot_map()
+        for o, (_name, var) in enumerate(out_names):
+            default = self.value(float(self.p.default[o]), default_s.get(o))
+            self.w(f"    {var} = np.where(nan_, {default}, {var})")
 
     def _mamdani(self, o: int, rules: list[int], var: str, default: str) -> None:
         p = self.p
@@ -328,7 +366,8 @@ def _mamdani_support() -> str:
 def emit_module(source: str, controllers: list[ControllerPlan], systems: list[GraphPlan],
                 slot_names: list[str], slot_values: list[float]) -> str:
     """The source of a standalone NumPy module computing the same outputs."""
-    parts = [HEADER.format(source=source, slots=slot_names, values=slot_values), ""]
+    parts = [HEADER.format(source=source, slots=slot_names, values=slot_values,
+                           nan_hint=nan_policy.HINT), ""]
     if any(p.kind == "mamdani" for p in controllers):
         parts.append(_mamdani_support())
     for plan in controllers:
