@@ -26,13 +26,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import ir, mamdani
+from .. import ir, mamdani, nan_policy
 from ..graph_compiler import AssignStage, GraphPlan, InstanceStage
 from ..plan import ControllerPlan
 
 # No fastmath: with 'reassoc' or 'contract' LLVM rounds differently depending on where a
 # function is inlined, so a freshly compiled kernel and the same kernel loaded from numba's
 # cache disagreed in the last bits, and a tuning run was no longer repeatable bit for bit.
+
+# What a compiled controller under `nan error` raises on a NaN input (the wrappers re-run the
+# NumPy evaluator to name the input and sample).
+NAN_SIGNAL = "fuzzydsl: NaN input to a controller whose nan policy is error"
 
 HELPERS = '''
 @njit(cache=True, error_model="numpy")
@@ -153,6 +157,7 @@ class _ControllerWriter:
         self.tun = tunable(plan)
         self.lines: list[str] = []
         self.constants: list[str] = []  # module-level arrays (numba freezes them)
+        self.reads = nan_policy.rule_reads(plan) if plan.nan_policy == "ignore" else None
 
     def emit(self, line: str = "") -> None:
         self.lines.append(line)
@@ -178,6 +183,7 @@ class _ControllerWriter:
         p = self.plan
         self.lines = []
         self.constants = []
+        self.nan_start()
         for j in range(len(p.inputs)):
             self.emit(f"x_{j} = _clamp(x_{j}, {lit(p.input_lo[j])}, {lit(p.input_hi[j])})")
         self.memberships()
@@ -192,7 +198,38 @@ class _ControllerWriter:
                 self.firing([r for r in range(p.n_rules) if p.cons_mask[r, rest].any()])
             for o in rest:
                 self.weighted_output(o)
+        self.nan_end()
         return self.lines
+
+    # ---- the NaN policy (fuzzydsl.nan_policy): at the start, per rule, at the end -------
+    def nan_start(self) -> None:
+        p = self.plan
+        xs = [f"x_{j}" for j in range(len(p.inputs))]
+        if p.nan_policy == "error":  # the wrappers turn this into NanInputError
+            self.emit(f"if {' or '.join(f'{x} != {x}' for x in xs)}:")
+            self.emit(f"    raise ValueError({NAN_SIGNAL!r})")
+            return
+        for j, x in enumerate(xs):  # no NaN enters the arithmetic: dropped rules weigh 0
+            self.emit(f"n_{j} = {x} != {x}")
+            self.emit(f"if n_{j}:")
+            self.emit(f"    {x} = {lit(p.input_lo[j])}")
+
+    def nan_drop(self, r: int) -> None:
+        """Under `ignore`: rule r fires 0 where it reads a NaN input."""
+        if self.reads is None:
+            return
+        reads = np.flatnonzero(self.reads[r])
+        if reads.size:
+            self.emit(f"if {' or '.join(f'n_{j}' for j in reads)}:")
+            self.emit(f"    f_{r} = 0.0")
+
+    def nan_end(self) -> None:
+        p = self.plan
+        if p.nan_policy != "default":
+            return
+        self.emit(f"if {' or '.join(f'n_{j}' for j in range(len(p.inputs)))}:")
+        for o in range(len(p.outputs)):
+            self.emit(f"    y_{o} = {self.default(o)}")
 
     def write(self) -> str:
         """The controller's constant arrays and its scalar function."""
@@ -300,6 +337,9 @@ class _ControllerWriter:
             self.emit(f"num = {self._grid_sum(terms, strides, b.rule_start, o, 0)}")
             self.emit(f"den = {' * '.join(f'sum_{j}' for j in b.inputs)}")
             self._finish(o, "num", "den")
+            if p.nan_policy == "ignore":  # every cell reads every grid input
+                self.emit(f"if {' or '.join(f'n_{j}' for j in b.inputs)}:")
+                self.emit(f"    y_{o} = {self.default(o)}")
             done.add(o)
         return done
 
@@ -354,6 +394,7 @@ class _ControllerWriter:
             else:
                 fire = "_fmin(1.0, " + " + ".join(clauses) + ")"
             self.emit(f"f_{r} = ({fire}) * {self.weight(r)}")
+            self.nan_drop(r)
             if p.kind == "mamdani":  # NaN degrees (NaN inputs) count as not fired
                 self.emit(f"if f_{r} != f_{r}:")
                 self.emit(f"    f_{r} = 0.0")

@@ -16,11 +16,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import nan_policy
 from ..batch import check_input_names
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
 from .cache import load_source
-from .codegen import controller_module, graph_module
+from .codegen import NAN_SIGNAL, controller_module, graph_module
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -113,6 +114,7 @@ class ControllerKernel:
             raise ValueError(f"controller '{p.name}' takes {len(p.inputs)} inputs "
                              f"({', '.join(p.inputs)}), got shape {xa.shape}")
         xa = np.ascontiguousarray(xa)
+        nan_policy.check(p, xa)  # raises under `error`; the kernel does default and ignore
         rows, member = slot_rows(slots, xa.shape[0], own_slot_row(p))
         out = np.empty((xa.shape[0], len(p.outputs)))
         run_parallel(self.module.kernel, xa.shape[0], (xa, member, rows, out))
@@ -179,7 +181,14 @@ class GraphKernel:
         layout = self.module.PROBES
         width = sum(len(cols) for _, _, cols in layout)
         probe = np.empty((n, width) if probes else (0, 0))
-        run_parallel(self.module.kernel, n, (*arrays, member, rows, out, probe))
+        try:
+            run_parallel(self.module.kernel, n, (*arrays, member, rows, out, probe))
+        except ValueError as exc:
+            if str(exc) != NAN_SIGNAL:
+                raise
+            # A NaN reached a controller under `nan error`: NumPy names the node and sample.
+            self.graph.evaluate(slots, **inputs)
+            raise
         result = {name: out[:, k] for k, name in enumerate(self.graph.outputs)}
         if probes:
             for key, is_array, cols in layout:
