@@ -53,6 +53,7 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "weight_bounds": ("weight", 8, 51,
                       "a tunable rule weight's bounds lie in [0, 1] (got [-1, 1])"),
     "operator_unknown": ("operator", 7, 7, "unknown and 'prodcut'"),
+    "nan_policy": ("operator", 6, 7, "unknown nan policy 'ignor'"),
     "not_a_number": ("not-a-number", 1, 13, "'tau' is not a number here"),
     "linear_consequent": ("linear", 8, 30, "must be linear in the inputs"),
     "port_role": ("port-role", 6, 14, "'y' is an output variable, used as an input"),
@@ -72,6 +73,7 @@ HINTS = {
     "cell_label": "did you mean 'SLOW'?",
     "membership_shape": "did you mean 'gauss'?",
     "operator_unknown": "did you mean 'product'?",
+    "nan_policy": "did you mean 'ignore'?",
     "system_undefined": "did you mean 'k'?",
 }
 
