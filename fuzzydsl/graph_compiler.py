@@ -19,8 +19,8 @@ from . import ir
 from .batch import check_input_names
 from .diagnostics import DiagnosticSink, Span
 from .evaluate import evaluate_plan
-from .nan_policy import NanInputError, node_error
 from .graph import resolve_system
+from .nan_policy import NanInputError, node_error
 from .plan import ControllerPlan
 from .slots import SlotTable
 

@@ -88,8 +88,9 @@ def rule_reads(plan: ControllerPlan) -> B:
 def dropped(plan: ControllerPlan, mask: B) -> B:
     """(N, R): the rules dropped for each sample with NaN inputs `mask` (N, n_in)."""
     if plan.nan_policy == "default":
-        return np.broadcast_to(mask.any(axis=1)[:, None], (mask.shape[0], plan.n_rules))
-    return (mask.astype(np.int64) @ rule_reads(plan).T.astype(np.int64)) > 0
+        any_nan: B = np.asarray(mask.any(axis=1))
+        return np.broadcast_to(any_nan[:, None], (mask.shape[0], plan.n_rules))
+    return np.asarray((mask.astype(np.int64) @ rule_reads(plan).T.astype(np.int64)) > 0)
 
 
 def evaluate_with_nan(plan: ControllerPlan, x: F64, slots: F64 | None, group: int,

@@ -108,14 +108,15 @@ def expected(shapes: str, kind: str, policy: str, d: float, e: float) -> float:
         return 1.5
     dn, df, en, ef = MU[shapes](0.0 if nan["d"] else d, 0.0 if nan["e"] else e)
     fire = [dn, ef, 1.0 - en, df * en]
-    fire = [0.0 if any(nan[i] for i in reads) else f for f, reads in zip(fire, READS)]
+    fire = [0.0 if any(nan[i] for i in reads) else f for f, reads in zip(fire, READS, strict=True)]
     if kind == "sugeno":
         den = sum(fire)
-        return sum(f * c for f, c in zip(fire, CONSEQUENT)) / den if den > 0 else 1.5
+        return sum(f * c for f, c in zip(fire, CONSEQUENT, strict=True)) / den if den > 0 else 1.5
     grid = [(k + 0.5) * 2.0 / RESOLUTION for k in range(RESOLUTION)]
-    agg = [max(min(f, tri(g, *OUT_SETS[t])) for f, t in zip(fire, OUT_TERM)) for g in grid]
+    sets = list(zip(fire, OUT_TERM, strict=True))
+    agg = [max(min(f, tri(g, *OUT_SETS[t])) for f, t in sets) for g in grid]
     area = sum(agg)
-    return sum(g * a for g, a in zip(grid, agg)) / area if area > 0 else 1.5
+    return sum(g * a for g, a in zip(grid, agg, strict=True)) / area if area > 0 else 1.5
 
 
 # ---- the backends ------------------------------------------------------------------------------
@@ -186,7 +187,7 @@ def test_membership_of_nan_is_never_one(tmp_path: Path, shapes: str) -> None:
     nan = np.array([NAN])
     for mu in (tri_formula(nan, 0.0, 0.0, 1.0), trap_formula(nan, 0.0, 0.0, 1.0, 1.0),
                trap_formula(nan, 0.0, 0.5, 0.5, 1.0), gauss_formula(nan, 0.0, 1.0)):
-        assert not mu[0] == 1.0
+        assert mu[0] != 1.0  # NaN or 0
     module = emitted(build(tmp_path, model_text(shapes, "sugeno", None)))
     assert module._tri(nan, 0.0, 0.0, 1.0)[0] == 0.0
     assert module._trap(nan, 0.0, 0.0, 1.0, 1.0)[0] == 0.0
@@ -282,7 +283,8 @@ def test_a_nan_made_inside_a_system_follows_the_readers_policy(tmp_path: Path, b
         return
     got = f(a=a, b=b)["out"]
     want = [expected("tri", "sugeno", "error", x, y)
-            + expected("tri", "sugeno", policy, x / y if y else NAN, y) for x, y in zip(a, b)]
+            + expected("tri", "sugeno", policy, x / y if y else NAN, y)
+            for x, y in zip(a, b, strict=True)]
     np.testing.assert_allclose(got, want, rtol=1e-12)
 
 

@@ -187,7 +187,7 @@ class GraphKernel:
             if str(exc) != NAN_SIGNAL:
                 raise
             # A NaN reached a controller under `nan error`: NumPy names the node and sample.
-            self.graph.evaluate(slots, **inputs)
+            self.graph.evaluate(slots, **inputs)  # type: ignore[arg-type]
             raise
         result = {name: out[:, k] for k, name in enumerate(self.graph.outputs)}
         if probes:
