@@ -15,11 +15,13 @@ from conftest import run_cli
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
+from peer_support import requires_peer, run_peer
 
 import fuzzydsl
 from fuzzydsl.api import CompiledModel
 from fuzzydsl.backend import numba_available, system_evaluator_for
 from fuzzydsl.emit_python import emit_module
+from fuzzydsl.formats import export_model, import_model
 from fuzzydsl.nan_policy import NanInputError
 
 F64 = NDArray[np.float64]
@@ -318,3 +320,41 @@ def test_explain_under_ignore_shows_only_the_kept_rules(tmp_path: Path) -> None:
     fired = {r["index"] for r in report["rules"] if r["strength"] > 0}
     assert fired == {1, 2}  # the rules reading only e
     assert report["outputs"]["v"] == pytest.approx(expected("gauss", "sugeno", "ignore", NAN, 1))
+
+
+# ---- fuzzylite: what `ignore` matches, and what import writes ------------------------------------
+
+
+@requires_peer
+@pytest.mark.parametrize("kind", ["sugeno", "mamdani"])
+@pytest.mark.parametrize("shapes", ["tri", "gauss"])
+def test_ignore_gives_pyfuzzylites_outputs(tmp_path: Path, kind: str, shapes: str) -> None:
+    loaded = fuzzydsl.load(tmp_path / "m.fz", text=model_text(shapes, kind, "ignore"))
+    fll = tmp_path / "m.fll"
+    fll.write_text(export_model(loaded, "fll"))
+    cols = {"d": SAMPLES[:, 0], "e": SAMPLES[:, 1]}
+    ours = fuzzydsl.compile(loaded).controller().evaluate(**cols)["v"]
+    np.testing.assert_allclose(ours, run_peer(fll, cols)["v"], rtol=1e-9, atol=1e-9)
+
+
+@requires_peer
+@pytest.mark.parametrize(("name", "policy"), [("hand_sugeno", "default"),
+                                              ("hand_mamdani", "ignore")])
+def test_imported_engines_declare_fuzzylites_nan_behaviour(tmp_path: Path, name: str,
+                                                           policy: str) -> None:
+    """A first-order engine: fuzzylite's Linear term multiplies every input, so any NaN makes
+    the output NaN, then its default; otherwise the rules reading the NaN are dropped."""
+    source = Path(__file__).parent / "fixtures" / "formats" / f"{name}.fll"
+    out = tmp_path / f"{name}.fz"
+    text = import_model(source, out_path=out)
+    assert f"\n  nan {policy}\n" in text
+    ctrl = fuzzydsl.compile(fuzzydsl.load(out, text=text)).controller()
+    rng = np.random.default_rng(3)
+    cols = {}
+    for j, var in enumerate(ctrl.inputs):
+        v = rng.uniform(ctrl.plan.input_lo[j], ctrl.plan.input_hi[j], 60)
+        v[j::3] = NAN  # NaN in each input in turn, and rows without
+        cols[var] = v
+    ours, peer = ctrl.evaluate(**cols), run_peer(source, cols)
+    for output, values in ours.items():
+        np.testing.assert_allclose(values, peer[output], rtol=1e-9, atol=1e-9)

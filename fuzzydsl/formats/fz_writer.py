@@ -165,6 +165,23 @@ def _sugeno_label(term: str, var: Variable, set_name: str | None, clash: set[str
     return _signed(found.params[0])
 
 
+def nan_policy(engine: Engine) -> str:
+    """What fuzzylite does with a NaN input, as our policy (docs/formats.md, 6.2).
+
+    fuzzylite drops a rule whose condition reads a NaN (its degree is NaN, then 0): ignore.
+    But its Linear term multiplies every input (0 * NaN is NaN), so an output concluded by
+    a linear term in any rule is NaN, then its default: when every output is, default.
+    """
+    linear = set()
+    for rule in engine.rules:
+        for c in rule.conclusions:
+            var = engine.output(c.output)
+            term = var.term(c.term) if var is not None else None
+            if term is not None and term.shape == "linear":
+                linear.add(c.output)
+    return "default" if linear and linear == {v.name for v in engine.outputs} else "ignore"
+
+
 def write_fz(engine: Engine, source: str, controller: str) -> str:
     """The .fz text of an imported engine; `source` names the file it came from."""
     check_references(engine)
@@ -223,6 +240,7 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
         lines.append(f"  defuzzify {engine.defuzzifier}")
     defaults = ", ".join(f"{fz_name(v.name)} = {_signed(v.default)}" for v in engine.outputs)
     lines.append(f"  default {defaults}")
+    lines.append(f"  nan {nan_policy(engine)}")
     lines += uses
     if sugeno:
         for var in engine.outputs:
