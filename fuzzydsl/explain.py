@@ -303,7 +303,7 @@ def render_controller(r: ControllerReport) -> list[str]:
     head = f"{r.node}" + (f" ({r.controller})" if r.node != r.controller else "")
     lines = [f"{head}:"]
     for i in r.inputs:
-        clamped = f" (clamped to {_g(i.used)})" if i.used != i.value else ""
+        clamped = f" (clamped to {_g(i.used)})" if i.used != i.value and i.used == i.used else ""
         degrees = "  ".join(f"{t} {d:.4f}" for t, d in i.degrees.items())
         lines.append(f"  {i.name} = {_g(i.value)}{clamped}: {degrees}")
     lines.append(f"  rules fired ({len(r.rules)} of {r.rules_total} shown, strongest first):")
