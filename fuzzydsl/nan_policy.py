@@ -46,8 +46,14 @@ def controller_where(name: str) -> str:
     return f"controller '{name}'"
 
 
+# Below this many numbers a Python scan beats two NumPy calls (single samples of a loop).
+SMALL = 32
+
+
 def nan_mask(x: F64) -> B | None:
     """Where x (N, n_in) is NaN, or None when nowhere (the common case, one pass)."""
+    if x.size <= SMALL and not any(v != v for v in x.ravel().tolist()):
+        return None
     mask = np.isnan(x)
     return mask if mask.any() else None
 
