@@ -108,7 +108,7 @@ def evaluate_with_nan(plan: ControllerPlan, x: F64, slots: F64 | None, group: in
     """
     from .evaluate import evaluate_plan
 
-    s = slots
+    s = slots if plan.slot_target is not None and plan.n_slots else None  # as resolve_slots
     if s is not None and s.ndim == 2 and group > 1:
         s = np.repeat(s, group, axis=0)
     bad = mask.any(axis=1)

@@ -358,3 +358,20 @@ def test_imported_engines_declare_fuzzylites_nan_behaviour(tmp_path: Path, name:
     ours, peer = ctrl.evaluate(**cols), run_peer(source, cols)
     for output, values in ours.items():
         np.testing.assert_allclose(values, peer[output], rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("policy", ["default", "ignore"])
+def test_per_sample_slots_reach_the_nan_rows(tmp_path: Path, backend: str, policy: str) -> None:
+    """A tunable default, one slot row per sample: each NaN row takes its own row's value."""
+    text = model_text("tri", "sugeno", policy).replace("default 1.5", "default 1.5 tunable [0, 2]")
+    compiled = build(tmp_path, text)
+    x = np.array([[NAN, NAN], [0.2, 0.8], [NAN, 0.3], [NAN, NAN]])
+    rows = np.array([[0.1], [0.2], [0.3], [0.4]])
+    if backend == "python":
+        got = emitted(compiled).c(x[:, 0], x[:, 1], slots=rows)["v"]
+    else:
+        got = compiled.controller().evaluate_array(x, rows, backend=backend)[:, 0]
+    third = 0.3 if policy == "default" else expected("tri", "sugeno", policy, NAN, 0.3)
+    want = [0.1, expected("tri", "sugeno", policy, 0.2, 0.8), third, 0.4]
+    np.testing.assert_allclose(got, want, rtol=1e-12)
