@@ -375,3 +375,30 @@ def test_per_sample_slots_reach_the_nan_rows(tmp_path: Path, backend: str, polic
     third = 0.3 if policy == "default" else expected("tri", "sugeno", policy, NAN, 0.3)
     want = [0.1, expected("tri", "sugeno", policy, 0.2, 0.8), third, 0.4]
     np.testing.assert_allclose(got, want, rtol=1e-12)
+
+
+FIRST_ORDER = """    if d is N then v = 0.5 * e + 0.25
+    if e is F then v = 1.0
+    if e is N then v = 0.75 * d"""
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_ignore_drops_a_first_order_rule_whose_consequent_reads_the_nan(tmp_path: Path,
+                                                                        backend: str) -> None:
+    compiled = build(tmp_path, model_text("tri", "sugeno", "ignore", FIRST_ORDER))
+    x = np.array([[0.2, NAN], [NAN, 0.8], [0.2, 0.8]])
+    got = run(backend, compiled, x)[:, 0]
+
+    def by_hand(d: float, e: float) -> float:
+        rules = [(tri(d, 0, 0, 1), 0.5 * e + 0.25, ("d", "e")),
+                 (tri(e, 0, 1, 2), 1.0, ("e",)),
+                 (tri(e, 0, 0, 1.2), 0.75 * d, ("e", "d"))]
+        nan = {"d": math.isnan(d), "e": math.isnan(e)}
+        kept = [(w, z) for w, z, reads in rules if not any(nan[i] for i in reads)]
+        den = sum(w for w, _ in kept)
+        return sum(w * z for w, z in kept) / den if den > 0 else 1.5
+
+    # (0.2, NaN): every rule reads e, so none is left; (NaN, 0.8): rule 2 alone.
+    want = [by_hand(d, e) for d, e in x]
+    assert want[:2] == [1.5, 1.0]
+    np.testing.assert_allclose(got, want, rtol=1e-12)
