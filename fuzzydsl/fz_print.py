@@ -236,6 +236,8 @@ class FzPrinter:
         if c.defaults:
             lines.append("  default " + ", ".join(f"{k} = {self.num(v)}"
                                                   for k, v in c.defaults.items()))
+        if c.nan_policy is not None:
+            lines.append(f"  nan {c.nan_policy}")
         lines += [f"  {u.output} = {self.use(u)}" for u in c.tables]
         for block in c.rule_blocks:
             head = f"  rules : {block.value_set} {{" if block.value_set else "  rules {"

@@ -44,6 +44,7 @@ from conftest import FIXTURES, ROOT, VALID, run_cli
 import fuzzydsl
 from fuzzydsl import ir
 from fuzzydsl.backend import numba_available, system_evaluator_for
+from fuzzydsl.nan_policy import NanInputError
 from fuzzydsl.slots import SlotTable
 
 BACKENDS = ("numpy", "python", "numba")
@@ -56,14 +57,18 @@ NUMBA_MAMDANI = {("min", "max", "centroid"), ("min", "sum", "bisector"),
                  ("product", "sum", "lom"), ("product", "probor", "bisector")}
 MAMDANI = FIXTURES / "formats" / "mamdani.fz"
 N_POINTS = 300
+# Rows 0-2 hold a NaN input: with the `error` policy every backend must refuse them alike,
+# with `ignore` (the Mamdani variants) or `default` they are compared like the others.
+NAN_ROWS = slice(0, 3)
 
 
 def mamdani_variant(implication: str, aggregation: str, defuzzify: str) -> str:
-    """mamdani.fz with the controller's three operators replaced."""
+    """mamdani.fz with the controller's three operators replaced, and NaN inputs ignored
+    (so that the rows with a NaN are evaluated, not refused)."""
     text = (MAMDANI.read_text(encoding="utf-8")
             .replace("implication min", f"implication {implication}")
             .replace("aggregation max", f"aggregation {aggregation}")
-            .replace("defuzzify centroid", f"defuzzify {defuzzify}"))
+            .replace("defuzzify centroid", f"defuzzify {defuzzify}\n  nan ignore"))
     assert f"implication {implication}" in text and f"defuzzify {defuzzify}" in text
     return text
 
@@ -159,7 +164,7 @@ def controller_inputs(model: ir.Model, name: str, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     ports = model.controllers[name].inputs
     x = np.stack([_points(rng, *_universe(model, p.var), (N_POINTS,)) for p in ports], axis=1)
-    x[:3, 0] = np.nan
+    x[NAN_ROWS, 0] = np.nan
     return x
 
 
@@ -171,7 +176,7 @@ def system_inputs(model: ir.Model, name: str, seed: int) -> dict[str, Any]:
         shape = (N_POINTS,) if p.count is None else (N_POINTS, p.count[1] - p.count[0] + 1)
         out[p.name] = _points(rng, *_universe(model, p.var), shape)
     first = model.systems[name].inputs[0].name
-    out[first][:3] = np.nan
+    out[first][NAN_ROWS] = np.nan
     return out
 
 
@@ -282,39 +287,6 @@ def _system_on(backend: str, model: fuzzydsl.CompiledModel, ports: list[str], na
     return {out: np.concatenate([p[out] for p in parts]) for out in parts[0]}
 
 
-# Rows 0-2 hold a NaN input; they are compared after the others, so a known NaN
-# disagreement leaves every other point checked.
-NAN_ROWS = slice(0, 3)
-FINITE_ROWS = slice(3, None)
-
-
-def known_nan_disagreement(label: str, backend: str) -> str | None:
-    """Why a case's NaN rows are expected to differ, or None (reported, not papered over).
-
-    The NumPy evaluator (and numba) count a NaN firing degree as not fired
-    (mamdani.mamdani_outputs); the emitted module's Mamdani pipeline stacks the degrees
-    without that step, the NaN spreads through the aggregated set and the defuzzifier
-    reports nothing fired, so the output is its default. valid/mamdani.fz agrees only
-    because every rule of it reads the NaN input.
-    """
-    if backend == "python" and label.startswith("mamdani["):
-        return ("emitted Python: a NaN input turns a Mamdani output into its default, where "
-                "NumPy and numba count only the NaN rules as not fired")
-    return None
-
-
-def _compare(got: np.ndarray, want: np.ndarray, what: str, known: str | None) -> bool:
-    """Every finite row agrees; True when the NaN rows do too (raises unless `known`)."""
-    agree(got[FINITE_ROWS], want[FINITE_ROWS], what)
-    try:
-        agree(got[NAN_ROWS], want[NAN_ROWS], f"{what}, rows with a NaN input")
-    except AssertionError:
-        if known is None:
-            raise
-        return False
-    return True
-
-
 @pytest.mark.parametrize(("label", "kind", "name", "backend"), _cases())
 def test_backend_agrees_with_numpy(label: str, kind: str, name: str, backend: str,
                                    compiled: dict[str, fuzzydsl.CompiledModel],
@@ -324,29 +296,40 @@ def test_backend_agrees_with_numpy(label: str, kind: str, name: str, backend: st
     seed = sum(map(ord, f"{label}:{name}"))
     if backend == "python":
         assert module is not None and model.slots.names == module.SLOTS
-    known = known_nan_disagreement(label, backend)
-    nan_rows_agree = []
     for k, slots in enumerate(slot_sets(model.slots, seed)):
         what = f"{label}:{name} on {backend}, slots {['model', 'vector', 'rows'][k]}"
         if kind == "controller":
             ctrl = model.controllers[name]
             x = controller_inputs(_ir(label), name, seed)
-            nan_rows_agree.append(_compare(_controller_on(backend, ctrl, name, module, x, slots),
-                                           ctrl.evaluate_array(x, slots), what, known))
+            if _ir(label).controllers[name].nan == "error":
+                # The NaN rows must be refused alike; then compared with 0 in place of NaN.
+                with pytest.raises(ValueError):
+                    _controller_on(backend, ctrl, name, module, x, slots)
+                x = np.nan_to_num(x, nan=0.0)
+                agree(_controller_on(backend, ctrl, name, module, x, slots),
+                      ctrl.evaluate_array(x, slots), what)
+                continue
+            agree(_controller_on(backend, ctrl, name, module, x, slots),
+                  ctrl.evaluate_array(x, slots), what)
         else:
             inputs = system_inputs(_ir(label), name, seed)
             ports = [p.name for p in _ir(label).systems[name].inputs]
-            want = model.systems[name].evaluate(slots, **inputs)
+            try:
+                want = model.systems[name].evaluate(slots, **inputs)
+            except NanInputError:
+                with pytest.raises(ValueError):
+                    _system_on(backend, model, ports, name, module, inputs, slots)
+                inputs = {p: np.nan_to_num(v, nan=0.0) for p, v in inputs.items()}
+                want = model.systems[name].evaluate(slots, **inputs)
+                got = _system_on(backend, model, ports, name, module, inputs, slots)
+                assert sorted(got) == sorted(want), what
+                for out in want:
+                    agree(got[out], want[out], f"{what}, output {out}")
+                continue
             got = _system_on(backend, model, ports, name, module, inputs, slots)
             assert sorted(got) == sorted(want), what
             for out in want:
-                nan_rows_agree.append(_compare(got[out], want[out], f"{what}, output {out}",
-                                               known))
-    if known is not None:  # strict: a fixed disagreement must leave the list
-        if all(nan_rows_agree):
-            pytest.fail("the known NaN disagreement is gone: remove it from "
-                        "known_nan_disagreement")
-        pytest.xfail(known)
+                agree(got[out], want[out], f"{what}, output {out}")
 
 
 def test_matrix_covers_every_operator_on_numba() -> None:

@@ -177,6 +177,23 @@ def _sugeno_value(term: Term, var: Variable, engine: Engine, set_name: str | Non
     return ir.Consequent(output=out, value=_signed(term.params[0]))
 
 
+def nan_policy(engine: Engine) -> str:
+    """What fuzzylite does with a NaN input, as our policy (docs/formats.md, 6.2).
+
+    fuzzylite drops a rule whose condition reads a NaN (its degree is NaN, then 0): ignore.
+    But its Linear term multiplies every input (0 * NaN is NaN), so an output concluded by
+    a linear term in any rule is NaN, then its default: when every output is, default.
+    """
+    linear = set()
+    for rule in engine.rules:
+        for c in rule.conclusions:
+            var = engine.output(c.output)
+            term = var.term(c.term) if var is not None else None
+            if term is not None and term.shape == "linear":
+                linear.add(c.output)
+    return "default" if linear and linear == {v.name for v in engine.outputs} else "ignore"
+
+
 def write_fz(engine: Engine, source: str, controller: str) -> str:
     """The .fz text of an imported engine; `source` names the file it came from."""
     check_references(engine)
@@ -256,6 +273,6 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
         name=fz_name(controller), inputs=ports[0], outputs=ports[1],
         kind="sugeno" if sugeno else "mamdani", **settings,
         defuzzify=None if engine.defuzzifier == default_kind else engine.defuzzifier,
-        defaults=defaults, tables=uses, rule_blocks=blocks)
+        defaults=defaults, nan_policy=nan_policy(engine), tables=uses, rule_blocks=blocks)
     lines += EXACT.controller(ctrl)
     return "\n".join(lines) + "\n"
