@@ -18,7 +18,8 @@ from . import api
 from .cli import ExitCode, command, load_or_exit, print_diagnostics
 from .columns import Evaluator, evaluator_for
 from .data import CHUNK_ROWS, Chunk, DataError, DataReader, error_sources
-from .diagnostics import Diagnostic, FuzzyDslError, Severity
+from .diagnostics import Diagnostic, FuzzyDslError, Severity, Span
+from .nan_policy import HINT, NanInputError
 from .progress import Progress
 
 F64 = NDArray[np.float64]
@@ -158,12 +159,23 @@ def _csv_field(text: str) -> str:
 
 
 def _evaluate(ev: Evaluator, chunk: Chunk, reader: DataReader) -> F64 | None:
+    """The chunk's outputs; None (and an error positioned at its row) when it fails."""
     try:
         return ev.run(chunk.columns, None)
+    except NanInputError as exc:
+        line = chunk.line_of(exc.index)
+        reader.error_lines[line] = chunk.lines[exc.index].split("\n", 1)[0]
+        reader.errors.append(Diagnostic(
+            Severity.ERROR, "nan", f"input '{exc.input}' is missing (NaN) and {exc.where} "
+            "has NaN policy `error`", _row_span(reader.file, line), HINT))
     except (ValueError, FuzzyDslError) as exc:
-        reader.errors.append(Diagnostic(Severity.ERROR, "eval",
-                                        f"rows from line {chunk.first_line}: {exc}", None))
-        return None
+        reader.errors.append(Diagnostic(Severity.ERROR, "eval", f"rows from line "
+                                        f"{chunk.first_line}: {exc}", None))
+    return None
+
+
+def _row_span(file: str, line: int) -> Span:
+    return Span(file=file, line=line, column=1, end_line=line, end_column=2, start=0, end=0)
 
 
 __all__ = ["cmd_eval", "output_names"]

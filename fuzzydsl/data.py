@@ -51,6 +51,12 @@ class Chunk:
     lines: list[str]  # each row's text, without its line end
     columns: F64  # (len(lines), len(names))
     first_line: int  # the file line of the chunk's first line
+    # each row's file line, where rows are not one a line from first_line on
+    line_numbers: tuple[int, ...] | None = None
+
+    def line_of(self, row: int) -> int:
+        """The file line where row `row` of the chunk starts."""
+        return self.line_numbers[row] if self.line_numbers else self.first_line + row
 
 
 class DataError(Exception):
@@ -226,15 +232,15 @@ class DataReader:
                 return
             if not lines:
                 return
-            rows, cols = lines, self._fast(lines)
+            rows, cols, numbers = lines, self._fast(lines), None
             if cols is None:
                 records = self._slow(first, lines)
                 if records is None:
                     continue
-                rows, cols = records
+                rows, cols, numbers = records
             if rows:
                 self.rows_read += len(rows)
-                yield Chunk(rows, cols, first)
+                yield Chunk(rows, cols, first, numbers)
 
     def _fast(self, lines: list[str]) -> F64 | None:
         """NumPy's C parser on rows of plain numbers, each with the header's width; None
@@ -259,10 +265,13 @@ class DataReader:
             return None
         return cols
 
-    def _slow(self, first: int, lines: list[str]) -> tuple[list[str], F64] | None:
-        """The same, record by record, each bad cell reported at its line and column."""
+    def _slow(self, first: int, lines: list[str]
+              ) -> tuple[list[str], F64, tuple[int, ...]] | None:
+        """The same, record by record, each bad cell reported at its line and column;
+        (texts, values, line numbers) of the rows."""
         width = len(self.header)
         texts: list[str] = []
+        numbers: list[int] = []
         values: list[list[float]] = []
         ok = True
         for line_no, text, fields in _records(lines, first):
@@ -282,10 +291,12 @@ class DataReader:
                 ok = False
                 continue
             texts.append(text)
+            numbers.append(line_no)
             values.append([v for v in row if v is not None])
         if not ok:
             return None
-        return texts, np.array(values, dtype=np.float64).reshape(-1, len(self.index))
+        return (texts, np.array(values, dtype=np.float64).reshape(-1, len(self.index)),
+                tuple(numbers))
 
     def _cell(self, fields: list[str], j: int, k: int, line_no: int, text: str
               ) -> float | None:

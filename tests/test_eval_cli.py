@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import io
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -144,17 +145,31 @@ def test_broken_files(tmp_path: Path, text: str, message: str) -> None:
     assert "Traceback" not in run.stderr
 
 
-def test_empty_cells_are_nan_and_follow_the_model(tmp_path: Path,
-                                                   target: fuzzydsl.CompiledModel) -> None:
-    data = _write(tmp_path / "n.csv", "d,phi\n1,\n,0.5\n")
+def test_empty_cells_are_refused_under_the_default_nan_policy(tmp_path: Path) -> None:
+    data = _write(tmp_path / "n.csv", "d,phi\n1,2\n\n3,\n")
     run = run_cli(["eval", TARGET, data])
-    try:
-        expected = target.evaluate(d=[1.0, np.nan], phi=[np.nan, 0.5])
-    except (ValueError, fuzzydsl.FuzzyDslError):
-        assert run.status == 2 and run.stdout == ""  # the model's NaN policy refuses NaN
-        return
+    assert (run.status, run.stdout) == (2, "")
+    assert run.stderr == (
+        f"{data}:4:1: error: input 'phi' is missing (NaN) and controller 'target' has NaN "
+        "policy `error`\n"
+        "    3,\n"
+        "    ^\n"
+        "  hint: declare `nan default` or `nan ignore` in the controller to accept NaN "
+        "inputs\n")
+
+
+def test_empty_cells_follow_a_declared_nan_policy(tmp_path: Path) -> None:
+    shutil.copytree(ROOT / "models", tmp_path / "models")
+    model = tmp_path / "models" / "target_flc.fz"
+    model.write_text(model.read_text().replace("  default 0 ", "  nan default\n  default 0 "))
+    compiled = fuzzydsl.compile(fuzzydsl.load(model))
+    data = _write(tmp_path / "n.csv", "d,phi\n100,\nNA,0.5\n100,0.5\n")
+    run = run_cli(["eval", str(model), data])
+    assert run.status == 0, run.stderr
     _header, rows = _table(run.stdout)
-    assert np.array_equal([float(r[2]) for r in rows], expected["VR"], equal_nan=True)
+    expected = compiled.evaluate(d=[100.0, 100.0], phi=[0.5, 0.5])
+    # A NaN in either input gives each output its default (0); the full row is evaluated.
+    assert [float(r[2]) for r in rows] == [0.0, 0.0, expected["VR"][1]]
 
 
 def test_the_output_never_lands_on_an_input_or_an_existing_file(tmp_path: Path) -> None:
