@@ -83,7 +83,7 @@ def memberships(plan: ControllerPlan, x: F64, params: F64) -> F64:
     """Membership degree of every term: (N, T)."""
     n = x.shape[0]
     if len(plan.shape_groups) == 1:
-        code, idx = plan.shape_groups[0]
+        code, _ = plan.shape_groups[0]
         xs = x[:, plan.term_input]
         cols = [params[..., k] for k in range(SHAPE_ARITY[code])]
         return np.asarray(SHAPE_FORMULAS[code](xs, *cols), dtype=np.float64)

@@ -203,7 +203,7 @@ def _offset_span(path: str, text: str, offset: int, length: int = 1) -> Span:
 # are not crowded out by every operator or keyword that could also follow.
 OPERATORS = frozenset({"CIRCUMFLEX", "DOT", "LSQB", "MINUS", "PLUS", "SLASH", "STAR"})
 DECLARATIONS = frozenset({"IMPORT", "CONSTS", "INPUT", "OUTPUT", "TABLE", "CONTROLLER",
-                          "SYSTEM", "VAR_ROLE"})
+                          "SYSTEM"})
 
 
 def _accepted(exc: UnexpectedInput) -> set[str] | None:

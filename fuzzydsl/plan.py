@@ -134,10 +134,6 @@ class SlotTarget:
     default_slot: I64  # into default[out]
     default_out: I64
 
-    @property
-    def touches_params(self) -> bool:
-        return bool(self.param_slot.size)
-
 
 @dataclass(frozen=True)
 class ControllerPlan:

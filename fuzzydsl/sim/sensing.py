@@ -34,11 +34,6 @@ class ObstacleField:
     walls: FloatArray
     wall_mask: BoolArray
 
-    @property
-    def batch_size(self) -> int:
-        """The number of robots the field is laid out for."""
-        return int(self.discs.shape[0])
-
 
 @dataclass(frozen=True)
 class FieldArrays:
