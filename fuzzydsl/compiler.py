@@ -11,19 +11,8 @@ from . import ir
 from .checks.controllers import resolve_bindings
 from .diagnostics import DiagnosticSink, Span
 from .membership import SHAPES, evaluate
-from .plan import (
-    AGGREGATION_CODES,
-    AND_CODES,
-    DEFUZZ_CODES,
-    IMPLICATION_CODES,
-    MAX_PARAMS,
-    OR_CODES,
-    SHAPE_CODES,
-    ControllerPlan,
-    GridBlock,
-    SlotTarget,
-    frozen,
-)
+from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
+from .plan import MAX_PARAMS, ControllerPlan, GridBlock, SlotTarget, frozen
 from .slots import SlotTable, cell_slot_name, cell_value
 
 MAX_CLAUSES_PER_RULE = 4096
@@ -236,7 +225,7 @@ class _ControllerCompiler:
             for term in var.terms:
                 t = len(term_input)
                 term_input.append(j)
-                term_shape.append(SHAPE_CODES[term.shape])
+                term_shape.append(int(SHAPES[term.shape].code))
                 row = [p.value for p in term.params] + [0.0] * (MAX_PARAMS - len(term.params))
                 term_params.append(row)
                 term_names.append(f"{var.name}.{term.name}")
@@ -322,13 +311,13 @@ class _ControllerCompiler:
             term_names=tuple(term_names), input_term_start=ints(starts),
             clause_lits=ints(lits).reshape(len(lits), width), rule_clause_start=ints(rule_start),
             rule_weight=frozen(np.array([r.weight for r in self.rules], dtype=np.float64)),
-            and_code=AND_CODES[ctrl.and_op], or_code=OR_CODES[ctrl.or_op],
+            and_code=TNorm.parse(ctrl.and_op), or_code=SNorm.parse(ctrl.or_op),
             cons=frozen(cons), cons_mask=frozen(mask),
             cons_linear=frozen(linear) if any_linear else None, cons_term=frozen(cons_term),
-            defuzz_code=DEFUZZ_CODES[ctrl.defuzzifier], default=frozen(default),
+            defuzz_code=Defuzzifier.parse(ctrl.defuzzifier), default=frozen(default),
             out_grid=tuple(out_grid), out_term_mu=tuple(out_mu),
-            implication_code=IMPLICATION_CODES[ctrl.implication],
-            aggregation_code=AGGREGATION_CODES[ctrl.aggregation],
+            implication_code=Implication.parse(ctrl.implication),
+            aggregation_code=Aggregation.parse(ctrl.aggregation),
             grid_blocks=blocks, slot_target=target, n_slots=len(self.slots),
             rule_spans=tuple(r.span for r in self.rules),
             rule_text=tuple(r.text for r in self.rules),

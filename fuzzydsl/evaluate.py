@@ -15,12 +15,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .membership import SHAPES
+from .operators import Defuzzifier, SNorm, TNorm
 from .plan import ControllerPlan, ProductGrid
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
-SHAPE_FORMULAS = [s.formula for s in SHAPES.values()]
-SHAPE_ARITY = [len(s.params) for s in SHAPES.values()]
+
+# The NumPy form of each t-norm: its ufunc, reduced over a clause's literals.
+TNORM_UFUNC: dict[TNorm, np.ufunc] = {TNorm.PRODUCT: np.multiply, TNorm.MIN: np.minimum}
+# The NumPy form of each s-norm over a rule's clauses, columns starts[r]:starts[r + 1].
+SNORM_REDUCEAT: dict[SNorm, Any] = {
+    SNorm.MAX: lambda conj, starts: np.maximum.reduceat(conj, starts, axis=1),
+    SNorm.PROBOR: lambda conj, starts: 1.0 - np.multiply.reduceat(1.0 - conj, starts, axis=1),
+    SNorm.SUM: lambda conj, starts: np.minimum(1.0, np.add.reduceat(conj, starts, axis=1)),
+}
 # Samples per block: the temporaries stay in a core's L2, and OpenBLAS stays single-threaded
 # (its threads spin and lose badly on a shared machine: 8x slower at 8192 rows, measured).
 CHUNK = 4096
@@ -83,16 +91,17 @@ def memberships(plan: ControllerPlan, x: F64, params: F64) -> F64:
     """Membership degree of every term: (N, T)."""
     n = x.shape[0]
     if len(plan.shape_groups) == 1:
-        code, _ = plan.shape_groups[0]
+        shape = SHAPES.by_code(plan.shape_groups[0][0])
         xs = x[:, plan.term_input]
-        cols = [params[..., k] for k in range(SHAPE_ARITY[code])]
-        return np.asarray(SHAPE_FORMULAS[code](xs, *cols), dtype=np.float64)
+        cols = [params[..., k] for k in range(len(shape.params))]
+        return np.asarray(shape.formula(xs, *cols), dtype=np.float64)
     mu = np.empty((n, plan.n_terms))
     for code, idx in plan.shape_groups:
+        shape = SHAPES.by_code(code)
         xs = x[:, plan.term_input[idx]]
         p = params[..., idx, :]
-        cols = [p[..., k] for k in range(SHAPE_ARITY[code])]
-        mu[:, idx] = SHAPE_FORMULAS[code](xs, *cols)
+        cols = [p[..., k] for k in range(len(shape.params))]
+        mu[:, idx] = shape.formula(xs, *cols)
     return mu
 
 
@@ -101,17 +110,11 @@ def firing(plan: ControllerPlan, mu: F64, weight: F64) -> F64:
     n = mu.shape[0]
     ext = np.concatenate([mu, 1.0 - mu, np.ones((n, 1))], axis=1)
     vals = ext[:, plan.clause_lits]
-    conj = vals.prod(axis=2) if plan.and_code == 0 else vals.min(axis=2)
+    conj = TNORM_UFUNC[plan.and_code].reduce(vals, axis=2)
     if plan.single_clause:
         fire = conj
     else:
-        starts = plan.rule_clause_start[:-1]
-        if plan.or_code == 0:
-            fire = np.maximum.reduceat(conj, starts, axis=1)
-        elif plan.or_code == 1:
-            fire = 1.0 - np.multiply.reduceat(1.0 - conj, starts, axis=1)
-        else:
-            fire = np.minimum(1.0, np.add.reduceat(conj, starts, axis=1))
+        fire = SNORM_REDUCEAT[plan.or_code](conj, plan.rule_clause_start[:-1])
     return fire * weight
 
 
@@ -153,7 +156,8 @@ def _sugeno(plan: ControllerPlan, x: F64, mu: F64, r: Resolved) -> F64:
     num = np.zeros((n, n_out))
     den = np.zeros((n, n_out))
     done = set()
-    if plan.cons_linear is None and (plan.defuzz_code == 0 or plan.defuzz_code == 1):
+    if plan.cons_linear is None and plan.defuzz_code in (Defuzzifier.WEIGHTED_AVERAGE,
+                                                         Defuzzifier.WEIGHTED_SUM):
         done = _grid_block_outputs(plan, mu, r.cons, num, den)
     if len(done) < n_out:
         rest = [o for o in range(n_out) if o not in done]
@@ -170,7 +174,7 @@ def _sugeno(plan: ControllerPlan, x: F64, mu: F64, r: Resolved) -> F64:
             num[:, rest] = np.einsum("nr,nro->no", fire, cons)
         den[:, rest] = fire @ mask
     fired = den > 0.0
-    if plan.defuzz_code == 0:
+    if plan.defuzz_code == Defuzzifier.WEIGHTED_AVERAGE:
         value = np.divide(num, den, out=np.zeros_like(num), where=fired)
     else:
         value = num
@@ -225,12 +229,13 @@ def _outer_rows(ms: list[F64], n: int) -> F64:
 def _defuzzified(plan: ControllerPlan, num_t: F64, den: F64, default: F64) -> F64:
     """(n, O) outputs from transposed sums num_t (O, n) and den (n,)."""
     if den.shape[0] and np.minimum.reduce(den) > 0.0:  # Gaussians always fire
-        if plan.defuzz_code == 0:
+        if plan.defuzz_code == Defuzzifier.WEIGHTED_AVERAGE:
             np.divide(num_t, den, out=num_t)
         return num_t.T.copy()
     out = np.empty((den.shape[0], num_t.shape[0]))
     fired = (den > 0.0)[:, None]
-    value = num_t.T / np.where(fired, den[:, None], 1.0) if plan.defuzz_code == 0 else num_t.T
+    average = plan.defuzz_code == Defuzzifier.WEIGHTED_AVERAGE
+    value = num_t.T / np.where(fired, den[:, None], 1.0) if average else num_t.T
     out[...] = np.where(fired, value, default)
     return out
 
@@ -296,7 +301,7 @@ def _grid_one_sample(plan: ControllerPlan, grid: ProductGrid, x: F64) -> F64:
         w = [u * m for u in w for m in mu]  # the first product by 1.0 is exact
     den = sum(w)
     if den > 0.0:
-        if plan.defuzz_code == 0:
+        if plan.defuzz_code == Defuzzifier.WEIGHTED_AVERAGE:
             return np.array([[sum(map(operator.mul, c, w)) / den for c in tables.cells]])
         return np.array([[sum(map(operator.mul, c, w)) for c in tables.cells]])
     return np.array([plan.default], dtype=np.float64)

@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from .diagnostics import Span
+from .operators import MAMDANI_METHODS, SUGENO_METHODS
 
 
 class Node(BaseModel):
@@ -181,8 +182,8 @@ class Port(Node):
     var: str
 
 
-SUGENO_DEFUZZIFIERS = ("weighted_average", "weighted_sum")
-MAMDANI_DEFUZZIFIERS = ("centroid", "bisector", "mom", "som", "lom")
+SUGENO_DEFUZZIFIERS = tuple(d.spelling for d in SUGENO_METHODS)
+MAMDANI_DEFUZZIFIERS = tuple(d.spelling for d in MAMDANI_METHODS)
 
 
 class Controller(Node):

@@ -16,6 +16,7 @@ from lark import Token, Tree
 from . import ir
 from .diagnostics import DiagnosticSink, Span
 from .membership import PARTITIONS, SHAPES, partition_params
+from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 
 KNOWN_UNITS = {
     "mm", "cm", "m", "rad", "deg", "s", "ms", "mm/s", "cm/s", "m/s", "rad/s", "deg/s",
@@ -548,14 +549,11 @@ class Lowerer:
         blocks: list[ir.RuleBlock] = []
         simple = {
             "ctrl_kind": ("kind", {"sugeno", "mamdani"}),
-            "ctrl_and": ("and_op", {"product", "min"}),
-            "ctrl_or": ("or_op", {"max", "probor", "sum"}),
-            "ctrl_implication": ("implication", {"min", "product"}),
-            "ctrl_aggregation": ("aggregation", {"max", "sum", "probor"}),
-            "ctrl_defuzzify": ("defuzzify", {
-                "weighted_average", "weighted_sum", "centroid", "bisector", "mom", "som",
-                "lom",
-            }),
+            "ctrl_and": ("and_op", set(TNorm.spellings())),
+            "ctrl_or": ("or_op", set(SNorm.spellings())),
+            "ctrl_implication": ("implication", set(Implication.spellings())),
+            "ctrl_aggregation": ("aggregation", set(Aggregation.spellings())),
+            "ctrl_defuzzify": ("defuzzify", set(Defuzzifier.spellings())),
         }
         seen_setting: dict[str, Span] = {}
         input_names = {p.name for p in inputs}

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .operators import Aggregation, Defuzzifier, Implication
 from .plan import ControllerPlan
 
 F64 = NDArray[np.float64]
@@ -22,14 +23,11 @@ I64 = NDArray[np.int64]
 # Elements of the (chunk, sets, grid) intermediate; small enough to stay in cache.
 MAMDANI_CHUNK_ELEMENTS = 1 << 16
 
-CENTROID, BISECTOR, MOM, SOM, LOM = 2, 3, 4, 5, 6
-IMPLICATION_MIN, IMPLICATION_PRODUCT = 0, 1
-AGGREGATION_MAX, AGGREGATION_SUM, AGGREGATION_PROBOR = 0, 1, 2
 
 
 def defuzzify(code: int, grid: F64, agg: F64) -> tuple[F64, NDArray[np.bool_]]:
     """Defuzzified values of aggregated sets agg (n, K) over `grid`, and where any fired."""
-    if code == CENTROID:
+    if code == Defuzzifier.CENTROID:
         # one pass for both sums: agg @ [x, 1]
         moments = agg @ np.stack([grid, np.ones_like(grid)], axis=1)
         fired = moments[:, 1] > 0.0
@@ -39,7 +37,7 @@ def defuzzify(code: int, grid: F64, agg: F64) -> tuple[F64, NDArray[np.bool_]]:
         return np.clip(value, grid[0], grid[-1]), fired
     total = agg.sum(axis=1)
     fired = total > 0.0
-    if code == BISECTOR:
+    if code == Defuzzifier.BISECTOR:
         # fuzzylite: the mean of the points where the normalised cumulative area is
         # closest to one half (exact ties averaged), not the first point past the half.
         cum = np.cumsum(agg, axis=1)
@@ -50,11 +48,11 @@ def defuzzify(code: int, grid: F64, agg: F64) -> tuple[F64, NDArray[np.bool_]]:
         return _mean_where(chosen, grid), fired
     # Maxima by exact float equality, and only where the set is above zero (as fuzzylite).
     at_max = (agg > 0.0) & (agg == agg.max(axis=1, keepdims=True))
-    if code == MOM:
+    if code == Defuzzifier.MOM:
         return _mean_where(at_max, grid), fired
-    if code == SOM:
+    if code == Defuzzifier.SOM:
         return grid[np.argmax(at_max, axis=1)], fired
-    if code == LOM:
+    if code == Defuzzifier.LOM:
         return grid[agg.shape[1] - 1 - np.argmax(at_max[:, ::-1], axis=1)], fired
     raise ValueError(f"not a Mamdani defuzzifier code: {code}")
 
@@ -89,13 +87,13 @@ def aggregate(implication: int, aggregation: int, fire: F64, shapes: F64,
             continue
         w = fire[:, s, None]
         dst, out = act[:, a:b], agg[:, a:b]
-        if implication == IMPLICATION_MIN:
+        if implication == Implication.MIN:
             np.minimum(w, shapes[s, a:b], out=dst)
         else:
             np.multiply(w, shapes[s, a:b], out=dst)
-        if aggregation == AGGREGATION_MAX:
+        if aggregation == Aggregation.MAX:
             np.maximum(out, dst, out=out)
-        elif aggregation == AGGREGATION_SUM:
+        elif aggregation == Aggregation.SUM:
             out += dst
         else:  # (a + b) - a b, in fuzzylite's order of operations
             both = out * dst
@@ -106,7 +104,7 @@ def aggregate(implication: int, aggregation: int, fire: F64, shapes: F64,
 
 def term_degrees(aggregation: int, fire: F64, terms: I64) -> tuple[F64, I64]:
     """Degrees per set and the term each set is; under max, rules merged by term (exact)."""
-    if aggregation != AGGREGATION_MAX:
+    if aggregation != Aggregation.MAX:
         return fire, terms
     used = np.unique(terms)
     # one reduction per output term (a handful), each over all samples at once

@@ -1,15 +1,20 @@
 """Membership shapes: their parameters, validity rules and vectorised NumPy formulas.
 
-One table (`SHAPES`) drives the checker, the compiler, the emitters and the docs, so a
-shape is added in one place. Every formula is elementwise over arrays broadcast
-together: `x` shaped (N, 1) against parameters shaped (T,) or (N, T) gives (N, T).
+One registry (`SHAPES`) drives the checker, the compiler, every backend and the docs, so a
+shape is added in one place: each entry owns its code, parameters, validity rules, NumPy
+form and scalar form, and backends look an entry up by name or code, never by position.
+
+Every formula is elementwise over arrays broadcast together: `x` shaped (N, 1) against
+parameters shaped (T,) or (N, T) gives (N, T).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,16 +28,20 @@ def _safe_div(num: Array, den: Array) -> Array:
         return np.where(den != 0, num / np.where(den != 0, den, 1.0), np.inf)
 
 
+def gaussian(x: Array, centre: Array, width: Array, scale: float) -> Array:
+    """exp(scale ((x - centre) / width)^2): every Gaussian shape, by its registry scale."""
+    z = (x - centre) / width
+    return np.exp(scale * (z * z))
+
+
 def gauss(x: Array, a: Array, sigma: Array) -> Array:
     """Paper eq. (5): exp(-((x - a) / sigma)^2)."""
-    z = (x - a) / sigma
-    return np.exp(-(z * z))
+    return gaussian(x, a, sigma, -1.0)  # -1.0 * v is -v exactly
 
 
 def gauss_sd(x: Array, mean: Array, sd: Array) -> Array:
     """The standard-deviation Gaussian of MATLAB and fuzzylite: exp(-(x-m)^2 / (2 sd^2))."""
-    z = (x - mean) / sd
-    return np.exp(-0.5 * (z * z))
+    return gaussian(x, mean, sd, -0.5)
 
 
 def tri(x: Array, a: Array, b: Array, c: Array) -> Array:
@@ -90,15 +99,62 @@ def _ordered(names: str) -> Check:
     return check
 
 
+class ShapeCode(IntEnum):
+    """The plan's code of each built-in shape (`ControllerPlan.term_shape`)."""
+
+    GAUSS = 0
+    GAUSS_SD = 1
+    TRI = 2
+    TRAP = 3
+    BELL = 4
+    SIGMOID = 5
+    SINGLETON = 6
+    RECT = 7
+
+
+# Scalar forms are statement templates for the per-sample code writers (the numba backend):
+# `{x}` is the input, `{mu}` the variable to set, and each parameter is named `{<param>}`.
+# Helper functions they call are listed in `scalar_support` as (name, undecorated source).
+_TRAP_SCALAR = ("_trap", """def _trap(x, a, b, c, d):
+    rise = _sdiv(x - a, b - a) if x < b else 1.0
+    fall = _sdiv(d - x, d - c) if x > c else 1.0
+    mu = _fmin(rise, fall)
+    if x < a or x > d:
+        mu = 0.0
+    return _clamp(mu, 0.0, 1.0)
+""")
+_TRI_SCALAR = ("_tri", '''def _tri(x, a, b, c):
+    """membership.tri: a trapezoid whose shoulders meet."""
+    return _trap(x, a, b, b, c)
+''')
+
+
+def _gaussian_scalar(scale: float, centre: str, width: str) -> str:
+    """`gaussian` on scalars, as statements (z is a scratch variable)."""
+    factor = "-" if scale == -1.0 else f"{scale!r} * "
+    return f"z = ({{x}} - {{{centre}}}) / {{{width}}}\n{{mu}} = math.exp({factor}(z * z))"
+
+
 @dataclass(frozen=True)
 class Shape:
-    """A membership shape: its parameter names, checks and formula."""
+    """A membership shape: its code, parameter names, checks and every form of its formula.
+
+    `formula` is the vectorised NumPy form (the reference, and what emitted Python copies,
+    with the functions it calls in `formula_support`); `scalar` the per-sample statement
+    template. `exp_scale` marks a Gaussian, exp(exp_scale ((x - p0) / p1)^2), which the
+    separable grid paths factor.
+    """
 
     name: str
+    code: int
     params: tuple[str, ...]
     formula: Callable[..., Array]
     checks: tuple[Check, ...]
     summary: str
+    scalar: str
+    scalar_support: tuple[tuple[str, str], ...] = ()
+    formula_support: tuple[Callable[..., Array], ...] = ()
+    exp_scale: float | None = None
 
     def validate(self, values: Sequence[float]) -> list[str]:
         """Messages for every violated parameter rule (empty when valid)."""
@@ -106,24 +162,82 @@ class Shape:
             return ["parameters must be finite numbers"]
         return [m for c in self.checks if (m := c(values)) is not None]
 
+    def scalar_lines(self, x: str, params: Sequence[str], mu: str) -> list[str]:
+        """The scalar form for input expression `x` and parameter expressions, setting `mu`."""
+        names = dict(zip(self.params, params, strict=False))
+        return self.scalar.format(x=x, mu=mu, **names).split("\n")
 
-SHAPES: dict[str, Shape] = {
-    s.name: s
-    for s in (
-        Shape("gauss", ("a", "sigma"), gauss, (_positive(1, "sigma"),),
-              "exp(-((x - a) / sigma)^2), the paper's eq. (5)"),
-        Shape("gauss_sd", ("mean", "sd"), gauss_sd, (_positive(1, "sd"),),
-              "exp(-(x - mean)^2 / (2 sd^2)), MATLAB gaussmf / fuzzylite Gaussian"),
-        Shape("tri", ("a", "b", "c"), tri, (_ordered("abc"),), "triangle: feet a, c; peak b"),
-        Shape("trap", ("a", "b", "c", "d"), trap, (_ordered("abcd"),),
-              "trapezoid: feet a, d; shoulders b, c"),
-        Shape("bell", ("a", "b", "c"), bell, (_positive(0, "a"), _positive(1, "b")),
-              "generalised bell: 1 / (1 + |(x - c) / a|^(2b))"),
-        Shape("sigmoid", ("a", "c"), sigmoid, (), "1 / (1 + exp(-a (x - c)))"),
-        Shape("singleton", ("x0",), singleton, (), "1 at x0, 0 elsewhere"),
-        Shape("rect", ("a", "b"), rect, (_ordered("ab"),), "1 on [a, b], 0 elsewhere"),
-    )
-}
+
+class ShapeRegistry(Mapping[str, Shape]):
+    """Shapes by name (in declaration order) and by code: the one table every stage asks."""
+
+    def __init__(self, shapes: Iterable[Shape]) -> None:
+        self._by_name: dict[str, Shape] = {}
+        self._by_code: dict[int, Shape] = {}
+        for shape in shapes:
+            self.register(shape)
+
+    def __getitem__(self, name: str) -> Shape:
+        return self._by_name[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._by_name)
+
+    def __len__(self) -> int:
+        return len(self._by_name)
+
+    def by_code(self, code: int) -> Shape:
+        """The shape a plan's `term_shape` code stands for."""
+        return self._by_code[int(code)]
+
+    def register(self, shape: Shape, *, first: bool = False) -> None:
+        """Add a shape (at the front with `first`); its name and code must be new."""
+        if shape.name in self._by_name or int(shape.code) in self._by_code:
+            raise ValueError(f"shape '{shape.name}' (code {shape.code}) is already registered")
+        old = list(self._by_name.values())
+        entries = [shape, *old] if first else [*old, shape]
+        self._by_name = {s.name: s for s in entries}
+        self._by_code = {int(s.code): s for s in entries}
+
+    def unregister(self, name: str) -> None:
+        """Remove a shape (tests register scratch shapes and take them out again)."""
+        shape = self._by_name.pop(name)
+        del self._by_code[int(shape.code)]
+
+    @contextmanager
+    def extended(self, shape: Shape, *, first: bool = False) -> Iterator[Shape]:
+        """The registry with `shape` added for the duration of a `with` block."""
+        self.register(shape, first=first)
+        try:
+            yield shape
+        finally:
+            self.unregister(shape.name)
+
+
+SHAPES = ShapeRegistry((
+    Shape("gauss", ShapeCode.GAUSS, ("a", "sigma"), gauss, (_positive(1, "sigma"),),
+          "exp(-((x - a) / sigma)^2), the paper's eq. (5)",
+          _gaussian_scalar(-1.0, "a", "sigma"), formula_support=(gaussian,), exp_scale=-1.0),
+    Shape("gauss_sd", ShapeCode.GAUSS_SD, ("mean", "sd"), gauss_sd, (_positive(1, "sd"),),
+          "exp(-(x - mean)^2 / (2 sd^2)), MATLAB gaussmf / fuzzylite Gaussian",
+          _gaussian_scalar(-0.5, "mean", "sd"), formula_support=(gaussian,), exp_scale=-0.5),
+    Shape("tri", ShapeCode.TRI, ("a", "b", "c"), tri, (_ordered("abc"),),
+          "triangle: feet a, c; peak b", "{mu} = _tri({x}, {a}, {b}, {c})",
+          (_TRI_SCALAR, _TRAP_SCALAR), (trap, _safe_div)),
+    Shape("trap", ShapeCode.TRAP, ("a", "b", "c", "d"), trap, (_ordered("abcd"),),
+          "trapezoid: feet a, d; shoulders b, c", "{mu} = _trap({x}, {a}, {b}, {c}, {d})",
+          (_TRAP_SCALAR,), (_safe_div,)),
+    Shape("bell", ShapeCode.BELL, ("a", "b", "c"), bell, (_positive(0, "a"), _positive(1, "b")),
+          "generalised bell: 1 / (1 + |(x - c) / a|^(2b))",
+          "{mu} = 1.0 / (1.0 + abs(({x} - {c}) / {a}) ** (2.0 * {b}))"),
+    Shape("sigmoid", ShapeCode.SIGMOID, ("a", "c"), sigmoid, (), "1 / (1 + exp(-a (x - c)))",
+          "{mu} = 1.0 / (1.0 + math.exp(-{a} * ({x} - {c})))"),
+    Shape("singleton", ShapeCode.SINGLETON, ("x0",), singleton, (), "1 at x0, 0 elsewhere",
+          "{mu} = 1.0 if {x} == {x0} else 0.0"),
+    Shape("rect", ShapeCode.RECT, ("a", "b"), rect, (_ordered("ab"),),
+          "1 on [a, b], 0 elsewhere",
+          "{mu} = 1.0 if ({x} >= {a} and {x} <= {b}) else 0.0"),
+))
 
 # Partition shorthands: `A B C = gauss_partition()` lays evenly spaced terms over the
 # universe; neighbours cross at membership 0.5 unless `cross` is given.

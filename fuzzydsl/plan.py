@@ -24,22 +24,13 @@ from numpy.typing import NDArray
 
 from .diagnostics import Span
 from .membership import SHAPES
+from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 B = NDArray[np.bool_]
 
-SHAPE_CODES: dict[str, int] = {name: i for i, name in enumerate(SHAPES)}
 MAX_PARAMS = 4
-
-AND_CODES = {"product": 0, "min": 1}
-OR_CODES = {"max": 0, "probor": 1, "sum": 2}
-DEFUZZ_CODES = {
-    "weighted_average": 0, "weighted_sum": 1, "centroid": 2, "bisector": 3, "mom": 4,
-    "som": 5, "lom": 6,
-}
-IMPLICATION_CODES = {"min": 0, "product": 1}
-AGGREGATION_CODES = {"max": 0, "sum": 1, "probor": 2}
 
 
 def frozen(a: np.ndarray) -> np.ndarray:
@@ -73,7 +64,7 @@ class ProductGrid:
     inputs: tuple[int, ...]
     shape: tuple[int, ...]
     rule_starts: tuple[int, ...]  # of each output's block, by output
-    exp_scale: F64 | None  # (T, 1): -1 (gauss) or -0.5 (gauss_sd); None: other shapes
+    exp_scale: F64 | None  # (T, 1): each term's `Shape.exp_scale`; None: not all Gaussians
 
     @property
     def cells(self) -> int:
@@ -155,20 +146,20 @@ class ControllerPlan:
     clause_lits: I64  # (C, L)
     rule_clause_start: I64  # (R + 1,)
     rule_weight: F64  # (R,)
-    and_code: int
-    or_code: int
+    and_code: TNorm
+    or_code: SNorm
     # consequents
     cons: F64  # (R, O)
     cons_mask: B  # (R, O)
     cons_linear: F64 | None  # (R, O, n_in) or None for zero order
     cons_term: I64  # (R, O), Mamdani
-    defuzz_code: int
+    defuzz_code: Defuzzifier
     default: F64  # (O,)
     # Mamdani output universes
     out_grid: tuple[F64, ...] = ()  # per output (K_o,)
     out_term_mu: tuple[F64, ...] = ()  # per output (T_o, K_o)
-    implication_code: int = 0
-    aggregation_code: int = 0
+    implication_code: Implication = Implication.MIN
+    aggregation_code: Aggregation = Aggregation.MAX
     grid_blocks: tuple[GridBlock, ...] = ()
     slot_target: SlotTarget | None = None
     n_slots: int = 0
@@ -197,7 +188,9 @@ class ControllerPlan:
         tgt = self.slot_target
         outputs = list(range(len(self.outputs)))
         if (not blocks or self.kind != "sugeno" or self.cons_linear is not None
-                or self.defuzz_code > 1 or sorted(b.output for b in blocks) != outputs
+                or self.defuzz_code not in (Defuzzifier.WEIGHTED_AVERAGE,
+                                            Defuzzifier.WEIGHTED_SUM)
+                or sorted(b.output for b in blocks) != outputs
                 or any(b.inputs != blocks[0].inputs or b.shape != blocks[0].shape
                        for b in blocks)
                 or (tgt is not None and tgt.weight_slot.size)
@@ -210,9 +203,9 @@ class ControllerPlan:
         if not covered.all():
             return None
         starts = {b.output: b.rule_start for b in blocks}
-        scale = {SHAPE_CODES["gauss"]: -1.0, SHAPE_CODES["gauss_sd"]: -0.5}
-        exp_scale = (frozen(np.array([[scale[int(c)]] for c in self.term_shape]))
-                     if all(int(c) in scale for c in self.term_shape) else None)
+        scale = [SHAPES.by_code(c).exp_scale for c in self.term_shape.tolist()]
+        exp_scale = (frozen(np.array([[s] for s in scale]))
+                     if all(s is not None for s in scale) else None)
         return ProductGrid(blocks[0].inputs, blocks[0].shape,
                            tuple(starts[o] for o in range(len(self.outputs))), exp_scale)
 

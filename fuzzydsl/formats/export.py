@@ -17,13 +17,6 @@ from ..diagnostics import Span
 from ..plan import ControllerPlan
 from .engine import Conclusion, Engine, FormatError, Rule, Term, Variable
 
-AND_NAMES = {0: "product", 1: "min"}
-OR_NAMES = {0: "max", 1: "probor", 2: "sum"}
-IMPLICATION_NAMES = {0: "min", 1: "product"}
-AGGREGATION_NAMES = {0: "max", 1: "sum", 2: "probor"}
-DEFUZZ_NAMES = {0: "weighted_average", 1: "weighted_sum", 2: "centroid", 3: "bisector",
-                4: "mom", 5: "som", 6: "lom"}
-
 
 def pick_controller(loaded: LoadedModel, name: str | None, fmt: str) -> ir.Controller:
     """The controller to export: the one named, else the model's only one."""
@@ -158,10 +151,10 @@ def engine_from_controller(loaded: LoadedModel, compiled: CompiledController) ->
         notes.append("An output without a declared default is NaN when no rule fires.")
     return Engine(
         name=plan.name, kind=plan.kind, inputs=inputs, outputs=tuple(outputs),
-        rules=tuple(rules), and_op=AND_NAMES[plan.and_code], or_op=OR_NAMES[plan.or_code],
-        implication=IMPLICATION_NAMES[plan.implication_code],
-        aggregation=AGGREGATION_NAMES[plan.aggregation_code],
-        defuzzifier=DEFUZZ_NAMES[plan.defuzz_code],
+        rules=tuple(rules), and_op=plan.and_code.spelling, or_op=plan.or_code.spelling,
+        implication=plan.implication_code.spelling,
+        aggregation=plan.aggregation_code.spelling,
+        defuzzifier=plan.defuzz_code.spelling,
         description=f"controller {plan.name} of {Path(model.root).name}, exported by fuzzydsl",
         notes=tuple(notes),
     )

@@ -27,7 +27,7 @@ from ..sim.kinematics import wrap_angle
 from ..sim.model_policy import RobotInterface, interface_of, robot_for
 from ..sim.robot import KHEPERA_II, RobotSpec
 from .cache import load_source
-from .codegen import HEADER, HELPERS, controller_function, func_name, graph_body
+from .codegen import HEADER, controller_function, func_name, graph_body, helpers
 from .kernels import graph_slot_row, own_slot_row, run_parallel, slot_rows
 
 F64 = NDArray[np.float64]
@@ -282,7 +282,7 @@ def simulation_source(main: ControllerPlan | GraphPlan, iface: RobotInterface) -
     policy, feeds, width = _policy_source(main, iface)
     funcs = [controller_function(p) for p in _plans(main)]
     kernel = KERNEL.format(policy_args=feeds)
-    return "\n".join([HEADER.format(what=": closed loop"), f"MEMO_WIDTH = {width}\n", HELPERS,
+    return "\n".join([HEADER.format(what=": closed loop"), f"MEMO_WIDTH = {width}\n", helpers(),
                       SIM_HELPERS, *funcs, policy, kernel])
 
 
