@@ -13,7 +13,7 @@ from .diagnostics import DiagnosticSink, Span
 from .membership import SHAPES, evaluate
 from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 from .plan import MAX_PARAMS, ControllerPlan, GridBlock, SlotTarget, frozen
-from .slots import SlotTable, cell_slot_name, cell_value
+from .slots import SlotTable, cell_value
 
 MAX_CLAUSES_PER_RULE = 4096
 
@@ -92,8 +92,7 @@ class _ControllerCompiler:
                   else [s for s in self.model.const_sets.values() if s.get(label)])
         const = owners[0].get(label) if owners else None
         assert const is not None
-        slot = self.slots.get(f"{owners[0].name}.{label}") if const.value.tunable else None
-        return const.value.value, slot
+        return const.value.value, self.slots.of(const.value)
 
     # ---- tables ---------------------------------------------------------------------
     def add_table(self, use: ir.TableUse) -> None:
@@ -137,7 +136,7 @@ class _ControllerCompiler:
                 assert value is not None
                 rule.values[o] = value
                 if cell.tunable or table.all_tunable:
-                    slot = self.slots.get(cell_slot_name(table, cell, owner))
+                    slot = self.slots.of(cell, owner)
                     if slot is not None:
                         rule.value_slots[o] = slot
                 elif cell.label is not None:
@@ -174,7 +173,7 @@ class _ControllerCompiler:
                       text=f"{self.ctrl.name}.rule{k}")
             if rule.weight is not None:
                 r.weight = rule.weight.value
-                r.weight_slot = self.slots.get(f"{self.ctrl.name}.rule{k}.weight")
+                r.weight_slot = self.slots.of(rule.weight)
             for c in rule.consequents:
                 o = self.out_index[c.output]
                 if c.term is not None:
@@ -193,7 +192,7 @@ class _ControllerCompiler:
                             coeffs[self.ports[name][0]] = num.value
                         r.linear[o] = coeffs
                     else:
-                        slot = self.slots.get(f"{self.ctrl.name}.rule{k}.{c.output}")
+                        slot = self.slots.of(c.value)
                         if slot is not None:
                             r.value_slots[o] = slot
             self.rules.append(r)
@@ -229,8 +228,8 @@ class _ControllerCompiler:
                 row = [p.value for p in term.params] + [0.0] * (MAX_PARAMS - len(term.params))
                 term_params.append(row)
                 term_names.append(f"{var.name}.{term.name}")
-                for pk, pname in enumerate(SHAPES[term.shape].params):
-                    s = self.slots.get(f"{var.name}.{term.name}.{pname}")
+                for pk, num in enumerate(term.params[:len(SHAPES[term.shape].params)]):
+                    s = self.slots.of(num)
                     if s is not None:
                         param_slot.append(s)
                         param_term.append(t)
@@ -272,9 +271,9 @@ class _ControllerCompiler:
         default = np.zeros(n_out)
         default_slot, default_out = [], []
         for o, p in enumerate(ctrl.outputs):
-            num = ctrl.defaults.get(p.name)
-            default[o] = num.value if num is not None else np.nan
-            s = self.slots.get(f"{ctrl.name}.default.{p.name}")
+            given = ctrl.defaults.get(p.name)
+            default[o] = given.value if given is not None else np.nan
+            s = self.slots.of(given)
             if s is not None:
                 default_slot.append(s)
                 default_out.append(o)

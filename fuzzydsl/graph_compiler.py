@@ -345,7 +345,7 @@ def compile_system(model: ir.Model, name: str, plans: dict[str, ControllerPlan],
             stages.append(AssignStage(nname, expr, ec.compile(expr), expr.span))
     consts = {c.name: c.value.value for c in system.consts}
     const_slots = {c.name: idx for c in system.consts
-                   if (idx := slots.get(f"{system.name}.{c.name}")) is not None}
+                   if (idx := slots.of(c.value)) is not None}
     if sink.errors:
         return None
     return GraphPlan(

@@ -14,13 +14,14 @@ Names (used by `tune --slots PATTERN` and in reports):
 from __future__ import annotations
 
 import fnmatch
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .diagnostics import Span
 from .ir import Cell, Model, Num, Table
+from .membership import SHAPES
 
 
 @dataclass(frozen=True)
@@ -37,11 +38,33 @@ class TunableSlot:
     replaces_label: bool = False
 
 
+# Which IR node a slot is: (owner, id(node)). The owner is the controller of a copied
+# table's cell (the same cell node is a slot per copy), else None.
+SlotKey = tuple[str | None, int]
+
+
 @dataclass(frozen=True)
 class SlotTable:
-    """All slots of a model, in a fixed order; index by name with `index`."""
+    """All slots of a model, in a fixed order; by name with `index`, by IR node with `of`.
+
+    Names are for people (patterns, reports); the compilers find a number's slot by its node
+    (`of`), resolved once here, so no stage rebuilds a name to find a slot.
+    """
 
     slots: tuple[TunableSlot, ...]
+    # The IR node of each slot (a `Num`, or a table `Cell`) with its owner, in slot order.
+    nodes: tuple[tuple[str | None, object], ...] = field(default=(), compare=False,
+                                                         repr=False)
+    _by_node: dict[SlotKey, int] = field(init=False, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        # The nodes are held by `nodes`, so their ids stay valid as long as the table does.
+        object.__setattr__(self, "_by_node", {(owner, id(node)): i for i, (owner, node)
+                                              in enumerate(self.nodes)})
+
+    def of(self, node: object, owner: str | None = None) -> int | None:
+        """The slot index of an IR number or cell (None when it is no slot)."""
+        return self._by_node.get((owner, id(node)))
 
     @property
     def names(self) -> list[str]:
@@ -130,21 +153,22 @@ def table_owners(model: Model, table: Table) -> list[str | None]:
 def collect_slots(model: Model) -> SlotTable:
     """Every tunable slot of the model, in declaration order."""
     out: list[TunableSlot] = []
+    nodes: list[tuple[str | None, object]] = []
 
-    def add(slot: TunableSlot | None) -> None:
+    def add(name: str, kind: str, num: Num) -> None:
+        slot = _num_slot(name, kind, num)
         if slot is not None:
             out.append(slot)
+            nodes.append((None, num))
 
     for cs in model.const_sets.values():
         for c in cs.consts:
-            add(_num_slot(f"{cs.name}.{c.name}", "constant", c.value))
+            add(f"{cs.name}.{c.name}", "constant", c.value)
     for var in model.variables.values():
         for term in var.terms:
-            from .membership import SHAPES
-
             names = SHAPES[term.shape].params if term.shape in SHAPES else ()
             for pname, p in zip(names, term.params, strict=False):
-                add(_num_slot(f"{var.name}.{term.name}.{pname}", "membership", p))
+                add(f"{var.name}.{term.name}.{pname}", "membership", p)
     for table in model.tables.values():
         if table.bounds is None:
             continue
@@ -158,6 +182,7 @@ def collect_slots(model: Model) -> SlotTable:
                 out.append(TunableSlot(
                     cell_slot_name(table, cell, owner), "cell", value, table.bounds.lo,
                     table.bounds.hi, cell.span, replaces_label=cell.value is None))
+                nodes.append((owner, cell))
     for ctrl in model.controllers.values():
         k = 0
         for block in ctrl.rule_blocks:
@@ -165,17 +190,18 @@ def collect_slots(model: Model) -> SlotTable:
                 k += 1
                 for cons in rule.consequents:
                     if cons.value is not None and cons.linear is None:
-                        add(_num_slot(f"{ctrl.name}.rule{k}.{cons.output}", "consequent",
-                                      cons.value))
+                        add(f"{ctrl.name}.rule{k}.{cons.output}", "consequent", cons.value)
                 if rule.weight is not None:
-                    add(_num_slot(f"{ctrl.name}.rule{k}.weight", "weight", rule.weight))
+                    add(f"{ctrl.name}.rule{k}.weight", "weight", rule.weight)
+        # `default 5 tunable [0, 10]` is one number for every output: one slot, named after
+        # the first output, that every output reads (docs/language.md, Tunable numbers).
         seen: set[int] = set()
         for out_name, num in ctrl.defaults.items():
             if id(num) in seen:
                 continue
             seen.add(id(num))
-            add(_num_slot(f"{ctrl.name}.default.{out_name}", "default", num))
+            add(f"{ctrl.name}.default.{out_name}", "default", num)
     for system in model.systems.values():
         for sc in system.consts:
-            add(_num_slot(f"{system.name}.{sc.name}", "system-constant", sc.value))
-    return SlotTable(tuple(out))
+            add(f"{system.name}.{sc.name}", "system-constant", sc.value)
+    return SlotTable(tuple(out), tuple(nodes))

@@ -128,3 +128,44 @@ def test_system_slots_per_member() -> None:
     probes = g.evaluate(gains, d=d, bias=bias, probes=True)
     want = np.clip(np.abs(probes["sum_all"] * gains[:, 0] - probes["near.danger"]) + 1, 0, 4)
     np.testing.assert_allclose(together, want, rtol=1e-12)
+
+
+SHARED_DEFAULT = """input x [0, 1] {
+  LOW = tri(0, 0, 0.5)
+}
+output y [0, 10]
+output z [0, 10]
+controller k(x) -> (y, z) {
+  default 5 tunable [0, 10]
+  rules {
+    if x is LOW then y = 1, z = 2
+  }
+}
+"""
+
+
+def test_one_default_for_every_output_is_one_slot_feeding_all() -> None:
+    # `default 5 tunable [0, 10]` is one number in the text: one slot, read by y and z alike
+    # (before, z kept 5 because the compiler looked up a slot named after z).
+    model = fuzzydsl.load("shared.fz", text=SHARED_DEFAULT)
+    assert model.slots.names == ["k.default.y"]
+    ctrl = fuzzydsl.compile(model).controller()
+    x = np.array([[0.25], [0.75], [1.0]])  # LOW is 0.5 at 0.25, and 0 from 0.5 on
+    # Worked out by hand: where LOW fires, its consequents alone; elsewhere the default.
+    expected = np.array([[1.0, 2.0], [9.0, 9.0], [9.0, 9.0]])
+    for backend in ("numpy", "auto"):
+        got = ctrl.evaluate_array(x, np.array([9.0]), backend=backend)
+        np.testing.assert_array_equal(got, expected)
+    per_sample = ctrl.evaluate_array(x, np.array([[9.0], [3.0], [7.0]]))
+    np.testing.assert_array_equal(per_sample, [[1.0, 2.0], [3.0, 3.0], [7.0, 7.0]])
+    np.testing.assert_array_equal(ctrl.evaluate_array(x), [[1.0, 2.0], [5.0, 5.0],
+                                                           [5.0, 5.0]])
+
+
+def test_slots_are_found_by_node_not_by_name() -> None:
+    model = fuzzydsl.load(VALID / "shapes_rules.fz")
+    ctrl = model.ir.controllers["pid"]
+    rule2 = ctrl.rule_blocks[0].rules[1]
+    assert model.slots.of(rule2.consequents[0].value) == model.slots.index("pid.rule2.u")
+    assert model.slots.of(ctrl.defaults["w"]) == model.slots.index("pid.default.w")
+    assert model.slots.of(ctrl.defaults["u"]) is None  # not tunable
