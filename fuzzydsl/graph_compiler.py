@@ -19,7 +19,7 @@ from . import ir
 from .batch import check_input_names
 from .diagnostics import DiagnosticSink, Span
 from .evaluate import evaluate_plan
-from .graph import resolve_system
+from .graph import ResolvedSystem, resolve_system
 from .plan import ControllerPlan
 from .slots import SlotTable
 
@@ -318,10 +318,14 @@ def _divide(a: Any, b: Any) -> Any:
 
 
 def compile_system(model: ir.Model, name: str, plans: dict[str, ControllerPlan],
-                   slots: SlotTable, sink: DiagnosticSink) -> GraphPlan | None:
-    """The batched evaluator of system `name`; None (with diagnostics) on failure."""
+                   slots: SlotTable, sink: DiagnosticSink,
+                   resolved: ResolvedSystem | None = None) -> GraphPlan | None:
+    """The batched evaluator of system `name`; None (with diagnostics) on failure.
+
+    `resolved` is the checks' resolution of the system (resolved here when not given)."""
     system = model.systems[name]
-    resolved = resolve_system(model, system, sink)
+    if resolved is None:
+        resolved = resolve_system(model, system, sink)
     if resolved is None:
         return None
     inputs = {p.name: InputSpec(p.name, p.count[0] if p.count else None,

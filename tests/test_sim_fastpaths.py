@@ -21,9 +21,9 @@ from numpy.typing import NDArray
 import fuzzydsl
 from fuzzydsl.scenarios import Scenario, ScenarioSet, load_scenarios, parse_scenarios
 from fuzzydsl.sim import KHEPERA_II, Observation, RobotSpec, SimResult, simulate
-from fuzzydsl.sim.closed_loop import _layout
 from fuzzydsl.sim.kinematics import _sinc, arc_step, arc_step_and_advance, saturate, wrap_angle
 from fuzzydsl.sim.model_policy import make_policy
+from fuzzydsl.sim.scenario_arrays import scenario_arrays
 from fuzzydsl.sim.sensing import (
     ObstacleField,
     _wrap_large,
@@ -146,7 +146,7 @@ def _reference_simulate(
     items = scenarios.scenarios
     batch = n_variants * len(items)
     n_steps = math.ceil(t_max / dt - 1e-9)
-    lay = _layout(items, n_variants)
+    lay = scenario_arrays(items, n_variants)
     x, y, alpha = lay.start[:, 0].copy(), lay.start[:, 1].copy(), lay.heading.copy()
     tx, ty = lay.target[:, 0], lay.target[:, 1]
     path, stop_step = np.zeros(batch), np.zeros(batch, dtype=np.int64)
@@ -406,6 +406,6 @@ def test_layout_scenarios_stay_variant_major() -> None:
         Scenario(name="a", target=(100.0, 0.0), obstacles=[(50.0, 0.0)]),
         Scenario(name="b", target=(0.0, 100.0)),
     )
-    arrays = field_arrays(_layout(items, 3).field)
+    arrays = field_arrays(scenario_arrays(items, 3).field)
     # Robot b runs scenario b % 2: only the even robots have the disc.
     assert arrays.mask[0].tolist() == [True, False] * 3

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..diagnostics import DiagnosticSink
+from ..graph import ResolvedSystem
 from ..ir import Model
 from .controllers import check_controllers
 from .coverage import check_coverage
@@ -10,12 +11,14 @@ from .graph import check_systems
 from .tables import check_tables
 
 
-def check_model(model: Model, sink: DiagnosticSink) -> None:
-    """Run every model-wide check; independent problems are all reported."""
+def check_model(model: Model, sink: DiagnosticSink) -> dict[str, ResolvedSystem]:
+    """Run every model-wide check; independent problems are all reported. Gives back the
+    systems that resolved, by name (the graph compiler's input)."""
     check_tables(model, sink)
     check_controllers(model, sink)
-    check_systems(model, sink)
+    resolved = check_systems(model, sink)
     check_coverage(model, sink)
+    return resolved
 
 
 __all__ = ["check_model"]

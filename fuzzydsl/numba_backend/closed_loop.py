@@ -14,21 +14,25 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..api import CompiledController, CompiledModel
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
 from ..scenarios import ScenarioSet
-from ..sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult, Trajectories, _layout
+from ..sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult, Trajectories
 from ..sim.kinematics import wrap_angle
 from ..sim.model_policy import RobotInterface, interface_of, robot_for
 from ..sim.robot import KHEPERA_II, RobotSpec
+from ..sim.scenario_arrays import scenario_arrays
 from .cache import load_source
 from .codegen import HEADER, controller_function, func_name, graph_body, helpers
 from .kernels import graph_slot_row, own_slot_row, run_parallel, slot_rows
+
+if TYPE_CHECKING:  # the compiled objects sit above the backends: types only
+    from ..compiled import CompiledModel
 
 F64 = NDArray[np.float64]
 
@@ -288,7 +292,7 @@ def simulation_source(main: ControllerPlan | GraphPlan, iface: RobotInterface) -
 
 def _main_plan(compiled: CompiledModel) -> ControllerPlan | GraphPlan:
     main = compiled.main_evaluator()
-    return main.plan if isinstance(main, CompiledController) else main
+    return main if isinstance(main, GraphPlan) else main.plan
 
 
 def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
@@ -313,7 +317,7 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
     n_scen = len(items)
     batch = n_variants * n_scen
     n_steps = math.ceil(t_max / dt - 1e-9)
-    lay = _layout(items, n_variants)
+    lay = scenario_arrays(items, n_variants)
 
     own = graph_slot_row(main) if isinstance(main, GraphPlan) else own_slot_row(main)
     rows, _ = slot_rows(slots, n_variants, own)

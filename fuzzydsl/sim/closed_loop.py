@@ -5,16 +5,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzydsl.scenarios import DEFAULT_OBSTACLE_RADIUS, Scenario, ScenarioSet
+from fuzzydsl.scenarios import Scenario, ScenarioSet
 from fuzzydsl.sim.kinematics import FloatArray, arc_step_and_advance, saturate
 from fuzzydsl.sim.robot import KHEPERA_II, RobotSpec
+from fuzzydsl.sim.scenario_arrays import scenario_arrays
 from fuzzydsl.sim.sensing import (
-    ObstacleField,
     bearings,
     field_arrays,
     geometry,
@@ -72,56 +71,11 @@ class SimResult:
         return self.reached & ~self.collided
 
 
-@dataclass(frozen=True)
-class _Layout:
-    """The scenarios of a batch as arrays, one row per robot (variant-major)."""
-
-    start: FloatArray
-    heading: FloatArray
-    target: FloatArray
-    field: ObstacleField
-
-
 def _scenario_list(scenarios: Sequence[Scenario] | ScenarioSet) -> tuple[Scenario, ...]:
     items = scenarios.scenarios if isinstance(scenarios, ScenarioSet) else tuple(scenarios)
     if not items:
         raise ValueError("simulate needs at least one scenario")
     return items
-
-
-def _pad(rows: list[list[tuple[float, ...]]], width: int) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Ragged per-scenario rows padded to one array, with a mask of the real entries."""
-    most = max((len(r) for r in rows), default=0)
-    values = np.zeros((len(rows), most, width))
-    mask = np.zeros((len(rows), most), dtype=bool)
-    for s, row in enumerate(rows):
-        if row:
-            values[s, : len(row)] = np.asarray(row, dtype=np.float64)
-            mask[s, : len(row)] = True
-    return values, mask
-
-
-def _layout(scenarios: tuple[Scenario, ...], n_variants: int) -> _Layout:
-    """Scenario arrays tiled so that robot b runs scenario b % n_scen (b = v * n_scen + s)."""
-    discs, disc_mask = _pad(
-        [
-            [(o.x, o.y, o.r if o.r is not None else DEFAULT_OBSTACLE_RADIUS) for o in s.obstacles]
-            for s in scenarios
-        ],
-        3,
-    )
-    walls, wall_mask = _pad([[(*w.start, *w.end) for w in s.walls] for s in scenarios], 4)
-
-    def tile(a: NDArray[Any]) -> NDArray[Any]:
-        return np.tile(a, (n_variants,) + (1,) * (a.ndim - 1))
-
-    field = ObstacleField(tile(discs), tile(disc_mask), tile(walls), tile(wall_mask))
-    return _Layout(
-        start=tile(np.array([s.start for s in scenarios], dtype=np.float64)),
-        heading=tile(np.array([s.heading for s in scenarios], dtype=np.float64)),
-        target=tile(np.array([s.target for s in scenarios], dtype=np.float64)),
-        field=field,
-    )
 
 
 def _check_command(vr: FloatArray, vl: FloatArray, batch: int) -> tuple[FloatArray, FloatArray]:
@@ -171,7 +125,7 @@ def simulate(
     n_scen = len(items)
     batch = n_variants * n_scen
     n_steps = math.ceil(t_max / dt - 1e-9)
-    lay = _layout(items, n_variants)
+    lay = scenario_arrays(items, n_variants)
     # Row 0 of the geometry is the target: d_t and phi_t come out of the obstacle arrays.
     arrays, sensors = field_arrays(lay.field, lay.target), sensor_arrays(robot)
     body, vmax, tol = robot.body_radius, robot.max_wheel_speed, robot.reach_tolerance

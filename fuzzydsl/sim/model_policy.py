@@ -16,16 +16,18 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..api import CompiledController, CompiledModel
 from ..diagnostics import Diagnostic, FuzzyDslError, Severity
 from ..graph_compiler import GraphPlan
 from .closed_loop import Observation
 from .robot import KHEPERA_II, RobotSpec
+
+if TYPE_CHECKING:  # the compiled objects sit above the simulator: types only
+    from ..compiled import CompiledModel
 
 F64 = NDArray[np.float64]
 TARGET_DISTANCE = ("d_t", "d")
@@ -134,17 +136,17 @@ def make_policy(
                 values[iface.phi_o] = np.take(obs.phi_o, flat)
         return values
 
-    if isinstance(main, CompiledController):
-        ctrl = main
-
-        def policy(obs: Observation) -> tuple[F64, F64]:
-            out = ctrl.evaluate(rows, **inputs(obs))
-            return out["VR"], out["VL"]
-    else:
+    if isinstance(main, GraphPlan):
         graph = main
 
         def policy(obs: Observation) -> tuple[F64, F64]:
             out = graph.evaluate(rows, **inputs(obs))
+            return out["VR"], out["VL"]
+    else:
+        ctrl = main
+
+        def policy(obs: Observation) -> tuple[F64, F64]:
+            out = ctrl.evaluate(rows, **inputs(obs))
             return out["VR"], out["VL"]
 
     return policy

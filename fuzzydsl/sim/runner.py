@@ -7,15 +7,18 @@ values (a GA population), scenarios the rows of a scenario file.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..api import CompiledModel
 from ..scenarios import ScenarioSet
 from .closed_loop import SimResult, simulate
 from .model_policy import interface_of, make_policy, robot_for
 from .robot import KHEPERA_II, RobotSpec
+
+if TYPE_CHECKING:  # the compiled objects sit above the simulator: types only
+    from ..compiled import CompiledModel
 
 F64 = NDArray[np.float64]
 
