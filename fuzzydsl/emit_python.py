@@ -50,6 +50,25 @@ def _slot(slots, i, default):
 '''
 
 
+def _reduce(ufunc: str, values: list[str]) -> str:
+    """A NumPy reduction over sources that may be scalars or arrays (broadcast first)."""
+    return values[0] if len(values) == 1 else (
+        f"np.{ufunc}.reduce(np.broadcast_arrays({', '.join(values)}))")
+
+
+# The NumPy source of each operator, keyed by its code: t-norms over a clause's literals,
+# s-norms over a rule's clauses (the same operations as evaluate.TNORM_UFUNC / SNORM_REDUCEAT).
+TNORM_SOURCE: dict[TNorm, Callable[[list[str]], str]] = {
+    TNorm.PRODUCT: " * ".join,
+    TNorm.MIN: lambda lits: _reduce("minimum", lits),
+}
+SNORM_SOURCE: dict[SNorm, Callable[[list[str]], str]] = {
+    SNorm.MAX: lambda clauses: _reduce("maximum", clauses),
+    SNorm.PROBOR: lambda clauses: "1.0 - " + " * ".join(f"(1.0 - ({c}))" for c in clauses),
+    SNorm.SUM: lambda clauses: f"np.minimum(1.0, {' + '.join(clauses)})",
+}
+
+
 def _helper(fn: Callable[..., Any]) -> str:
     """The name a copied function of ours has in the module (private, so no controller's
     name can shadow it)."""
@@ -155,22 +174,8 @@ class _Emitter:
                     if lit == 2 * n_terms:
                         continue
                     lits.append(f"mu{lit}" if lit < n_terms else f"(1.0 - mu{lit - n_terms})")
-                if not lits:
-                    clauses.append("1.0")
-                elif p.and_code == TNorm.PRODUCT:
-                    clauses.append(" * ".join(lits))
-                else:
-                    both = ", ".join(lits)
-                    clauses.append(lits[0] if len(lits) == 1
-                                   else f"np.minimum.reduce(np.broadcast_arrays({both}))")
-            if len(clauses) == 1:
-                fire = clauses[0]
-            elif p.or_code == SNorm.MAX:
-                fire = f"np.maximum.reduce(np.broadcast_arrays({', '.join(clauses)}))"
-            elif p.or_code == SNorm.PROBOR:
-                fire = "1.0 - " + " * ".join(f"(1.0 - ({c}))" for c in clauses)
-            else:
-                fire = f"np.minimum(1.0, {' + '.join(clauses)})"
+                clauses.append(TNORM_SOURCE[p.and_code](lits) if lits else "1.0")
+            fire = clauses[0] if len(clauses) == 1 else SNORM_SOURCE[p.or_code](clauses)
             weight = float(p.rule_weight[r])
             if r in weight_s or weight != 1.0:
                 fire = f"({fire}) * {self.value(weight, weight_s.get(r))}"

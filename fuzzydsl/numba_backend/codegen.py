@@ -21,7 +21,7 @@ separable grid sums, the order of aggregation, defaults), so results agree to ro
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,6 +80,38 @@ import math
 import numpy as np
 from numba import njit
 '''
+
+
+def _fold(fn: str, values: list[str]) -> str:
+    """fn(fn(a, b), c): a pairwise helper applied left to right, as NumPy's reductions."""
+    expr = values[0]
+    for v in values[1:]:
+        expr = f"{fn}({expr}, {v})"
+    return expr
+
+
+# The scalar form of each operator, keyed by its code (the NumPy forms are in evaluate.py
+# and mamdani.py): t-norms over a clause's literals, s-norms over a rule's clauses,
+# implication of degree d on membership m, and aggregation of `act` into `agg`.
+TNORM_SCALAR: dict[TNorm, Callable[[list[str]], str]] = {
+    TNorm.PRODUCT: " * ".join,
+    TNorm.MIN: lambda vals: _fold("_fmin", vals),
+}
+SNORM_SCALAR: dict[SNorm, Callable[[list[str]], str]] = {
+    SNorm.MAX: lambda clauses: _fold("_fmax", clauses),
+    SNorm.PROBOR: lambda clauses: "1.0 - " + " * ".join(f"(1.0 - {c})" for c in clauses),
+    SNorm.SUM: lambda clauses: "_fmin(1.0, " + " + ".join(clauses) + ")",
+}
+IMPLICATION_SCALAR: dict[Implication, Callable[[str, str], str]] = {
+    Implication.MIN: lambda d, m: f"{d} if {d} <= {m} else {m}",
+    Implication.PRODUCT: lambda d, m: f"{d} * {m}",
+}
+AGGREGATION_SCALAR: dict[Aggregation, tuple[str, ...]] = {
+    Aggregation.MAX: ("agg = agg if agg >= act else act",),
+    Aggregation.SUM: ("agg = agg + act",),
+    # (a + b) - a b, in fuzzylite's order of operations
+    Aggregation.PROBOR: ("both = agg * act", "agg = agg + act", "agg = agg - both"),
+}
 
 
 def indent(lines: Iterable[str], levels: int) -> list[str]:
@@ -307,28 +339,14 @@ class _ControllerWriter:
         vals = [v for li in self.plan.clause_lits[c].tolist() if (v := self.literal(li))]
         if not vals:
             return "1.0"
-        if self.plan.and_code == TNorm.PRODUCT:
-            return " * ".join(vals)
-        expr = vals[0]
-        for v in vals[1:]:
-            expr = f"_fmin({expr}, {v})"
-        return expr
+        return TNORM_SCALAR[self.plan.and_code](vals)
 
     def firing(self, needed: list[int]) -> None:
         p = self.plan
         starts = p.rule_clause_start.tolist()
         for r in needed:
             clauses = [self.clause(c) for c in range(starts[r], starts[r + 1])]
-            if p.single_clause:
-                fire = clauses[0]
-            elif p.or_code == SNorm.MAX:
-                fire = clauses[0]
-                for c in clauses[1:]:
-                    fire = f"_fmax({fire}, {c})"
-            elif p.or_code == SNorm.PROBOR:
-                fire = "1.0 - " + " * ".join(f"(1.0 - {c})" for c in clauses)
-            else:
-                fire = "_fmin(1.0, " + " + ".join(clauses) + ")"
+            fire = clauses[0] if p.single_clause else SNORM_SCALAR[p.or_code](clauses)
             self.emit(f"f_{r} = ({fire}) * {self.weight(r)}")
             if p.kind == "mamdani":  # NaN degrees (NaN inputs) count as not fired
                 self.emit(f"if f_{r} != f_{r}:")
@@ -401,16 +419,8 @@ class _ControllerWriter:
                 continue
             m = f"{mu_name}[{t}, k]"
             lines.append(f"if {a} <= k < {b}:")
-            if p.implication_code == Implication.MIN:
-                lines.append(f"    act = {d} if {d} <= {m} else {m}")
-            else:
-                lines.append(f"    act = {d} * {m}")
-            if p.aggregation_code == Aggregation.MAX:
-                lines.append("    agg = agg if agg >= act else act")
-            elif p.aggregation_code == Aggregation.SUM:
-                lines.append("    agg = agg + act")
-            else:  # (a + b) - a b, in fuzzylite's order of operations
-                lines += ["    both = agg * act", "    agg = agg + act", "    agg = agg - both"]
+            lines.append(f"    act = {IMPLICATION_SCALAR[p.implication_code](d, m)}")
+            lines += [f"    {line}" for line in AGGREGATION_SCALAR[p.aggregation_code]]
         return lines
 
     def weighted_output(self, o: int) -> None:
