@@ -1,5 +1,5 @@
 """The compiled objects: a checked model with its slots, and its compiled controllers and
-systems. Below the API: the simulators, the numba backend and the tuner use these, and the
+systems. Below the API: the simulators and the numba backend name these, and the
 API (`fuzzydsl.load`, `fuzzydsl.compile`) builds them.
 """
 

@@ -14,12 +14,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .membership import SHAPES
-from .operators import Defuzzifier, SNorm, TNorm
+from .operators import SUGENO_METHODS, Defuzzifier, SNorm, TNorm
 from .plan import ControllerPlan, ProductGrid
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+
+# Bound once: a member looked up on its Enum class costs ~0.15 us (Python 3.11), and a
+# single sample is evaluated in a few microseconds.
+WEIGHTED_AVERAGE = Defuzzifier.WEIGHTED_AVERAGE
 
 # The NumPy form of each t-norm: its ufunc, reduced over a clause's literals.
 TNORM_UFUNC: dict[TNorm, np.ufunc] = {TNorm.PRODUCT: np.multiply, TNorm.MIN: np.minimum}
@@ -91,13 +94,12 @@ def memberships(plan: ControllerPlan, x: F64, params: F64) -> F64:
     """Membership degree of every term: (N, T)."""
     n = x.shape[0]
     if len(plan.shape_groups) == 1:
-        shape = SHAPES.by_code(plan.shape_groups[0][0])
+        shape = plan.shape_groups[0][0]
         xs = x[:, plan.term_input]
         cols = [params[..., k] for k in range(len(shape.params))]
         return np.asarray(shape.formula(xs, *cols), dtype=np.float64)
     mu = np.empty((n, plan.n_terms))
-    for code, idx in plan.shape_groups:
-        shape = SHAPES.by_code(code)
+    for shape, idx in plan.shape_groups:
         xs = x[:, plan.term_input[idx]]
         p = params[..., idx, :]
         cols = [p[..., k] for k in range(len(shape.params))]
@@ -156,8 +158,7 @@ def _sugeno(plan: ControllerPlan, x: F64, mu: F64, r: Resolved) -> F64:
     num = np.zeros((n, n_out))
     den = np.zeros((n, n_out))
     done = set()
-    if plan.cons_linear is None and plan.defuzz_code in (Defuzzifier.WEIGHTED_AVERAGE,
-                                                         Defuzzifier.WEIGHTED_SUM):
+    if plan.cons_linear is None and plan.defuzz_code in SUGENO_METHODS:
         done = _grid_block_outputs(plan, mu, r.cons, num, den)
     if len(done) < n_out:
         rest = [o for o in range(n_out) if o not in done]
@@ -174,7 +175,7 @@ def _sugeno(plan: ControllerPlan, x: F64, mu: F64, r: Resolved) -> F64:
             num[:, rest] = np.einsum("nr,nro->no", fire, cons)
         den[:, rest] = fire @ mask
     fired = den > 0.0
-    if plan.defuzz_code == Defuzzifier.WEIGHTED_AVERAGE:
+    if plan.defuzz_code == WEIGHTED_AVERAGE:
         value = np.divide(num, den, out=np.zeros_like(num), where=fired)
     else:
         value = num
@@ -229,12 +230,12 @@ def _outer_rows(ms: list[F64], n: int) -> F64:
 def _defuzzified(plan: ControllerPlan, num_t: F64, den: F64, default: F64) -> F64:
     """(n, O) outputs from transposed sums num_t (O, n) and den (n,)."""
     if den.shape[0] and np.minimum.reduce(den) > 0.0:  # Gaussians always fire
-        if plan.defuzz_code == Defuzzifier.WEIGHTED_AVERAGE:
+        if plan.defuzz_code == WEIGHTED_AVERAGE:
             np.divide(num_t, den, out=num_t)
         return num_t.T.copy()
     out = np.empty((den.shape[0], num_t.shape[0]))
     fired = (den > 0.0)[:, None]
-    average = plan.defuzz_code == Defuzzifier.WEIGHTED_AVERAGE
+    average = plan.defuzz_code == WEIGHTED_AVERAGE
     value = num_t.T / np.where(fired, den[:, None], 1.0) if average else num_t.T
     out[...] = np.where(fired, value, default)
     return out
@@ -301,7 +302,7 @@ def _grid_one_sample(plan: ControllerPlan, grid: ProductGrid, x: F64) -> F64:
         w = [u * m for u in w for m in mu]  # the first product by 1.0 is exact
     den = sum(w)
     if den > 0.0:
-        if plan.defuzz_code == Defuzzifier.WEIGHTED_AVERAGE:
+        if plan.defuzz_code == WEIGHTED_AVERAGE:
             return np.array([[sum(map(operator.mul, c, w)) / den for c in tables.cells]])
         return np.array([[sum(map(operator.mul, c, w)) for c in tables.cells]])
     return np.array([plan.default], dtype=np.float64)

@@ -23,11 +23,18 @@ I64 = NDArray[np.int64]
 # Elements of the (chunk, sets, grid) intermediate; small enough to stay in cache.
 MAMDANI_CHUNK_ELEMENTS = 1 << 16
 
+# The codes, bound once: a member looked up on its Enum class costs ~0.15 us (Python 3.11),
+# and these comparisons run per output, per set and per chunk.
+CENTROID, BISECTOR, MOM, SOM, LOM = (Defuzzifier.CENTROID, Defuzzifier.BISECTOR,
+                                     Defuzzifier.MOM, Defuzzifier.SOM, Defuzzifier.LOM)
+IMPLICATION_MIN = Implication.MIN
+AGGREGATION_MAX, AGGREGATION_SUM = Aggregation.MAX, Aggregation.SUM
+
 
 
 def defuzzify(code: int, grid: F64, agg: F64) -> tuple[F64, NDArray[np.bool_]]:
     """Defuzzified values of aggregated sets agg (n, K) over `grid`, and where any fired."""
-    if code == Defuzzifier.CENTROID:
+    if code == CENTROID:
         # one pass for both sums: agg @ [x, 1]
         moments = agg @ np.stack([grid, np.ones_like(grid)], axis=1)
         fired = moments[:, 1] > 0.0
@@ -37,7 +44,7 @@ def defuzzify(code: int, grid: F64, agg: F64) -> tuple[F64, NDArray[np.bool_]]:
         return np.clip(value, grid[0], grid[-1]), fired
     total = agg.sum(axis=1)
     fired = total > 0.0
-    if code == Defuzzifier.BISECTOR:
+    if code == BISECTOR:
         # fuzzylite: the mean of the points where the normalised cumulative area is
         # closest to one half (exact ties averaged), not the first point past the half.
         cum = np.cumsum(agg, axis=1)
@@ -48,11 +55,11 @@ def defuzzify(code: int, grid: F64, agg: F64) -> tuple[F64, NDArray[np.bool_]]:
         return _mean_where(chosen, grid), fired
     # Maxima by exact float equality, and only where the set is above zero (as fuzzylite).
     at_max = (agg > 0.0) & (agg == agg.max(axis=1, keepdims=True))
-    if code == Defuzzifier.MOM:
+    if code == MOM:
         return _mean_where(at_max, grid), fired
-    if code == Defuzzifier.SOM:
+    if code == SOM:
         return grid[np.argmax(at_max, axis=1)], fired
-    if code == Defuzzifier.LOM:
+    if code == LOM:
         return grid[agg.shape[1] - 1 - np.argmax(at_max[:, ::-1], axis=1)], fired
     raise ValueError(f"not a Mamdani defuzzifier code: {code}")
 
@@ -87,13 +94,13 @@ def aggregate(implication: int, aggregation: int, fire: F64, shapes: F64,
             continue
         w = fire[:, s, None]
         dst, out = act[:, a:b], agg[:, a:b]
-        if implication == Implication.MIN:
+        if implication == IMPLICATION_MIN:
             np.minimum(w, shapes[s, a:b], out=dst)
         else:
             np.multiply(w, shapes[s, a:b], out=dst)
-        if aggregation == Aggregation.MAX:
+        if aggregation == AGGREGATION_MAX:
             np.maximum(out, dst, out=out)
-        elif aggregation == Aggregation.SUM:
+        elif aggregation == AGGREGATION_SUM:
             out += dst
         else:  # (a + b) - a b, in fuzzylite's order of operations
             both = out * dst
@@ -104,7 +111,7 @@ def aggregate(implication: int, aggregation: int, fire: F64, shapes: F64,
 
 def term_degrees(aggregation: int, fire: F64, terms: I64) -> tuple[F64, I64]:
     """Degrees per set and the term each set is; under max, rules merged by term (exact)."""
-    if aggregation != Aggregation.MAX:
+    if aggregation != AGGREGATION_MAX:
         return fire, terms
     used = np.unique(terms)
     # one reduction per output term (a handful), each over all samples at once

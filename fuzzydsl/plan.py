@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .diagnostics import Span
-from .membership import SHAPES
+from .membership import SHAPES, Shape
 from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 
 F64 = NDArray[np.float64]
@@ -175,9 +175,9 @@ class ControllerPlan:
         return int(self.term_input.shape[0])
 
     @cached_property
-    def shape_groups(self) -> tuple[tuple[int, I64], ...]:
-        """(shape code, term indices) for each shape the controller uses."""
-        return tuple((int(code), frozen(np.flatnonzero(self.term_shape == code)))
+    def shape_groups(self) -> tuple[tuple[Shape, I64], ...]:
+        """(registry entry, term indices) for each shape the controller uses."""
+        return tuple((SHAPES.by_code(code), frozen(np.flatnonzero(self.term_shape == code)))
                      for code in np.unique(self.term_shape))
 
     @cached_property
