@@ -8,20 +8,33 @@ from __future__ import annotations
 
 import math
 import operator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import nan_policy
-from .membership import SHAPES
+from .mamdani import mamdani_outputs
+from .operators import SUGENO_METHODS, Defuzzifier, SNorm, TNorm
 from .plan import ControllerPlan, ProductGrid
 
 F64 = NDArray[np.float64]
+B = NDArray[np.bool_]
 I64 = NDArray[np.int64]
-SHAPE_FORMULAS = [s.formula for s in SHAPES.values()]
-SHAPE_ARITY = [len(s.params) for s in SHAPES.values()]
+
+# Bound once: a member looked up on its Enum class costs ~0.15 us (Python 3.11), and a
+# single sample is evaluated in a few microseconds.
+WEIGHTED_AVERAGE = Defuzzifier.WEIGHTED_AVERAGE
+
+# The NumPy form of each t-norm: its ufunc, reduced over a clause's literals.
+TNORM_UFUNC: dict[TNorm, np.ufunc] = {TNorm.PRODUCT: np.multiply, TNorm.MIN: np.minimum}
+# The NumPy form of each s-norm over a rule's clauses, columns starts[r]:starts[r + 1].
+SNORM_REDUCEAT: dict[SNorm, Any] = {
+    SNorm.MAX: lambda conj, starts: np.maximum.reduceat(conj, starts, axis=1),
+    SNorm.PROBOR: lambda conj, starts: 1.0 - np.multiply.reduceat(1.0 - conj, starts, axis=1),
+    SNorm.SUM: lambda conj, starts: np.minimum(1.0, np.add.reduceat(conj, starts, axis=1)),
+}
 # Samples per block: the temporaries stay in a core's L2, and OpenBLAS stays single-threaded
 # (its threads spin and lose badly on a shared machine: 8x slower at 8192 rows, measured).
 CHUNK = 4096
@@ -84,16 +97,16 @@ def memberships(plan: ControllerPlan, x: F64, params: F64) -> F64:
     """Membership degree of every term: (N, T)."""
     n = x.shape[0]
     if len(plan.shape_groups) == 1:
-        code, idx = plan.shape_groups[0]
+        shape = plan.shape_groups[0][0]
         xs = x[:, plan.term_input]
-        cols = [params[..., k] for k in range(SHAPE_ARITY[code])]
-        return np.asarray(SHAPE_FORMULAS[code](xs, *cols), dtype=np.float64)
+        cols = [params[..., k] for k in range(len(shape.params))]
+        return np.asarray(shape.formula(xs, *cols), dtype=np.float64)
     mu = np.empty((n, plan.n_terms))
-    for code, idx in plan.shape_groups:
+    for shape, idx in plan.shape_groups:
         xs = x[:, plan.term_input[idx]]
         p = params[..., idx, :]
-        cols = [p[..., k] for k in range(SHAPE_ARITY[code])]
-        mu[:, idx] = SHAPE_FORMULAS[code](xs, *cols)
+        cols = [p[..., k] for k in range(len(shape.params))]
+        mu[:, idx] = shape.formula(xs, *cols)
     return mu
 
 
@@ -102,17 +115,11 @@ def firing(plan: ControllerPlan, mu: F64, weight: F64) -> F64:
     n = mu.shape[0]
     ext = np.concatenate([mu, 1.0 - mu, np.ones((n, 1))], axis=1)
     vals = ext[:, plan.clause_lits]
-    conj = vals.prod(axis=2) if plan.and_code == 0 else vals.min(axis=2)
+    conj = TNORM_UFUNC[plan.and_code].reduce(vals, axis=2)
     if plan.single_clause:
         fire = conj
     else:
-        starts = plan.rule_clause_start[:-1]
-        if plan.or_code == 0:
-            fire = np.maximum.reduceat(conj, starts, axis=1)
-        elif plan.or_code == 1:
-            fire = 1.0 - np.multiply.reduceat(1.0 - conj, starts, axis=1)
-        else:
-            fire = np.minimum(1.0, np.add.reduceat(conj, starts, axis=1))
+        fire = SNORM_REDUCEAT[plan.or_code](conj, plan.rule_clause_start[:-1])
     return fire * weight
 
 
@@ -154,7 +161,7 @@ def _sugeno(plan: ControllerPlan, x: F64, mu: F64, r: Resolved) -> F64:
     num = np.zeros((n, n_out))
     den = np.zeros((n, n_out))
     done = set()
-    if plan.cons_linear is None and (plan.defuzz_code == 0 or plan.defuzz_code == 1):
+    if plan.cons_linear is None and plan.defuzz_code in SUGENO_METHODS:
         done = _grid_block_outputs(plan, mu, r.cons, num, den)
     if len(done) < n_out:
         rest = [o for o in range(n_out) if o not in done]
@@ -171,7 +178,7 @@ def _sugeno(plan: ControllerPlan, x: F64, mu: F64, r: Resolved) -> F64:
             num[:, rest] = np.einsum("nr,nro->no", fire, cons)
         den[:, rest] = fire @ mask
     fired = den > 0.0
-    if plan.defuzz_code == 0:
+    if plan.defuzz_code == WEIGHTED_AVERAGE:
         value = np.divide(num, den, out=np.zeros_like(num), where=fired)
     else:
         value = num
@@ -226,12 +233,13 @@ def _outer_rows(ms: list[F64], n: int) -> F64:
 def _defuzzified(plan: ControllerPlan, num_t: F64, den: F64, default: F64) -> F64:
     """(n, O) outputs from transposed sums num_t (O, n) and den (n,)."""
     if den.shape[0] and np.minimum.reduce(den) > 0.0:  # Gaussians always fire
-        if plan.defuzz_code == 0:
+        if plan.defuzz_code == WEIGHTED_AVERAGE:
             np.divide(num_t, den, out=num_t)
         return num_t.T.copy()
     out = np.empty((den.shape[0], num_t.shape[0]))
     fired = (den > 0.0)[:, None]
-    value = num_t.T / np.where(fired, den[:, None], 1.0) if plan.defuzz_code == 0 else num_t.T
+    average = plan.defuzz_code == WEIGHTED_AVERAGE
+    value = num_t.T / np.where(fired, den[:, None], 1.0) if average else num_t.T
     out[...] = np.where(fired, value, default)
     return out
 
@@ -297,7 +305,7 @@ def _grid_one_sample(plan: ControllerPlan, grid: ProductGrid, x: F64) -> F64:
         w = [u * m for u in w for m in mu]  # the first product by 1.0 is exact
     den = sum(w)
     if den > 0.0:
-        if plan.defuzz_code == 0:
+        if plan.defuzz_code == WEIGHTED_AVERAGE:
             return np.array([[sum(map(operator.mul, c, w)) / den for c in tables.cells]])
         return np.array([[sum(map(operator.mul, c, w)) for c in tables.cells]])
     return np.array([plan.default], dtype=np.float64)
@@ -345,8 +353,6 @@ def _evaluate_block(plan: ControllerPlan, x: F64, slots: F64 | None, group: int)
     xc = clamp_inputs(plan, x)
     mu = memberships(plan, xc, r.params)
     if plan.kind == "mamdani":
-        from .mamdani import mamdani_outputs
-
         return mamdani_outputs(plan, firing(plan, mu, r.weight), r.default)
     return _sugeno(plan, xc, mu, r)
 
@@ -372,7 +378,7 @@ def evaluate_plan(plan: ControllerPlan, x: F64, slots: F64 | None = None, *,
         group = 1
     mask = nan_policy.check(plan, x)  # raises under the `error` policy
     if mask is not None:
-        return nan_policy.evaluate_with_nan(plan, x, s, group, mask)
+        return evaluate_with_nan(plan, x, s, group, mask)
     chunk = max(group, CHUNK // group * group)
     if n <= chunk:
         return _evaluate_block(plan, x, s, group)
@@ -382,3 +388,34 @@ def evaluate_plan(plan: ControllerPlan, x: F64, slots: F64 | None = None, *,
         block_slots = s[a // group:(a + chunk) // group] if s is not None and s.ndim == 2 else s
         out[a:a + chunk] = _evaluate_block(plan, x[a:a + chunk], block_slots, group)
     return out
+
+
+def evaluate_with_nan(plan: ControllerPlan, x: F64, slots: F64 | None, group: int,
+                      mask: B) -> F64:
+    """NumPy outputs (N, O) of a batch with NaN inputs under `default` or `ignore`.
+
+    The samples without NaN take the usual path; the others the general one, with their
+    dropped rules at weight 0 (the separable fast paths assume every rule's weight).
+    """
+    s = slots if plan.slot_target is not None and plan.n_slots else None  # as resolve_slots
+    if s is not None and s.ndim == 2 and group > 1:
+        s = np.repeat(s, group, axis=0)
+    bad = mask.any(axis=1)
+    out = np.empty((x.shape[0], len(plan.outputs)))
+    good = ~bad
+    if good.any():
+        out[good] = evaluate_plan(plan, x[good], s if s is None or s.ndim == 1 else s[good])
+    out[bad] = _masked_outputs(plan, x[bad], s if s is None or s.ndim == 1 else s[bad],
+                               mask[bad])
+    return out
+
+
+def _masked_outputs(plan: ControllerPlan, x: F64, slots: F64 | None, mask: B) -> F64:
+    general = replace(plan, grid_blocks=())
+    r = resolve_slots(general, slots, x.shape[0])
+    weight = r.weight * ~nan_policy.dropped(plan, mask)
+    xc = clamp_inputs(general, np.where(mask, plan.input_lo, x))
+    mu = memberships(general, xc, r.params)
+    if plan.kind == "mamdani":
+        return mamdani_outputs(general, firing(general, mu, weight), r.default)
+    return _sugeno(general, xc, mu, Resolved(r.params, r.cons, weight, r.default))

@@ -19,7 +19,7 @@ from . import ir
 from .batch import check_input_names
 from .diagnostics import DiagnosticSink, Span
 from .evaluate import evaluate_plan
-from .graph import resolve_system
+from .graph import ResolvedSystem, resolve_system
 from .nan_policy import NanInputError, node_error
 from .plan import ControllerPlan
 from .slots import SlotTable
@@ -323,10 +323,14 @@ def _divide(a: Any, b: Any) -> Any:
 
 
 def compile_system(model: ir.Model, name: str, plans: dict[str, ControllerPlan],
-                   slots: SlotTable, sink: DiagnosticSink) -> GraphPlan | None:
-    """The batched evaluator of system `name`; None (with diagnostics) on failure."""
+                   slots: SlotTable, sink: DiagnosticSink,
+                   resolved: ResolvedSystem | None = None) -> GraphPlan | None:
+    """The batched evaluator of system `name`; None (with diagnostics) on failure.
+
+    `resolved` is the checks' resolution of the system (resolved here when not given)."""
     system = model.systems[name]
-    resolved = resolve_system(model, system, sink)
+    if resolved is None:
+        resolved = resolve_system(model, system, sink)
     if resolved is None:
         return None
     inputs = {p.name: InputSpec(p.name, p.count[0] if p.count else None,
@@ -350,7 +354,7 @@ def compile_system(model: ir.Model, name: str, plans: dict[str, ControllerPlan],
             stages.append(AssignStage(nname, expr, ec.compile(expr), expr.span))
     consts = {c.name: c.value.value for c in system.consts}
     const_slots = {c.name: idx for c in system.consts
-                   if (idx := slots.get(f"{system.name}.{c.name}")) is not None}
+                   if (idx := slots.of(c.value)) is not None}
     if sink.errors:
         return None
     return GraphPlan(

@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
 
 from .diagnostics import Span
+from .operators import MAMDANI_METHODS, SUGENO_METHODS
 
 
 class Node(BaseModel):
@@ -184,8 +185,8 @@ class Port(Node):
 # What a controller does with a NaN input (docs/language.md, "NaN inputs").
 NAN_POLICIES = ("error", "default", "ignore")
 
-SUGENO_DEFUZZIFIERS = ("weighted_average", "weighted_sum")
-MAMDANI_DEFUZZIFIERS = ("centroid", "bisector", "mom", "som", "lom")
+SUGENO_DEFUZZIFIERS = tuple(d.spelling for d in SUGENO_METHODS)
+MAMDANI_DEFUZZIFIERS = tuple(d.spelling for d in MAMDANI_METHODS)
 
 
 class Controller(Node):

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .operators import Aggregation, Defuzzifier, Implication
 from .plan import ControllerPlan
 
 F64 = NDArray[np.float64]
@@ -22,9 +23,13 @@ I64 = NDArray[np.int64]
 # Elements of the (chunk, sets, grid) intermediate; small enough to stay in cache.
 MAMDANI_CHUNK_ELEMENTS = 1 << 16
 
-CENTROID, BISECTOR, MOM, SOM, LOM = 2, 3, 4, 5, 6
-IMPLICATION_MIN, IMPLICATION_PRODUCT = 0, 1
-AGGREGATION_MAX, AGGREGATION_SUM, AGGREGATION_PROBOR = 0, 1, 2
+# The codes, bound once: a member looked up on its Enum class costs ~0.15 us (Python 3.11),
+# and these comparisons run per output, per set and per chunk.
+CENTROID, BISECTOR, MOM, SOM, LOM = (Defuzzifier.CENTROID, Defuzzifier.BISECTOR,
+                                     Defuzzifier.MOM, Defuzzifier.SOM, Defuzzifier.LOM)
+IMPLICATION_MIN = Implication.MIN
+AGGREGATION_MAX, AGGREGATION_SUM = Aggregation.MAX, Aggregation.SUM
+
 
 
 def defuzzify(code: int, grid: F64, agg: F64) -> tuple[F64, NDArray[np.bool_]]:

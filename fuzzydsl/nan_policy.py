@@ -11,13 +11,11 @@
 No NaN enters the arithmetic: a NaN input is replaced by its universe's lower end and the
 dropped rules get weight 0, so the remaining rules give exactly what the controller without
 the dropped rules gives. Every backend follows this module: the NumPy evaluator calls
-`check` then `evaluate_with_nan`; the emitted Python and the numba code do the same per
-sample (`emit_python`, `numba_backend.codegen`).
+`check`, then `evaluate.evaluate_with_nan` with `dropped`'s rules; the emitted Python and
+the numba code do the same per sample (`emit_python`, `numba_backend.codegen`).
 """
 
 from __future__ import annotations
-
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -97,43 +95,6 @@ def dropped(plan: ControllerPlan, mask: B) -> B:
         any_nan: B = np.asarray(mask.any(axis=1))
         return np.broadcast_to(any_nan[:, None], (mask.shape[0], plan.n_rules))
     return np.asarray((mask.astype(np.int64) @ rule_reads(plan).T.astype(np.int64)) > 0)
-
-
-def evaluate_with_nan(plan: ControllerPlan, x: F64, slots: F64 | None, group: int,
-                      mask: B) -> F64:
-    """NumPy outputs (N, O) of a batch with NaN inputs under `default` or `ignore`.
-
-    The samples without NaN take the usual path; the others the general one, with their
-    dropped rules at weight 0 (the separable fast paths assume every rule's weight).
-    """
-    from .evaluate import evaluate_plan
-
-    s = slots if plan.slot_target is not None and plan.n_slots else None  # as resolve_slots
-    if s is not None and s.ndim == 2 and group > 1:
-        s = np.repeat(s, group, axis=0)
-    bad = mask.any(axis=1)
-    out = np.empty((x.shape[0], len(plan.outputs)))
-    good = ~bad
-    if good.any():
-        out[good] = evaluate_plan(plan, x[good], s if s is None or s.ndim == 1 else s[good])
-    out[bad] = _masked_outputs(plan, x[bad], s if s is None or s.ndim == 1 else s[bad],
-                               mask[bad])
-    return out
-
-
-def _masked_outputs(plan: ControllerPlan, x: F64, slots: F64 | None, mask: B) -> F64:
-    from .evaluate import Resolved, _sugeno, clamp_inputs, firing, memberships, resolve_slots
-
-    general = replace(plan, grid_blocks=())
-    r = resolve_slots(general, slots, x.shape[0])
-    weight = r.weight * ~dropped(plan, mask)
-    xc = clamp_inputs(general, np.where(mask, plan.input_lo, x))
-    mu = memberships(general, xc, r.params)
-    if plan.kind == "mamdani":
-        from .mamdani import mamdani_outputs
-
-        return mamdani_outputs(general, firing(general, mu, weight), r.default)
-    return _sugeno(general, xc, mu, Resolved(r.params, r.cons, weight, r.default))
 
 
 def node_error(exc: NanInputError, system: str, node: str, lo: int | None, count: int
