@@ -7,13 +7,13 @@ import json
 import sys
 from collections.abc import Callable, Sequence
 from enum import IntEnum
-from pathlib import Path
 from typing import Any
 
 from . import api
 from .atomic import write_text_atomic
 from .diagnostics import Diagnostic, FuzzyDslError, SourceCache, render_all
 from .graph_compiler import InstanceStage
+from .outputs import Wanted, model_reads, plan_outputs
 
 
 class ExitCode(IntEnum):
@@ -135,6 +135,9 @@ def cmd_compile(args: argparse.Namespace) -> int:
                   file=sys.stderr)
             return ExitCode.ERROR
         args.output = rest[0] if rest else None
+        if args.output not in (None, "-"):
+            plan_outputs([Wanted("--emit", args.output)],
+                         model_reads(model.ir.files, model.path), args.force)
         if backend == "numba":
             from .numba_backend import emit_numba_source
 
@@ -150,13 +153,8 @@ def cmd_compile(args: argparse.Namespace) -> int:
         if args.output in (None, "-"):
             sys.stdout.write(source)
         else:
-            out = Path(args.output)
-            if out.exists() and not args.force:
-                print(f"fuzzydsl: error: '{out}' exists; pass --force to overwrite it",
-                      file=sys.stderr)
-                return ExitCode.ERROR
-            write_text_atomic(out, source)
-            print(f"wrote {out}", file=sys.stderr)
+            write_text_atomic(args.output, source)
+            print(f"wrote {args.output}", file=sys.stderr)
         return ExitCode.OK
     s = summary(compiled)
     if args.json:

@@ -10,6 +10,7 @@ from .atomic import write_text_atomic
 from .cli import ExitCode, command, load_or_exit
 from .formats import FORMATS, FormatError, export_engine, format_of, import_model, writer_for
 from .formats.engine import Engine
+from .outputs import Wanted, model_reads, plan_outputs
 
 LOST = {
     "fis": "FIS stores no output resolution and no value for when no rule fires: MATLAB "
@@ -26,16 +27,17 @@ def _export_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
 
-def _write(path: str | None, text: str, force: bool) -> int:
-    if path is None or path == "-":
+def _to_stdout(path: str | None) -> bool:
+    return path is None or path == "-"
+
+
+def _write(path: str | None, text: str) -> int:
+    """Print or write an output already checked by `plan_outputs`."""
+    if path is None or _to_stdout(path):
         sys.stdout.write(text)
         return ExitCode.OK
-    out = Path(path)
-    if out.exists() and not force:
-        print(f"fuzzydsl: error: '{out}' exists; pass --force to overwrite it", file=sys.stderr)
-        return ExitCode.ERROR
-    write_text_atomic(out, text)
-    print(f"wrote {out}", file=sys.stderr)
+    write_text_atomic(path, text)
+    print(f"wrote {path}", file=sys.stderr)
     return ExitCode.OK
 
 
@@ -48,6 +50,9 @@ def _notes(engine: Engine, fmt: str) -> None:
 def cmd_export(args: argparse.Namespace) -> int:
     """Write one controller as FLL, FIS or FCL."""
     model = load_or_exit(args.model)
+    if not _to_stdout(args.output):
+        plan_outputs([Wanted("-o", args.output)], model_reads(model.ir.files, model.path),
+                     args.force)
     try:
         fmt = args.to or (format_of(args.output) if args.output not in (None, "-") else None)
         if fmt is None:
@@ -58,7 +63,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     except FormatError as exc:
         raise exc.as_fuzzydsl_error() from None
     _notes(engine, fmt)
-    return _write(args.output, text, args.force)
+    return _write(args.output, text)
 
 
 def _import_options(p: argparse.ArgumentParser) -> None:
@@ -73,9 +78,8 @@ def _import_options(p: argparse.ArgumentParser) -> None:
 def cmd_import(args: argparse.Namespace) -> int:
     """Write a .fz model from an FLL, FIS or FCL file."""
     out = Path(args.output)
-    if out.exists() and not args.force:
-        print(f"fuzzydsl: error: '{out}' exists; pass --force to overwrite it", file=sys.stderr)
-        return ExitCode.ERROR
+    if not _to_stdout(args.output):
+        plan_outputs([Wanted("-o", out)], {args.file: "the file being imported"}, args.force)
     try:
         text = Path(args.file).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -85,4 +89,4 @@ def cmd_import(args: argparse.Namespace) -> int:
         fz = import_model(args.file, args.fmt, text=text, out_path=out)
     except FormatError as exc:
         raise exc.as_fuzzydsl_error() from None
-    return _write(str(out), fz, True)
+    return _write(str(out), fz)

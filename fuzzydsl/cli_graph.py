@@ -7,6 +7,7 @@ import sys
 
 from .cli import ExitCode, command, load_or_exit
 from .graph_draw import draw, picture, to_dot
+from .outputs import Wanted, model_reads, plan_outputs
 
 
 def _options(p: argparse.ArgumentParser) -> None:
@@ -17,12 +18,14 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--system", help="the system to draw (default: the model's main one)")
     p.add_argument("--expand", action="store_true",
                    help="draw every member of an instance array (default: collapsed)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing picture")
 
 
 @command("graph", _options)
 def cmd_graph(args: argparse.Namespace) -> int:
     """Draw the interconnection graph of a system (PNG/SVG) or print it as DOT."""
-    model = load_or_exit(args.model).ir
+    loaded = load_or_exit(args.model)
+    model = loaded.ir
     name = args.system or (model.main if model.main in model.systems else None)
     if name is None or name not in model.systems:
         known = ", ".join(model.systems) or "none"
@@ -36,6 +39,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
         print("fuzzydsl: error: give -o FILE.png or -o FILE.svg (or --format dot)",
               file=sys.stderr)
         return ExitCode.ERROR
+    plan_outputs([Wanted("-o", args.output)], model_reads(model.files, loaded.path), args.force)
     draw(pic, args.output)
     print(f"wrote {args.output}", file=sys.stderr)
     return ExitCode.OK

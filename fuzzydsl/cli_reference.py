@@ -21,8 +21,9 @@ EXIT_STATUS: dict[str, str] = {
            "would change; 2 a file has errors",
     "diff": "0 the models mean the same; 1 they differ; 2 error",
     "explain": "0 explained; 2 bad model, input or option",
-    "git-diff": "always 0, so that git goes on with the next file (errors are printed, and a "
-                "line diff follows)",
+    "git-diff": "0 even when a side does not load, so that git goes on with the next file "
+                "(errors are printed, and a line diff follows); 2 a file git names is missing "
+                "or not a regular file",
     "plot": "0 drawn; 2 bad model or option",
     "export": "0 exported; 2 the model cannot be expressed in the format, or bad input",
     "import": "0 imported; 2 the file has an error (reported at its own line and column)",

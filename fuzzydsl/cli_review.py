@@ -15,6 +15,7 @@ from .atomic import write_text_atomic
 from .cli import ExitCode, command, load_or_exit, print_diagnostics
 from .diagnostics import DiagnosticSink, FuzzyDslError, render_all
 from .diff import RENDERERS, diff_models
+from .outputs import Wanted, model_reads, plan_outputs
 from .parser import decode_source
 
 # ---- fmt ---------------------------------------------------------------------------------
@@ -48,6 +49,9 @@ def cmd_fmt(args: argparse.Namespace) -> int:
     """Print .fz files in canonical form (comments kept); --check, --in-place."""
     from .fmt import format_checked
 
+    if args.in_place:  # every file checked before any is rewritten
+        plan_outputs([Wanted("--in-place", f, in_place=True) for f in dict.fromkeys(args.files)],
+                     {f: f"'{f}'" for f in args.files}, force=False)
     failed = False
     changed: list[str] = []
     for path in args.files:
@@ -64,9 +68,7 @@ def cmd_fmt(args: argparse.Namespace) -> int:
                 print(f"would reformat {path}")
         elif args.in_place:
             if out != text:
-                mode = stat.S_IMODE(os.stat(path).st_mode)
-                write_text_atomic(path, out)
-                os.chmod(path, mode)  # the atomic write's temporary file is created 0600
+                write_text_atomic(path, out)  # through a symlink to its target; mode kept
                 changed.append(path)
                 print(f"reformatted {path}", file=sys.stderr)
         else:
@@ -107,7 +109,7 @@ def _git_diff_options(p: argparse.ArgumentParser) -> None:
 
 @command("git-diff", _git_diff_options)
 def cmd_git_diff(args: argparse.Namespace) -> int:
-    """Git external diff driver (diff.fuzzydsl.command): semantic diff; always exits 0."""
+    """Git external diff driver (diff.fuzzydsl.command): semantic diff; exits 0 for git."""
     sys.stdout.write(git_external_diff(args.args, args.format))
     return ExitCode.OK
 
@@ -143,6 +145,7 @@ def git_external_diff(argv: list[str], fmt: str = "text") -> str:
         return ("fuzzydsl git-diff: expected git's 7 arguments: path old-file old-hex "
                 f"old-mode new-file new-hex new-mode (got {len(argv)})\n")
     path, old_file, _old_hex, _old_mode, new_file, _new_hex, _new_mode = argv[:7]
+    _check_sides([old_file, new_file])
     new_path = argv[7] if len(argv) >= 9 else path  # a rename adds new-path and a message
     head = f"fuzzydsl diff a/{path} b/{new_path}\n"
     old = _load_side(path, old_file)
@@ -153,6 +156,24 @@ def git_external_diff(argv: list[str], fmt: str = "text") -> str:
             "\n" + _line_diff(path, old_file, new_path, new_file)
     result = replace(diff_models(old, new), old_root=f"a/{path}", new_root=f"b/{new_path}")
     return head + RENDERERS[fmt](result)
+
+
+def _check_sides(files: list[str]) -> None:
+    """Git hands over two readable files (or /dev/null); anything else is a usage error."""
+    sink = DiagnosticSink()
+    for file in dict.fromkeys(files):
+        if file == "/dev/null":
+            continue
+        try:
+            st = os.stat(file)
+        except OSError as exc:
+            sink.error("io", f"cannot read '{file}': {exc.strerror}", None)
+            continue
+        if stat.S_ISDIR(st.st_mode):
+            sink.error("io", f"cannot read '{file}': it is a folder, not a file", None)
+        elif not stat.S_ISREG(st.st_mode):
+            sink.error("io", f"cannot read '{file}': not a regular file", None)
+    sink.raise_if_errors()
 
 
 def _line_diff(path: str, old_file: str, new_path: str, new_file: str) -> str:
@@ -236,7 +257,8 @@ def _plot_options(p: argparse.ArgumentParser) -> None:
                    help="surface: a 3-D surface instead of a heat map with contours")
     p.add_argument("--system", help="graph: the system to draw")
     p.add_argument("-o", dest="file", required=True, metavar="FILE",
-                   help="the picture to write, .png or .svg (replaced if it exists)")
+                   help="the picture to write, .png or .svg")
+    p.add_argument("--force", action="store_true", help="overwrite an existing picture")
 
 
 @command("plot", _plot_options)
@@ -247,6 +269,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     try:
         plot.format_of(args.file)
         model = load_or_exit(args.model)
+        plan_outputs([Wanted("-o", args.file)], model_reads(model.ir.files, model.path),
+                     args.force)
         if args.what == "mf":
             plot.save(plot.plot_memberships(model.ir, args.variable), args.file)
         elif args.what == "surface":

@@ -11,6 +11,7 @@ from typing import Any
 from . import api
 from .cli import ExitCode, command, load_or_exit
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
+from .outputs import Wanted, model_reads, plan_outputs
 from .progress import Progress
 from .scenarios import ScenarioSet, load_scenarios
 from .sim.closed_loop import SimResult
@@ -71,6 +72,7 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenarios", help="a YAML scenario file (default: the bundled paper "
                    "scenarios, scenarios/paper.yaml beside the model)")
     p.add_argument("--plot", help="draw the trajectories into this .png or .svg")
+    p.add_argument("--force", action="store_true", help="overwrite an existing --plot file")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
     p.add_argument("--dt", type=float, help="integration step in seconds")
     p.add_argument("--t-max", type=float, help="timeout per robot in seconds")
@@ -101,7 +103,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Simulate the model in closed loop on every scenario, in one batch."""
     model = load_or_exit(args.model)
     compiled = api.compile(model)
-    scenarios, _source = scenarios_for(args.model, args.scenarios)
+    scenarios, source = scenarios_for(args.model, args.scenarios)
+    if args.plot:
+        plan_outputs([Wanted("--plot", args.plot)],
+                     {**model_reads(model.ir.files, model.path), source: "the scenario file"},
+                     args.force)
     res = simulate_model(compiled, scenarios, dt=args.dt, t_max=args.t_max,
                          backend=args.backend, record=bool(args.plot))
     rows = result_rows(scenarios, res)

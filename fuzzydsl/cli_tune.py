@@ -20,6 +20,7 @@ from .cli import ExitCode, command, load_or_exit
 from .cli_sim import scenarios_for
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .loader import display_path
+from .outputs import Wanted, model_reads, plan_outputs
 from .progress import Progress
 from .scenarios import ScenarioSet
 from .sim.closed_loop import SimResult
@@ -28,7 +29,7 @@ from .sim.robot import KHEPERA_II
 from .tune.fitness import penalised_cost
 from .tune.ga import GAResult, GenerationStats, run_ga
 from .tune.settings import GASettings, load_settings
-from .tune.splice import plan_outputs, tuned_texts, write_tuned, written_value
+from .tune.splice import output_paths, same_file, tuned_texts, write_tuned, written_value
 
 F64 = NDArray[np.float64]
 
@@ -222,6 +223,45 @@ def _paths_plot_name(path: str) -> str:
     return str(p.with_name(f"{p.stem}-paths{p.suffix}"))
 
 
+def planned_outputs(args: argparse.Namespace, model: api.LoadedModel, indices: list[int],
+                    scenarios_file: str) -> dict[str, Path] | None:
+    """Check every file tune will write; the model files' targets (None without -o/--in-place).
+
+    Raises one error listing every problem, and refuses a run that would write nothing.
+    """
+    if not (args.output or args.in_place or args.report or args.checkpoint or args.plot):
+        raise FuzzyDslError([Diagnostic(
+            Severity.ERROR, "tune-output", "tune would write nothing: give -o FILE.fz or "
+            "--in-place for the tuned model (or --report, --checkpoint, --plot)", None)])
+    spans = (model.slots.slots[i].span for i in indices)
+    tuned_files = {span.file for span in spans if span is not None}
+    targets: dict[str, Path] | None = None
+    wanted: list[Wanted] = []
+    if args.in_place:
+        targets = {f: Path(f) for f in model.ir.files if f in tuned_files}
+        wanted += [Wanted("--in-place", t, in_place=True) for t in targets.values()]
+    elif args.output:
+        targets = {}
+        for f, t in output_paths(model.path, model.ir.files, args.output).items():
+            if f not in tuned_files and same_file(f, t):
+                continue  # the copy would be the file itself, unchanged
+            targets[f] = t
+            wanted.append(Wanted("-o", t))
+    for option, path in (("--report", args.report), ("--checkpoint", args.checkpoint),
+                         ("--plot", args.plot)):
+        if path:
+            wanted.append(Wanted(option, path))
+    if args.plot:
+        wanted.append(Wanted("--plot", _paths_plot_name(args.plot)))
+    reads = {**model_reads(model.ir.files, model.path), scenarios_file: "the scenario file"}
+    if args.settings:
+        reads[args.settings] = "the settings file"
+    if args.resume:
+        reads[args.resume] = "the checkpoint resumed from"
+    plan_outputs(wanted, reads, args.force)
+    return targets
+
+
 @command("tune", _options)
 def cmd_tune(args: argparse.Namespace) -> int:
     """Tune the model's tunable slots with a GA; write the tuned model and a report."""
@@ -230,7 +270,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         return ExitCode.ERROR
     model = load_or_exit(args.model)
     compiled = api.compile(model)
-    scenarios, _src = scenarios_for(args.model, args.scenarios)
+    scenarios, scenarios_file = scenarios_for(args.model, args.scenarios)
     settings = settings_from(args)
     slots = model.slots
     indices = slots.select(args.slots)
@@ -238,11 +278,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         what = f"matching {' '.join(args.slots)}" if args.slots else "marked tunable"
         print(f"fuzzydsl: error: no slots {what} in {model.path}", file=sys.stderr)
         return ExitCode.ERROR
-    targets = None
-    if args.output or args.in_place:
-        # Check where the output goes before spending minutes on the GA.
-        targets = plan_outputs(model.path, model.ir.files, Path(args.output)
-                               if args.output else None, args.in_place)
+    # Every output is checked before minutes go into the GA.
+    targets = planned_outputs(args, model, indices, scenarios_file)
     robot = robot_for(interface_of(compiled), KHEPERA_II)
     res_probe_t_max = args.t_max or scenarios.defaults.t_max or 60.0
     j_bound = robot.max_wheel_speed * res_probe_t_max * len(scenarios.scenarios) * 1.01
@@ -268,9 +305,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     best = result.best
     tuned = tuned_texts(slots, list(best), indices,
                         {f: model.sources.text(f) or "" for f in model.ir.files})
-    written: list[Path] = []
-    if targets is not None:
-        written = write_tuned(tuned, targets, args.in_place, args.force)
+    written = write_tuned(tuned, targets, only_changed=args.in_place) if targets else []
     # J after: simulate the values as written (rounded to 6 digits), not the GA's floats.
     rounded = np.array([written_value(float(v), slots.slots[i].lo, slots.slots[i].hi)
                         for v, i in zip(best, indices, strict=True)])

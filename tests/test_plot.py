@@ -29,11 +29,13 @@ def test_png_and_svg_are_written(tmp_path: Path, what: str) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "a.svg"]
 
 
-def test_existing_picture_is_replaced(tmp_path: Path) -> None:
+def test_existing_picture_is_replaced_with_force_only(tmp_path: Path) -> None:
     out = tmp_path / "s.png"
     out.write_bytes(b"old")
-    assert main(["plot", TARGET, "--what", "surface", "--3d", "--output", "VL",
-                 "-o", str(out)]) == 0
+    args = ["plot", TARGET, "--what", "surface", "--3d", "--output", "VL", "-o", str(out)]
+    assert main(args) == 2
+    assert out.read_bytes() == b"old"
+    assert main([*args, "--force"]) == 0
     assert out.read_bytes().startswith(PNG_MAGIC)
 
 
@@ -41,7 +43,7 @@ def test_graph_is_delegated(tmp_path: Path) -> None:
     out = tmp_path / "g.svg"
     assert main(["plot", HIERARCHY, "--what", "graph", "-o", str(out)]) == 0
     assert "<svg" in out.read_text()
-    assert main(["plot", TARGET, "--what", "graph", "-o", str(out)]) == 2
+    assert main(["plot", TARGET, "--what", "graph", "-o", str(out), "--force"]) == 2
 
 
 def test_bad_requests(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

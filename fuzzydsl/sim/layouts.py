@@ -1,8 +1,8 @@
 """Seeded random scenario layouts of 1-3 disc obstacles, each with a guaranteed free path.
 
 Regenerate the committed files with:
-    python -m fuzzydsl.sim.layouts models/scenarios/random_train.yaml --count 10 --seed 101
-    python -m fuzzydsl.sim.layouts models/scenarios/random_test.yaml --count 30 --seed 202
+    python -m fuzzydsl.sim.layouts models/scenarios/random_train.yaml --count 10 --seed 101 --force
+    python -m fuzzydsl.sim.layouts models/scenarios/random_test.yaml --count 30 --seed 202 --force
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from fuzzydsl.atomic import write_text_atomic
+from fuzzydsl.diagnostics import FuzzyDslError
+from fuzzydsl.outputs import Wanted, plan_outputs
 from fuzzydsl.scenarios import Obstacle, Scenario, parse_scenarios
 from fuzzydsl.sim.robot import KHEPERA_II
 
@@ -168,15 +170,39 @@ def write_layouts(
     return layouts
 
 
+MAX_COUNT = 100_000  # a scenario file far beyond any tuning run's needs
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: write COUNT layouts drawn with SEED to OUT."""
-    parser = argparse.ArgumentParser(prog="python -m fuzzydsl.sim.layouts", description=__doc__)
+    """Command line: write COUNT layouts drawn with SEED to OUT; 2 on bad options or OUT."""
+    parser = argparse.ArgumentParser(prog="python -m fuzzydsl.sim.layouts", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("out", type=Path)
-    parser.add_argument("--count", type=int, required=True)
-    parser.add_argument("--seed", type=int, required=True)
-    args = parser.parse_args(argv)
-    write_layouts(args.out, args.count, args.seed)
-    return 0
+    parser.add_argument("--count", type=int, required=True, help=f"1 to {MAX_COUNT} layouts")
+    parser.add_argument("--seed", type=int, required=True, help="a whole number, 0 or more")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing OUT")
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits 2 on bad options, 0 on --help
+        return int(exc.code or 0)
+    problems = []
+    if not 1 <= args.count <= MAX_COUNT:
+        problems.append(f"--count must be from 1 to {MAX_COUNT} (got {args.count})")
+    if args.seed < 0:
+        problems.append(f"--seed must be 0 or more (got {args.seed})")
+    try:
+        plan_outputs([Wanted("OUT", args.out)], {}, args.force)
+    except FuzzyDslError as exc:
+        problems += [d.message for d in exc.diagnostics]
+    if not problems:
+        try:
+            write_layouts(args.out, args.count, args.seed)
+            return 0
+        except FuzzyDslError as exc:
+            problems += [d.message for d in exc.diagnostics]
+    for p in problems:
+        print(f"{parser.prog}: error: {p}", file=sys.stderr)
+    return 2
 
 
 if __name__ == "__main__":

@@ -8,17 +8,20 @@ when there is room.
 `-o OUT.fz` writes the whole model beside OUT: the root file as OUT, every imported file
 at the same path relative to OUT as it had relative to the root, so imports resolve
 unchanged. Files without a tuned slot are copied byte for byte; a copy that would land on
-its own original is skipped when it is unchanged and refused otherwise (use --in-place).
+its own original is skipped when the file has no slot being tuned and refused otherwise
+(use --in-place). `fuzzydsl.outputs` checks every target before the GA starts, and
+`write_tuned` writes them all or none.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..atomic import write_text_atomic
-from ..diagnostics import Diagnostic, FuzzyDslError, Severity
+from ..atomic import real_target, write_files_atomic
+from ..loader import display_path
 from ..slots import SlotTable
 
 RESOLUTION = 1e-4  # a written value resolves its slot's range to one part in 10 000
@@ -99,46 +102,40 @@ def tuned_texts(slots: SlotTable, values: list[float] | tuple[float, ...],
     return TunedFiles(texts, {f for f in edits if texts[f] != sources[f]})
 
 
-def _error(message: str) -> FuzzyDslError:
-    return FuzzyDslError([Diagnostic(Severity.ERROR, "tune-output", message, None)])
+def output_paths(root: str, files: list[str], out: str) -> dict[str, Path]:
+    """Where `-o OUT` puts each model file (see the module docstring).
 
-
-def plan_outputs(root: str, files: list[str], out: Path | None, in_place: bool
-                 ) -> dict[str, Path]:
-    """Where each model file's tuned text goes (see the module docstring)."""
-    root_path = Path(root).resolve()
-    if in_place:
-        return {f: Path(f).resolve() for f in files}
-    if out is None:
-        raise _error("give -o FILE.fz for the tuned model, or --in-place")
-    out = out.resolve()
+    The imports go beside OUT's real location (symlinks followed), where loading OUT will
+    look for them.
+    """
+    root_real = real_target(root)
+    out_real = real_target(out)
     targets: dict[str, Path] = {}
     for f in files:
-        p = Path(f).resolve()
-        if p == root_path:
-            targets[f] = out
+        p = real_target(f)
+        if p == root_real:
+            targets[f] = Path(out)
         else:
-            targets[f] = out.parent / p.relative_to(root_path.parent)
+            targets[f] = Path(display_path(out_real.parent / p.relative_to(root_real.parent)))
     return targets
 
 
-def write_tuned(tuned: TunedFiles, targets: dict[str, Path], in_place: bool,
-                force: bool = False) -> list[Path]:
-    """Write every file atomically; never overwrite an original unless --in-place."""
-    written: list[Path] = []
-    originals = {Path(f).resolve(): f for f in tuned.texts}
-    for file, target in targets.items():
-        text = tuned.texts[file]
-        if not in_place and target in originals:
-            if tuned.texts[originals[target]] == text and file not in tuned.changed:
-                continue  # the copy would be the file itself, unchanged
-            raise _error(f"'{target}' is an input of the model; writing the tuned copy there "
-                         "would change it: choose another -o folder or pass --in-place")
-        if (not in_place and not force and target.exists()
-                and target.read_text(encoding="utf-8", errors="replace") != text):
-            raise _error(f"'{target}' exists; pass --force to overwrite it")
-        if in_place and file not in tuned.changed:
-            continue
-        write_text_atomic(target, text)
-        written.append(target)
-    return written
+def same_file(a: str | Path, b: str | Path) -> bool:
+    """Whether two paths name one file (after symlinks, or as hard links)."""
+    if real_target(a) == real_target(b):
+        return True
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def write_tuned(tuned: TunedFiles, targets: dict[str, Path], only_changed: bool = False
+                ) -> list[Path]:
+    """Write the targets (already checked by `plan_outputs`) at once: all or nothing.
+
+    `only_changed` (--in-place) leaves a file whose tuned values did not move untouched.
+    """
+    chosen = {f: t for f, t in targets.items() if not only_changed or f in tuned.changed}
+    write_files_atomic([(t, tuned.texts[f].encode("utf-8")) for f, t in chosen.items()])
+    return list(chosen.values())
