@@ -79,7 +79,7 @@ def cmd_import(args: argparse.Namespace) -> int:
     """Write a .fz model from an FLL, FIS or FCL file."""
     out = Path(args.output)
     if not _to_stdout(args.output):
-        plan_outputs([Wanted("-o", out)], {args.file: "the file being imported"}, args.force)
+        plan_outputs([Wanted("-o", out)], {args.file: "the input file"}, args.force)
     try:
         text = Path(args.file).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:

@@ -51,7 +51,7 @@ def cmd_fmt(args: argparse.Namespace) -> int:
 
     if args.in_place:  # every file checked before any is rewritten
         plan_outputs([Wanted("--in-place", f, in_place=True) for f in dict.fromkeys(args.files)],
-                     {f: f"'{f}'" for f in args.files}, force=False)
+                     {f: "the input file" for f in args.files}, force=False)
     failed = False
     changed: list[str] = []
     for path in args.files:

@@ -246,7 +246,8 @@ def planned_outputs(args: argparse.Namespace, model: api.LoadedModel, indices: l
             if f not in tuned_files and same_file(f, t):
                 continue  # the copy would be the file itself, unchanged
             targets[f] = t
-            wanted.append(Wanted("-o", t))
+            wanted.append(Wanted("-o" if same_file(f, model.path) else "-o (tuned copy of an "
+                                 "import)", t))
     for option, path in (("--report", args.report), ("--checkpoint", args.checkpoint),
                          ("--plot", args.plot)):
         if path:
@@ -257,7 +258,7 @@ def planned_outputs(args: argparse.Namespace, model: api.LoadedModel, indices: l
     if args.settings:
         reads[args.settings] = "the settings file"
     if args.resume:
-        reads[args.resume] = "the checkpoint resumed from"
+        reads[args.resume] = "the --resume checkpoint"
     plan_outputs(wanted, reads, args.force)
     return targets
 

@@ -76,7 +76,7 @@ def _read_hit(target: Path, inode: tuple[int, int] | None, reads: list[_Read]) -
     return None
 
 
-def _shown(path: Path) -> str:
+def shown_path(path: Path) -> str:
     """A path as messages show it: relative to the working folder when inside it."""
     try:
         rel = os.path.relpath(path)
@@ -85,14 +85,17 @@ def _shown(path: Path) -> str:
     return str(path) if rel.startswith("..") else rel
 
 
+_FOLDER = "folder: "
+
+
 def _folder_problem(folder: Path) -> str | None:
     """Why files cannot be made in `folder` (created if missing), or None."""
     while not os.path.lexists(folder):
         folder = folder.parent
     if not folder.is_dir():
-        return f"'{_shown(folder)}' is not a folder"
+        return f"{_FOLDER}'{shown_path(folder)}' is not a folder"
     if not os.access(folder, os.W_OK | os.X_OK):
-        return f"the folder '{_shown(folder)}' is not writable"
+        return f"{_FOLDER}the folder '{shown_path(folder)}' is not writable"
     return None
 
 
@@ -116,13 +119,13 @@ def _problem(w: Wanted, given: str, reads: list[_Read], force: bool
         inode = (st.st_dev, st.st_ino)
     hit = _read_hit(target, inode, reads)
     if hit is not None and not w.in_place:
-        return (f"{w.option} '{given}' is {hit.role}, which this command reads; "
-                "choose another file"), None
+        return (f"{w.option} '{given}' would overwrite {hit.role} '{shown_path(hit.real)}', "
+                "which this command reads; choose another file"), None
     if exists and not force and not w.in_place:
         return f"'{given}' exists; pass --force to overwrite it", None
     folder = _folder_problem(target.parent)
     if folder is not None:
-        return f"cannot write {w.option} '{given}': {folder}", None
+        return folder, None
     return None, Output(w.option, given, target, exists)
 
 
@@ -131,15 +134,21 @@ def plan_outputs(wanted: Iterable[Wanted], reads: Mapping[PathLike, str], force:
     """Check every output against the rules above; raise one error listing every problem.
 
     `reads` maps each file the command reads to what it is ("the model", "the scenario
-    file", ...). Outputs given as "-" (stdout) or None are left out.
+    file", ...: the messages say "would overwrite the model 'm.fz'").
     """
     known = _reads(reads)
     problems: list[str] = []
     checked: list[Output] = []
     seen: dict[Path, Output] = {}
+    folders: set[str] = set()
     for w in wanted:
         given = os.fspath(w.path)
         problem, out = _problem(w, given, known, force)
+        if problem is not None and problem.startswith(_FOLDER):
+            if problem in folders:
+                continue  # one line per folder, however many outputs it was to hold
+            folders.add(problem)
+            problem = f"cannot write {w.option} '{given}': {problem[len(_FOLDER):]}"
         if problem is not None:
             problems.append(problem)
             continue
@@ -162,5 +171,5 @@ def model_reads(files: Sequence[str], root: str) -> dict[PathLike, str]:
     root_real = real_target(root)
     roles: dict[PathLike, str] = {}
     for f in files:
-        roles[f] = "the model" if real_target(f) == root_real else f"'{f}', imported by the model"
+        roles[f] = "the model" if real_target(f) == root_real else "the imported file"
     return roles

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..atomic import real_target, write_files_atomic
-from ..loader import display_path
+from ..outputs import shown_path
 from ..slots import SlotTable
 
 RESOLUTION = 1e-4  # a written value resolves its slot's range to one part in 10 000
@@ -116,7 +116,7 @@ def output_paths(root: str, files: list[str], out: str) -> dict[str, Path]:
         if p == root_real:
             targets[f] = Path(out)
         else:
-            targets[f] = Path(display_path(out_real.parent / p.relative_to(root_real.parent)))
+            targets[f] = Path(shown_path(out_real.parent / p.relative_to(root_real.parent)))
     return targets
 
 
