@@ -30,6 +30,33 @@ EXIT_STATUS: dict[str, str] = {
 }
 
 
+# The rules of fuzzydsl/outputs.py, as users read them.
+FILES_WRITTEN = [
+    "## Files a command writes", "",
+    "Every output a command will write (`compile --emit`, `export -o`, `import -o`, "
+    "`fmt --in-place`, `plot -o`, `graph -o`, `run --plot`, `tune -o`, `--in-place`, "
+    "`--report`, `--checkpoint`, `--plot`) is checked before any work starts (before the "
+    "first generation of `tune`); every problem is reported at once, one line each, with "
+    "exit status 2, and nothing is written.", "",
+    "- No output lands on a file the command reads: the model, a file it imports, the "
+    "scenario, settings or `--resume` file. Not even with `--force`: paths are compared "
+    "after following symlinks, and as device and inode, so a link does not get round it. "
+    "`fmt --in-place` and `tune --in-place` rewrite their own input, as asked.",
+    "- An existing file is replaced only with `--force` (rewrites in place need none).",
+    "- A symlink is written through: the file it points to gets the new content and the link "
+    "stays a link. A dangling symlink creates the file it points to, without `--force` "
+    "(nothing is overwritten). Symlinked folders on the way are followed, as the system "
+    "does; `tune -o LINK.fz` puts the imported files beside the link's target, where "
+    "loading the link finds them.",
+    "- Missing folders are created; the nearest existing one must be a writable folder. A "
+    "folder, a device or pipe, a symlink loop, or two outputs on one file are refused.",
+    "- `tune` with no output at all (no `-o`, `--in-place`, `--report`, `--checkpoint` or "
+    "`--plot`) is refused before it starts. Its model files (`-o` writes the root and every "
+    "import, `--in-place` the changed ones) are written all or none.",
+    "",
+]
+
+
 def _usage(parser: argparse.ArgumentParser) -> str:
     return parser.format_usage().replace("usage: ", "").strip()
 
@@ -64,7 +91,8 @@ def reference() -> str:
              "do not edit by hand.", "",
              "Every command prints model errors as `file:line:col: error: message`, the source "
              "line and a caret, all errors of a run at once, and exits with status 2; it never "
-             "overwrites a file it was not asked to write, and writes atomically.", ""]
+             "overwrites a file it was not asked to write, and writes atomically.", "",
+             *FILES_WRITTEN]
     # Registration order depends on which modules were imported first: fix the order here.
     order = [n for n in EXIT_STATUS if n in COMMANDS]
     order += sorted(n for n in COMMANDS if n not in order)

@@ -69,7 +69,11 @@ def _make_read_only(folder: Path) -> Callable[[], None] | None:
         return None
     if subprocess.run(["chattr", "+i", str(folder)], capture_output=True).returncode != 0:
         return None
-    return lambda: subprocess.run(["chattr", "-i", str(folder)], check=True)
+
+    def undo() -> None:
+        subprocess.run(["chattr", "-i", str(folder)], check=True)
+
+    return undo
 
 
 @pytest.fixture()
