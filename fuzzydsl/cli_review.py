@@ -11,7 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from . import api, ir
-from .atomic import write_text_atomic
+from .atomic import write_files_atomic
 from .cli import ExitCode, command, load_or_exit, print_diagnostics
 from .diagnostics import DiagnosticSink, FuzzyDslError, render_all
 from .diff import RENDERERS, diff_models
@@ -49,11 +49,9 @@ def cmd_fmt(args: argparse.Namespace) -> int:
     """Print .fz files in canonical form (comments kept); --check, --in-place."""
     from .fmt import format_checked
 
-    if args.in_place:  # every file checked before any is rewritten
-        plan_outputs([Wanted("--in-place", f, in_place=True) for f in dict.fromkeys(args.files)],
-                     {f: "the input file" for f in args.files}, force=False)
     failed = False
     changed: list[str] = []
+    rewrites: dict[str, str] = {}
     for path in args.files:
         try:
             text = _read_source(path)
@@ -68,11 +66,17 @@ def cmd_fmt(args: argparse.Namespace) -> int:
                 print(f"would reformat {path}")
         elif args.in_place:
             if out != text:
-                write_text_atomic(path, out)  # through a symlink to its target; mode kept
-                changed.append(path)
-                print(f"reformatted {path}", file=sys.stderr)
+                rewrites[path] = out
         else:
             sys.stdout.write(out)
+    if rewrites:
+        # Only files that change are rewritten, all checked first, then written all or none
+        # (each through its symlink, keeping its mode).
+        plan_outputs([Wanted("--in-place", f, in_place=True) for f in rewrites],
+                     {f: "the input file" for f in args.files}, force=False)
+        write_files_atomic([(f, out.encode("utf-8")) for f, out in rewrites.items()])
+        for path in rewrites:
+            print(f"reformatted {path}", file=sys.stderr)
     if failed:
         return ExitCode.ERROR
     if args.check and changed:

@@ -111,7 +111,10 @@ def _problem(w: Wanted, given: str, reads: list[_Read], force: bool
     exists = os.path.lexists(target)
     inode = None
     if exists:
-        st = os.stat(target)
+        try:
+            st = os.stat(target)
+        except OSError as exc:
+            return f"{w.option} '{given}' cannot be checked: {exc.strerror}", None
         if stat.S_ISDIR(st.st_mode):
             return f"{w.option} '{given}' is a folder, not a file", None
         if not stat.S_ISREG(st.st_mode):

@@ -523,6 +523,22 @@ def test_fmt_in_place_read_only_folder(tree: Tree, capsys: pytest.CaptureFixture
         undo()
 
 
+def test_fmt_in_place_leaves_canonical_files_alone(tree: Tree) -> None:
+    """A file that would not change is not an output: its read-only folder is no problem."""
+    folder = tree.root / "ro3"
+    folder.mkdir()
+    shutil.copy(FMT / "comments.out.fz", folder / "u.fz")
+    undo = _make_read_only(folder)
+    if undo is None:
+        pytest.skip("no way to make a read-only folder here")
+    try:
+        before = snapshot(tree.root)
+        assert main(["fmt", "--in-place", str(folder / "u.fz")]) == 0
+        assert snapshot(tree.root) == before
+    finally:
+        undo()
+
+
 @pytest.mark.parametrize("bad", ["missing.fz", "dir"])
 def test_git_diff_with_a_missing_or_folder_file(tree: Tree, bad: str,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
