@@ -26,3 +26,17 @@ def test_new_file_follows_umask(tmp_path: Path) -> None:
         os.umask(old)
     assert stat.S_IMODE((tmp_path / "n.fz").stat().st_mode) == 0o644
     assert [p.name for p in tmp_path.iterdir()] == ["n.fz"]  # no temporary left behind
+
+
+def test_symlink_written_through_keeping_link_and_mode(tmp_path: Path) -> None:
+    (tmp_path / "real").mkdir()
+    target = tmp_path / "real" / "m.fz"
+    target.write_text("old")
+    os.chmod(target, 0o640)
+    link = tmp_path / "link.fz"
+    link.symlink_to(Path("real") / "m.fz")  # relative, as users make them
+    write_text_atomic(link, "new")
+    assert link.is_symlink() and os.readlink(link) == str(Path("real") / "m.fz")
+    assert target.read_text() == "new"
+    assert stat.S_IMODE(target.stat().st_mode) == 0o640
+    assert sorted(p.name for p in (tmp_path / "real").iterdir()) == ["m.fz"]
