@@ -5,21 +5,23 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import stat
 import sys
 import tempfile
 from collections.abc import Iterator, Sequence
-from pathlib import Path
 from typing import TextIO
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import api
+from .atomic import WriteError
 from .cli import ExitCode, command, load_or_exit, print_diagnostics
 from .columns import Evaluator, evaluator_for
 from .data import CHUNK_ROWS, Chunk, DataError, DataReader, error_sources
 from .diagnostics import Diagnostic, FuzzyDslError, Severity, Span
 from .nan_policy import HINT, NanInputError
+from .outputs import PathLike, Wanted, model_reads, plan_outputs
 from .progress import Progress
 
 F64 = NDArray[np.float64]
@@ -61,46 +63,42 @@ def _error(message: str) -> FuzzyDslError:
 
 
 @contextlib.contextmanager
-def _open_output(path: str, force: bool, reads: Sequence[str]) -> Iterator[TextIO]:
-    """The output stream: stdout, or a temporary file renamed over `path` on success."""
+def _open_output(path: str, force: bool, reads: dict[PathLike, str]) -> Iterator[TextIO]:
+    """The output stream: stdout, or a temporary file renamed over `path` on success (the
+    checks and the symlink rule of `outputs`, checked before any row is read)."""
     if path == "-":
         yield sys.stdout
         sys.stdout.flush()
         return
-    target = Path(path)
-    problems = _output_problems(target, force, reads)
-    if problems:
-        raise _error(problems)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    (out,) = plan_outputs([Wanted("-o", path)], reads, force)
+    target = out.target
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        mode = stat.S_IMODE(target.stat().st_mode) if out.exists else _new_file_mode()
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise WriteError(path, exc) from None
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             yield fh
             fh.flush()
             os.fsync(fh.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        os.chmod(tmp, mode)
         os.replace(tmp, target)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise WriteError(path, exc) from None
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
 
 
-def _output_problems(target: Path, force: bool, reads: Sequence[str]) -> str | None:
-    """Why `target` cannot be written, or None."""
-    real = os.path.realpath(target)
-    if any(r != "-" and os.path.realpath(r) == real for r in reads):
-        return f"'{target}' is a file this command reads; choose another output"
-    if target.is_dir():
-        return f"'{target}' is a directory; -o takes a file"
-    if not target.parent.is_dir():
-        return f"cannot write '{target}': folder '{target.parent}' does not exist"
-    if (target.exists() or target.is_symlink()) and not force:
-        return f"'{target}' exists; pass --force to overwrite it"
-    if not os.access(target.parent, os.W_OK):
-        return f"cannot write '{target}': folder '{target.parent}' is not writable"
-    return None
+def _new_file_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 
 @command("eval", _options)
@@ -112,7 +110,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     backend = choose(args.backend)
     compiled = api.compile(model)
     ev = evaluator_for(compiled, args.controller, backend)
-    reads = [args.data, *model.sources.files()]
+    reads: dict[PathLike, str] = {**model_reads(model.ir.files, model.path)}
+    if args.data != "-":
+        reads[args.data] = "the data file"
     try:
         reader = DataReader.open(args.data, ev.columns, chunk_rows=args.chunk_rows)
     except DataError as exc:

@@ -36,12 +36,12 @@ EXIT_STATUS: dict[str, str] = {
 FILES_WRITTEN = [
     "## Files a command writes", "",
     "Every output a command will write (`compile --emit`, `export -o`, `import -o`, "
-    "`fmt --in-place`, `plot -o`, `graph -o`, `run --plot`, `tune -o`, `--in-place`, "
+    "`fmt --in-place`, `plot -o`, `graph -o`, `run --plot`, `eval -o`, `tune -o`, `--in-place`, "
     "`--report`, `--checkpoint`, `--plot`) is checked before any work starts (before the "
     "first generation of `tune`); every problem is reported at once, one line each, with "
     "exit status 2, and nothing is written.", "",
     "- No output lands on a file the command reads: the model, a file it imports, the "
-    "scenario, settings or `--resume` file. Not even with `--force`: paths are compared "
+    "scenario, settings, data or `--resume` file. Not even with `--force`: paths are compared "
     "after following symlinks, and as device and inode, so a link does not get round it. "
     "`fmt --in-place` and `tune --in-place` rewrite their own input, as asked.",
     "- An existing file is replaced only with `--force` (rewrites in place need none).",

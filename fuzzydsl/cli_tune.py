@@ -23,7 +23,7 @@ from .cli_tune_data import add_options as add_data_options
 from .cli_tune_data import misplaced_options, tune_on_data
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .loader import display_path
-from .outputs import Wanted, model_reads, plan_outputs
+from .outputs import PathLike, Wanted, model_reads, plan_outputs
 from .progress import Progress
 from .scenarios import ScenarioSet
 from .sim.closed_loop import SimResult
@@ -241,9 +241,10 @@ def _paths_plot_name(path: str) -> str:
 
 
 def planned_outputs(args: argparse.Namespace, model: api.LoadedModel, indices: list[int],
-                    scenarios_file: str) -> dict[str, Path] | None:
+                    inputs: dict[PathLike, str]) -> dict[str, Path] | None:
     """Check every file tune will write; the model files' targets (None without -o/--in-place).
 
+    `inputs` are the other files the run reads (scenarios or data), each with what it is.
     Raises one error listing every problem, and refuses a run that would write nothing.
     """
     if not (args.output or args.in_place or args.report or args.checkpoint or args.plot):
@@ -271,7 +272,7 @@ def planned_outputs(args: argparse.Namespace, model: api.LoadedModel, indices: l
             wanted.append(Wanted(option, path))
     if args.plot:
         wanted.append(Wanted("--plot", _paths_plot_name(args.plot)))
-    reads = {**model_reads(model.ir.files, model.path), scenarios_file: "the scenario file"}
+    reads: dict[PathLike, str] = {**model_reads(model.ir.files, model.path), **inputs}
     if args.settings:
         reads[args.settings] = "the settings file"
     if args.resume:
@@ -288,14 +289,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
         print(f"fuzzydsl: error: {wrong}", file=sys.stderr)
         return ExitCode.ERROR
     search = search_for(args.method)  # a missing optional package is said before any work
-    if args.data:
-        return tune_on_data(args, settings_from(args), search)
     if args.in_place and args.output:
         print("fuzzydsl: error: give -o or --in-place, not both", file=sys.stderr)
         return ExitCode.ERROR
     model = load_or_exit(args.model)
     compiled = api.compile(model)
-    scenarios, scenarios_file = scenarios_for(args.model, args.scenarios)
     settings = settings_from(args)
     slots = model.slots
     indices = slots.select(args.slots)
@@ -303,8 +301,15 @@ def cmd_tune(args: argparse.Namespace) -> int:
         what = f"matching {' '.join(args.slots)}" if args.slots else "marked tunable"
         print(f"fuzzydsl: error: no slots {what} in {model.path}", file=sys.stderr)
         return ExitCode.ERROR
+    if args.data:
+        data_files: dict[PathLike, str] = {args.data: "the --data file"}
+        if args.validate:
+            data_files[args.validate] = "the --validate file"
+        targets = planned_outputs(args, model, indices, data_files)
+        return tune_on_data(args, model, compiled, indices, targets, settings, search)
+    scenarios, scenarios_file = scenarios_for(args.model, args.scenarios)
     # Every output is checked before minutes go into the GA.
-    targets = planned_outputs(args, model, indices, scenarios_file)
+    targets = planned_outputs(args, model, indices, {scenarios_file: "the scenario file"})
     robot = robot_for(interface_of(compiled), KHEPERA_II)
     res_probe_t_max = args.t_max or scenarios.defaults.t_max or 60.0
     j_bound = robot.max_wheel_speed * res_probe_t_max * len(scenarios.scenarios) * 1.01

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from . import api
 from .atomic import write_text_atomic
-from .cli import ExitCode, load_or_exit, print_diagnostics
+from .cli import ExitCode, print_diagnostics
 from .columns import Evaluator, evaluator_for
 from .data import DataError, error_sources, read_all
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
@@ -30,7 +30,7 @@ from .loader import display_path
 from .progress import Progress
 from .tune import GAResult, GASettings, GenerationStats
 from .tune.data_fit import LOSSES, DataSet, FitProblem, split_linear
-from .tune.splice import plan_outputs, tuned_texts, write_tuned, written_value
+from .tune.splice import tuned_texts, write_tuned, written_value
 
 F64 = NDArray[np.float64]
 Search = Callable[..., GAResult]
@@ -114,11 +114,14 @@ def _rmse(problem: FitProblem, data: DataSet, slots: F64) -> list[float]:
     return [float(np.sqrt(np.nanmean(err[:, k] ** 2))) for k in range(err.shape[1])]
 
 
-def tune_on_data(args: argparse.Namespace, settings: GASettings, search: Search) -> int:
-    """`tune --data`: fit, report, write; exit status as `tune`'s. `search` is the
-    optimiser of the slots that are not solved (run_ga or run_cmaes)."""
+def tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
+                 compiled: api.CompiledModel, indices: list[int],
+                 targets: dict[str, Path] | None, settings: GASettings, search: Search) -> int:
+    """`tune --data`: fit the slots `indices`, report, write the model files to `targets`
+    (checked by the caller); exit status as `tune`'s. `search` is the optimiser of the slots
+    that are not solved (run_ga or run_cmaes)."""
     try:
-        return _tune_on_data(args, settings, search)
+        return _tune_on_data(args, model, compiled, indices, targets, settings, search)
     except _Reported:
         return ExitCode.ERROR
 
@@ -145,24 +148,14 @@ def misplaced_options(args: argparse.Namespace) -> str | None:
     return None
 
 
-def _tune_on_data(args: argparse.Namespace, settings: GASettings, search: Search) -> int:
-    if args.in_place and args.output:
-        print("fuzzydsl: error: give -o or --in-place, not both", file=sys.stderr)
-        return ExitCode.ERROR
-    model = load_or_exit(args.model)
-    compiled = api.compile(model)
+def _tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
+                  compiled: api.CompiledModel, indices: list[int],
+                  targets: dict[str, Path] | None, settings: GASettings,
+                  search: Search) -> int:
     from .backend import choose
 
     ev = evaluator_for(compiled, args.controller, choose(args.backend))
     slots = model.slots
-    indices = slots.select(args.slots)
-    if not indices:
-        what = f"matching {' '.join(args.slots)}" if args.slots else "marked tunable"
-        raise _error(f"no slots {what} in {model.path}")
-    targets = None
-    if args.output or args.in_place:  # checked before any work
-        targets = plan_outputs(model.path, model.ir.files, Path(args.output)
-                               if args.output else None, args.in_place)
     train = _read(args.data, ev)
     val = _read(args.validate, ev) if args.validate else None
     if val is not None and val.outputs != train.outputs:
@@ -209,18 +202,16 @@ def _tune_on_data(args: argparse.Namespace, settings: GASettings, search: Search
         rounded[i] = written_value(float(best[i]), slots.slots[i].lo, slots.slots[i].hi)
     rows = _report_rows(problem, observed, {"train": train, "validate": val}, values, rounded)
     written: list[Path] = []
-    if targets is not None:
+    if targets:
         tuned = tuned_texts(slots, [float(best[i]) for i in indices], indices,
                             {f: model.sources.text(f) or "" for f in model.ir.files})
-        written = write_tuned(tuned, targets, args.in_place, args.force)
+        written = write_tuned(tuned, targets, only_changed=args.in_place)
     print(_report_text(rows, args.loss))
     print(f"{method}: {len(indices)} slots in {seconds:.2f} s"
           + (f", {generations} generations" if searched else "")
           + (" - interrupted" if interrupted else ""))
     for p in written:
         print(f"wrote {display_path(p)}", file=sys.stderr)
-    if targets is None:
-        print("no model written: give -o FILE.fz or --in-place", file=sys.stderr)
     if args.report:
         meta = {"model": model.path, "data": args.data, "validate": args.validate,
                 "loss": args.loss, "method": method, "slots": len(indices),

@@ -148,10 +148,6 @@ class SourceCache:
     def add(self, file: str, text: str) -> None:
         self._texts[file] = text
 
-    def files(self) -> list[str]:
-        """The files whose text was loaded, in the order they were read."""
-        return list(self._texts)
-
     def text(self, file: str) -> str | None:
         """The whole text of `file`, if it was loaded."""
         return self._texts.get(file)

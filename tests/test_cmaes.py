@@ -77,9 +77,10 @@ def test_nan_costs_count_as_the_worst() -> None:
     assert np.isfinite(r.best_cost) and r.best[0] <= 0.6
 
 
-def test_a_missing_cma_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_missing_cma_is_named(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.setitem(sys.modules, "cma", None)
-    run = run_cli(["tune", str(ROOT / "models" / "target_flc.fz"), "--method", "cmaes"])
+    run = run_cli(["tune", str(ROOT / "models" / "target_flc.fz"), "--method", "cmaes",
+                   "--report", str(tmp_path / "r.json")])
     assert run.status == 2
     assert run.stderr == ("fuzzydsl: error: --method cmaes needs the cma package: "
                           "pip install '.[cmaes]' (or use --method ga)\n")

@@ -177,7 +177,8 @@ def test_the_output_never_lands_on_an_input_or_an_existing_file(tmp_path: Path) 
     before = Path(data).read_bytes()
     run = run_cli(["eval", TARGET, data, "-o", data, "--force"])
     assert (run.status, run.stderr) == (
-        2, f"fuzzydsl: error: '{data}' is a file this command reads; choose another output\n")
+        2, f"fuzzydsl: error: -o '{data}' would overwrite the data file '{data}', which this "
+        "command reads; choose another file\n")
     assert Path(data).read_bytes() == before
     out = tmp_path / "out.csv"
     out.write_text("keep")
@@ -199,11 +200,12 @@ def test_stdin_to_stdout() -> None:
     (["--chunk-rows", "0"], "argument --chunk-rows: 0 is outside 1..10000000"),
     (["--chunk-rows", "x"], "argument --chunk-rows: 'x' is not a whole number"),
     (["--controller", "targt"], "no controller 'targt' in "),
-    (["-o", "/nonexistent-folder/out.csv"], "folder '/nonexistent-folder' does not exist"),
+    (["-o", "DATA/out.csv"], "is not a folder"),
+    (["-o", "."], "is a folder"),
 ])
 def test_bad_options(tmp_path: Path, argv: list[str], message: str) -> None:
     data = _write(tmp_path / "d.csv", "d,phi\n1,2\n")
-    run = run_cli(["eval", TARGET, data, *argv])
+    run = run_cli(["eval", TARGET, data, *(a.replace("DATA", data) for a in argv)])
     assert run.status == 2 and run.stdout == ""
     assert message in run.stderr.strip().splitlines()[-1], run.stderr
     assert "Traceback" not in run.stderr

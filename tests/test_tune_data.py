@@ -95,32 +95,36 @@ def test_membership_parameters_are_searched_with_the_solve_inside(work: Path) ->
     (["--controller", "nope"], "no controller 'nope'"),
 ])
 def test_bad_options(work: Path, extra: list[str], message: str) -> None:
-    run = run_cli(["tune", str(work / "m.fz"), "--data", str(work / "train.csv"), *extra])
+    run = run_cli(["tune", str(work / "m.fz"), "--data", str(work / "train.csv"), *extra,
+                   "--report", str(work / "r.json")])
     assert run.status == 2 and message in run.stderr, run.stderr
     assert "Traceback" not in run.stderr
 
 
 def test_data_only_options_need_data(work: Path) -> None:
-    run = run_cli(["tune", str(work / "m.fz"), "--validate", str(work / "val.csv")])
+    run = run_cli(["tune", str(work / "m.fz"), "--validate", str(work / "val.csv"),
+                   "--report", str(work / "r.json")])
     assert (run.status, run.stderr) == (2, "fuzzydsl: error: --validate need --data TRAIN\n")
 
 
 def test_data_without_an_output_column_or_with_a_bad_cell(work: Path) -> None:
     (work / "in.csv").write_text("x\n1\n2\n")
-    run = run_cli(["tune", str(work / "m.fz"), "--data", str(work / "in.csv")])
+    report = ["--report", str(work / "r.json")]
+    run = run_cli(["tune", str(work / "m.fz"), "--data", str(work / "in.csv"), *report])
     assert run.status == 2
     assert "has no column named after an output of 'c' (y): nothing to fit" in run.stderr
     (work / "bad.csv").write_text("x,y\n1,2\n3,x4\n")
-    run = run_cli(["tune", str(work / "m.fz"), "--data", str(work / "bad.csv")])
+    run = run_cli(["tune", str(work / "m.fz"), "--data", str(work / "bad.csv"), *report])
     assert run.status == 2
     assert run.stderr.startswith(f"{work / 'bad.csv'}:3:3: error: 'x4' is not a number in "
                                  "column 'y'")
 
 
-def test_the_bundled_fitting_example() -> None:
+def test_the_bundled_fitting_example(tmp_path: Path) -> None:
     folder = ROOT / "models" / "examples" / "fit"
     run = run_cli(["tune", str(folder / "surface.fz"), "--data", str(folder / "train.csv"),
-                   "--validate", str(folder / "validate.csv")])
+                   "--validate", str(folder / "validate.csv"), "--report",
+                   str(tmp_path / "r.json")])
     assert run.status == 0, run.stderr
     lines = run.stdout.splitlines()
     train = lines[1].split()
