@@ -8,6 +8,7 @@ by the offending source line and a caret under the span, then exits with 2.
 from __future__ import annotations
 
 import difflib
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -15,6 +16,8 @@ from pathlib import Path
 from typing import Protocol
 
 from pydantic import BaseModel, ConfigDict
+
+from .lines import split_lines
 
 
 class Mark(Protocol):
@@ -137,6 +140,9 @@ def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
 
 
 MAX_SHOWN_LINE = 200
+# Shown as a space under which the caret still lines up: a tab, or a control or separator
+# character that a terminal would act on (a vertical tab moves the cursor down).
+_UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029]")
 
 
 class SourceCache:
@@ -144,23 +150,28 @@ class SourceCache:
 
     def __init__(self) -> None:
         self._texts: dict[str, str] = {}
+        self._lines: dict[str, list[str]] = {}
 
     def add(self, file: str, text: str) -> None:
         self._texts[file] = text
+        self._lines.pop(file, None)
 
     def text(self, file: str) -> str | None:
         """The whole text of `file`, if it was loaded."""
         return self._texts.get(file)
 
     def line(self, file: str, line: int) -> str | None:
-        text = self._texts.get(file)
-        if text is None:
-            try:
-                text = Path(file).read_text(encoding="utf-8", errors="replace")
-            except OSError:
-                return None
-            self._texts[file] = text
-        lines = text.splitlines()
+        lines = self._lines.get(file)
+        if lines is None:
+            text = self._texts.get(file)
+            if text is None:
+                try:
+                    # Bytes, not read_text(): its newline translation is not our line rule.
+                    text = Path(file).read_bytes().decode("utf-8", errors="replace")
+                except OSError:
+                    return None
+                self._texts[file] = text
+            lines = self._lines[file] = split_lines(text)
         if 1 <= line <= len(lines):
             return lines[line - 1]
         return ""
@@ -175,7 +186,7 @@ def render(diag: Diagnostic, sources: SourceCache | None = None) -> str:
     out = [f"{s.file}:{s.line}:{s.column}: {diag.severity.value}: {diag.message}"]
     src = (sources or SourceCache()).line(s.file, s.line)
     if src is not None:
-        src = src.replace("\t", " ")
+        src = _UNPRINTABLE.sub(" ", src)
         start = s.column - 1
         # A 10 MB line must not be printed whole: show a window around the caret.
         offset = 0

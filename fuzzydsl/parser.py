@@ -22,6 +22,7 @@ from lark.exceptions import (
 )
 
 from .diagnostics import DiagnosticSink, Span
+from .lines import lf_only, position
 
 MAX_NESTING = 64
 # LALR parsing costs ~30 us a token: a 10 MB line of tokens would take minutes, so a file
@@ -173,8 +174,7 @@ def decode_source(path: str, data: bytes, sink: DiagnosticSink) -> SourceText | 
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         prefix = data[: exc.start].decode("utf-8", errors="replace")
-        line = prefix.count("\n") + 1
-        col = len(prefix) - (prefix.rfind("\n") + 1) + 1
+        line, col = position(prefix, len(prefix))
         sink.error(
             "encoding",
             f"the file is not valid UTF-8 (byte 0x{data[exc.start]:02x} at offset {exc.start})",
@@ -193,8 +193,7 @@ def decode_source(path: str, data: bytes, sink: DiagnosticSink) -> SourceText | 
 
 
 def _offset_span(path: str, text: str, offset: int, length: int = 1) -> Span:
-    line = text.count("\n", 0, offset) + 1
-    col = offset - (text.rfind("\n", 0, offset) + 1) + 1
+    line, col = position(text, offset)
     return Span(file=path, line=line, column=col, end_line=line, end_column=col + length,
                 start=offset, end=offset + length)
 
@@ -349,7 +348,8 @@ def parse_partial(source: SourceText, sink: DiagnosticSink) -> tuple[Tree[Token]
     Lowering the partial tree still reports the local errors of the items that parsed.
     """
     text = source.text
-    work = text
+    # Same offsets as `text`, but every line break ends in \n, the only one lark counts.
+    work = lf_only(text)
     found = 0
     while True:
         try:

@@ -6,9 +6,12 @@ from pathlib import Path
 
 import pytest
 from conftest import INVALID, fixture_pairs, run_cli
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity
+from fuzzydsl import lines
+from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity, SourceCache, render
 
 # fixture -> (code, line, column, a fragment of the message) of its first diagnostic.
 KINDS: dict[str, tuple[str, int, int, str]] = {
@@ -61,6 +64,13 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "system_cycle": ("cycle", 12, 3, "the graph has a loop: a -> b -> a"),
     "system_undefined": ("undefined", 12, 3, "undefined controller 'kk'"),
     "many_errors": ("unit", 2, 16, "unknown unit 'mms'"),
+    # Lines end at \n, \r\n and \r only: each file puts its error on line 5.
+    "line_break_cr": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_break_mixed": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_not_break_vt": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_not_break_ff": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_not_break_fs": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_not_break_ls": ("unit", 5, 16, "unknown unit 'mms'"),
 }
 
 # Where a close name exists, the hint offers it.
@@ -136,3 +146,63 @@ def test_caret_underlines_the_span(monkeypatch: pytest.MonkeyPatch) -> None:
     source, caret = lines[1], lines[2]
     start = caret.index("^")
     assert source[start:start + len(caret.strip())] == "y = table gian"
+
+
+# ---- the line rule: lines end at \n, \r\n and \r, and at nothing else -------------------
+BREAKS = ["\n", "\r\n", "\r"]
+# Characters str.splitlines() also breaks at: inside a comment they are plain text.
+NOT_BREAKS = ["\x0b", "\x0c", "\x1c", "\x1d", "\x1e", "\x85", "\u2028", "\u2029"]
+ERROR_LINE = "input y [0, 1] mms"
+
+
+def _filler() -> st.SearchStrategy[str]:
+    """A line that declares nothing: a comment holding non-break characters, or spaces.
+
+    Never empty, so that a `\\r` break followed by a `\\n` break cannot fuse into one `\\r\\n`.
+    """
+    comment = st.text(st.sampled_from([*NOT_BREAKS, "a", " ", "#", "\t"]), max_size=6)
+    return st.one_of(comment.map(lambda t: "#" + t), st.sampled_from([" ", "\t", " \x0c "]))
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(before=st.lists(_filler(), max_size=6), after=st.lists(_filler(), max_size=3),
+       indent=st.sampled_from(["", "  ", "\x0c"]), data=st.data())
+def test_caret_line_is_the_line_of_the_error(before: list[str], after: list[str],
+                                              indent: str, data: st.DataObject) -> None:
+    lines = [*before, indent + ERROR_LINE, *after]
+    breaks = data.draw(st.lists(st.sampled_from(BREAKS), min_size=len(lines),
+                                max_size=len(lines)))
+    text = "".join(line + brk for line, brk in zip(lines, breaks, strict=True))
+    with pytest.raises(FuzzyDslError) as info:
+        fuzzydsl.load(INVALID / "line_rule.fz", text=text)
+    (diag,) = info.value.diagnostics
+    line, column = len(before) + 1, len(indent) + 16
+    assert diag.span is not None
+    assert (diag.span.line, diag.span.column) == (line, column)
+    sources = SourceCache()
+    sources.add(diag.span.file, text)
+    shown = render(diag, sources).split("\n")
+    assert shown[1] == "    " + " " * len(indent) + ERROR_LINE
+    assert shown[2] == "    " + " " * (column - 1) + "^~~"
+
+
+@pytest.mark.parametrize("text", ["a\rb\r\nc\nd", "a\r\r\nb\n\rc\r", "", "\n", "\r\r", "x\u2028y"])
+def test_split_lines_follows_the_rule(text: str) -> None:
+    expected = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    if len(expected) > 1 and expected[-1] == "":
+        expected.pop()
+    assert lines.split_lines(text) == expected
+    starts = lines.line_starts(text)
+    for offset in range(len(text)):
+        line, col = lines.position(text, offset)
+        assert text[starts[line - 1] + col - 1] == text[offset]
+        if text[offset - 1:offset + 1] == "\r\n":
+            continue  # the LF of a CR LF belongs to the line the CR ends
+        # Count the breaks before `offset` directly: CR LF is one, a CR or LF alone is one.
+        assert line == text[:offset].replace("\r\n", "\n").replace("\r", "\n").count("\n") + 1
+
+
+def test_grammar_breaks_lines_where_the_rule_does() -> None:
+    grammar = (Path(fuzzydsl.__file__).parent / "fz.lark").read_text(encoding="utf-8")
+    assert "_NL: /(\\r\\n|\\r|\\n)+/" in grammar
+    assert lines.LINE_BREAK.pattern == "\\r\\n|\\r|\\n"

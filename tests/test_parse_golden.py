@@ -184,3 +184,12 @@ def test_api_examples_run(monkeypatch: pytest.MonkeyPatch,
     shown = capsys.readouterr().out
     assert "70 tunable slots" in shown
     assert "models/broken.fz:1:9: error: the universe needs lo < hi" in shown
+
+
+@pytest.mark.parametrize("brk", ["\r", "\r\n"], ids=["CR", "CRLF"])
+@pytest.mark.parametrize(("model", "expected"), PAIRS, ids=[m.stem for m, _ in PAIRS])
+def test_line_endings_do_not_change_the_model(model: Path, expected: Path, brk: str) -> None:
+    # A file saved with CR (old Mac) or CR LF (Windows) line ends is the same model.
+    text = model.read_text(encoding="utf-8").replace("\n", brk)
+    loaded = fuzzydsl.load(model, text=text)
+    assert _dump(loaded.ir) == expected.read_text(encoding="utf-8")
