@@ -6,6 +6,7 @@ compiler (which needs the topological order); it never raises.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from .diagnostics import DiagnosticSink, Span, did_you_mean
@@ -205,8 +206,10 @@ class _Resolver:
         return {f"inst:{inst_name}"}
 
     def _index_value(self, idx: Expr, loop: dict[str, tuple[int, int]]) -> None:
-        if idx.op == "num" and idx.num is not None and float(idx.num.value).is_integer():
-            return
+        if idx.op == "num" and idx.num is not None and (
+            _whole(idx.num.value) or not math.isfinite(idx.num.value)
+        ):
+            return  # a non-finite number is reported where it is lowered
         if idx.op == "ref" and idx.name in loop:
             return
         self.error("index", "an index is a whole number or a loop variable", idx.span)
@@ -215,6 +218,8 @@ class _Resolver:
                      what: str) -> None:
         lo, hi = rng
         if idx.op == "num" and idx.num is not None:
+            if not _whole(idx.num.value):
+                return  # `_index_value` reports it: 0.5 is no index, not "index 0"
             i = int(idx.num.value)
             if not lo <= i <= hi:
                 self.error("index", f"index {i} is out of range for '{what}' ({lo}..{hi})",
@@ -284,6 +289,11 @@ class _Resolver:
             self.sink.warning("range", f"'{src.var}' ranges over [{src.lo:g}, {src.hi:g}], "
                               f"outside the universe [{dst.lo:g}, {dst.hi:g}] of "
                               f"'{dst.var}' (values are clamped)", arg.span)
+
+
+def _whole(value: float) -> bool:
+    """A whole number (False for inf and NaN, which `int()` cannot take)."""
+    return math.isfinite(value) and float(value).is_integer()
 
 
 def _topo_order(deps: dict[str, set[str]], spans: dict[str, Span | None],

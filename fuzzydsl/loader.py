@@ -6,7 +6,9 @@ folder tree: a model can never read files outside the folder it was handed in.
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeVar
@@ -36,10 +38,51 @@ def display_path(path: Path) -> str:
         return str(path)
 
 
+class NotARegularFile(Exception):
+    """A pipe, socket or device: reading it could block forever or never end."""
+
+
+class FileTooLarge(Exception):
+    """Larger than MAX_FILE_BYTES."""
+
+
+def _resolve(path: Path) -> Path | None:
+    """`path` with every symbolic link followed; None when the links loop."""
+    try:
+        return path.resolve()
+    except (RuntimeError, OSError):  # RuntimeError until Python 3.13, OSError (ELOOP) after
+        return None
+
+
+def read_source(path: Path) -> bytes:
+    """The bytes of a regular file; raises NotARegularFile, FileTooLarge or OSError.
+
+    Opened without blocking and checked on the open descriptor: a named pipe opened
+    for reading would otherwise wait for a writer forever.
+    """
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(path))
+        if not stat.S_ISREG(info.st_mode):
+            raise NotARegularFile(str(path))
+        if info.st_size > MAX_FILE_BYTES:
+            raise FileTooLarge(str(path))
+        data = f.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:  # it grew after the check
+        raise FileTooLarge(str(path))
+    return data
+
+
 def load_files(root: str | os.PathLike[str], sink: DiagnosticSink,
                text: str | None = None) -> LoadResult:
     """Parse `root` and every file it imports, reporting problems to `sink`."""
-    root_path = Path(root).resolve()
+    resolved = _resolve(Path(root))
+    if resolved is None:
+        sink.error("io", f"'{os.fspath(root)}' is a symbolic link that loops", None)
+        return LoadResult(None)
+    root_path = resolved
     tree_root = root_path.parent
     sources = SourceCache()
     decls: dict[Path, FileDecls] = {}
@@ -59,11 +102,16 @@ def load_files(root: str | os.PathLike[str], sink: DiagnosticSink,
             data = override.encode("utf-8")
         else:
             try:
-                if path.stat().st_size > MAX_FILE_BYTES:
-                    sink.error("io", f"'{shown}' is larger than {MAX_FILE_BYTES >> 20} MiB", at)
-                    failed = True
-                    return
-                data = path.read_bytes()
+                data = read_source(path)
+            except NotARegularFile:
+                sink.error("io", f"'{shown}' is not a regular file (a pipe, socket or device "
+                           "is never read as a model)", at)
+                failed = True
+                return
+            except FileTooLarge:
+                sink.error("io", f"'{shown}' is larger than {MAX_FILE_BYTES >> 20} MiB", at)
+                failed = True
+                return
             except FileNotFoundError:
                 sink.error("import-missing" if at else "io", f"file not found: '{shown}'", at)
                 failed = True
@@ -88,7 +136,11 @@ def load_files(root: str | os.PathLike[str], sink: DiagnosticSink,
         fd = Lowerer(shown, sink).lower(tree)
         decls[path] = fd
         for rel, span in fd.imports:
-            target = (path.parent / rel).resolve()
+            target = _resolve(path.parent / rel)
+            if target is None:
+                sink.error("io", f"import '{rel}' is a symbolic link that loops", span)
+                failed = True
+                continue
             if not target.is_relative_to(tree_root):
                 sink.error("import-escape", f"import '{rel}' leaves the model's folder "
                            f"'{display_path(tree_root)}'", span,

@@ -24,6 +24,10 @@ KNOWN_UNITS = {
 BUILTIN_CONSTANTS = {"pi": math.pi, "e": math.e}
 BUILTIN_FUNCTIONS = {"sum", "min", "max", "clip", "abs"}
 MAX_GRID_CELLS = 100_000
+# A Mamdani output's universe is sampled at `resolution` points for every input sample
+# and rule: 10^6 points is ~1 s and 8 MB a sample; 10^10 would ask for 74 GiB.
+MAX_RESOLUTION = 1_000_000
+MAX_SHOWN_NAME = 40
 
 
 @dataclass
@@ -216,10 +220,7 @@ class Lowerer:
             if child is None:
                 continue
             if isinstance(child, Tree) and child.data == "resolution":
-                resolution = int(str(child.children[0]))
-                if resolution < 2:
-                    self.sink.error("resolution", "resolution must be at least 2 points",
-                                    self.span(child))
+                resolution = self._resolution(child)
             elif isinstance(child, Tree) and child.data == "term_block":
                 term_block = child
             else:
@@ -238,6 +239,21 @@ class Lowerer:
             unit=self.unit(unit_node), terms=terms, resolution=resolution,
             span=self.span(name_tok),
         ))
+
+    def _resolution(self, node: Tree[Token]) -> int:
+        """`resolution N`: 2 to MAX_RESOLUTION points (an error, reported, when outside)."""
+        text = str(node.children[0])
+        span = self.span(node.children[0])
+        # Compared as text first: int() refuses numbers of more than 4300 digits.
+        if len(text.lstrip("0")) > len(str(MAX_RESOLUTION)) or int(text) > MAX_RESOLUTION:
+            self.sink.error("resolution", f"resolution {_shorten(text)} is more than the "
+                            f"{MAX_RESOLUTION:,} points a universe may have", span)
+            return MAX_RESOLUTION  # the model fails to load; no "needs a resolution" too
+        resolution = int(text)
+        if resolution < 2:
+            self.sink.error("resolution", "resolution must be at least 2 points",
+                            self.span(node))
+        return resolution
 
     def _terms(self, block: Tree[Token], lo: float, hi: float) -> list[ir.Term]:
         terms: list[ir.Term] = []
@@ -814,8 +830,11 @@ class Lowerer:
         kind = node.data
         kids = node.children
         if kind == "number":
-            return ir.Expr(op="num", num=ir.Num(value=float(str(kids[0])), text=str(kids[0]),
-                                                span=span), span=span)
+            value = float(str(kids[0]))
+            if not math.isfinite(value):
+                self.sink.error("not-a-number", "the value is not finite", span)
+            return ir.Expr(op="num", num=ir.Num(value=value, text=str(kids[0]), span=span),
+                           span=span)
         if kind == "ref":
             name = str(kids[0])
             if name in BUILTIN_CONSTANTS:
@@ -848,6 +867,13 @@ class Lowerer:
             return ir.Expr(op="call", name=fname, args=args, span=span)
         self.sink.error("syntax", "unsupported expression", span)  # pragma: no cover
         return ir.Expr(op="num", num=ir.Num(value=math.nan), span=span)
+
+
+def _shorten(text: str) -> str:
+    """`text` for a message: a 1 MB name or number is not echoed whole."""
+    if len(text) <= MAX_SHOWN_NAME:
+        return text
+    return f"{text[:MAX_SHOWN_NAME - 3]}... ({len(text)} characters)"
 
 
 def _starts_with_pipe(line: Tree[Token]) -> bool:

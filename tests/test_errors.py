@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -71,6 +72,8 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "line_not_break_ff": ("unit", 5, 16, "unknown unit 'mms'"),
     "line_not_break_fs": ("unit", 5, 16, "unknown unit 'mms'"),
     "line_not_break_ls": ("unit", 5, 16, "unknown unit 'mms'"),
+    "system_index_not_whole": ("not-a-number", 13, 9, "the value is not finite"),
+    "resolution_limit": ("resolution", 4, 28, "more than the 1,000,000 points"),
 }
 
 # Where a close name exists, the hint offers it.
@@ -206,3 +209,53 @@ def test_grammar_breaks_lines_where_the_rule_does() -> None:
     grammar = (Path(fuzzydsl.__file__).parent / "fz.lark").read_text(encoding="utf-8")
     assert "_NL: /(\\r\\n|\\r|\\n)+/" in grammar
     assert lines.LINE_BREAK.pattern == "\\r\\n|\\r|\\n"
+
+
+# ---- files that are not regular files --------------------------------------------------
+MODEL = "input x [0, 1] {\n  A = gauss(0, 1)\n}\n"
+
+
+def test_symlink_loop_as_the_root_model(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("a.fz").symlink_to("b.fz")
+    Path("b.fz").symlink_to("a.fz")
+    run = run_cli(["compile", "a.fz"])
+    assert (run.status, run.stderr) == (2, "fuzzydsl: error: 'a.fz' is a symbolic link that "
+                                           "loops\n")
+
+
+def test_symlink_loop_as_an_import(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("loop.fz").symlink_to("loop.fz")
+    Path("main.fz").write_text('import "loop.fz"\n' + MODEL, encoding="utf-8")
+    run = run_cli(["compile", "main.fz"])
+    assert run.status == 2
+    assert run.stderr == ("main.fz:1:8: error: import 'loop.fz' is a symbolic link that loops\n"
+                          '    import "loop.fz"\n'
+                          "           ^~~~~~~~~\n")
+
+
+def test_a_named_pipe_is_never_read(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Reading a pipe that no one writes to would block forever: refused without opening it
+    # for a blocking read, as an import and as the root model.
+    monkeypatch.chdir(tmp_path)
+    os.mkfifo("pipe.fz")
+    Path("main.fz").write_text('import "pipe.fz"\n' + MODEL, encoding="utf-8")
+    run = run_cli(["compile", "main.fz"])
+    assert run.status == 2
+    assert run.stderr == ("main.fz:1:8: error: 'pipe.fz' is not a regular file (a pipe, "
+                          "socket or device is never read as a model)\n"
+                          '    import "pipe.fz"\n'
+                          "           ^~~~~~~~~\n")
+    run = run_cli(["compile", "pipe.fz"])
+    assert (run.status, run.stderr) == (2, "fuzzydsl: error: 'pipe.fz' is not a regular file "
+                                           "(a pipe, socket or device is never read as a "
+                                           "model)\n")
+
+
+def test_a_directory_is_not_a_model(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("dir.fz").mkdir()
+    run = run_cli(["compile", "dir.fz"])
+    assert (run.status, run.stderr) == (2, "fuzzydsl: error: cannot read 'dir.fz': Is a "
+                                           "directory\n")
