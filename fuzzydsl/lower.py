@@ -28,6 +28,11 @@ MAX_GRID_CELLS = 100_000
 # and rule: 10^6 points is ~1 s and 8 MB a sample; 10^10 would ask for 74 GiB.
 MAX_RESOLUTION = 1_000_000
 MAX_SHOWN_NAME = 40
+# Every instance of a system is compiled, drawn and explained one by one: 10^8 of them
+# (`c[i] = k(a) for i in 1..100000000`) took minutes and gigabytes in `explain`.
+MAX_INSTANCES = 10_000
+MAX_INDEX_RANGE = 10_000
+MAX_INDEX_DIGITS = 18
 
 
 @dataclass
@@ -758,11 +763,9 @@ class Lowerer:
             count = None
             if rng is not None:
                 assert isinstance(rng, Tree)
-                lo, hi = (int(str(t)) for t in rng.children)
-                if lo > hi:
-                    self.sink.error("index", f"index range {lo}..{hi} is empty",
-                                    self.span(rng))
-                count = (lo, hi)
+                lo_tok, hi_tok = rng.children
+                assert isinstance(lo_tok, Token) and isinstance(hi_tok, Token)
+                count = self._index_range(lo_tok, hi_tok, self.span(rng))
             ports.append(ir.SysPort(name=str(name_tok), var=str(var_tok), count=count,
                                     span=self.span(p)))
         return ports
@@ -773,6 +776,8 @@ class Lowerer:
         instances: list[ir.Instance] = []
         consts: list[ir.SysConst] = []
         assigns: list[ir.Assign] = []
+        total = 0  # controller instances, arrays counted element by element
+        too_many = False
         for item in items:
             if not isinstance(item, Tree):
                 continue
@@ -785,6 +790,7 @@ class Lowerer:
                 target, expr_node = item.children
                 assert isinstance(expr_node, Tree)
                 if expr_node.data == "call" and str(expr_node.children[0]) not in BUILTIN_FUNCTIONS:
+                    total += 1
                     instances.append(ir.Instance(
                         name=str(target), controller=str(expr_node.children[0]),
                         args=self._call_args(expr_node), span=self.span(target)))
@@ -801,9 +807,14 @@ class Lowerer:
                     self.sink.error("instance", "an indexed definition instantiates a "
                                     "controller: name[i] = controller(args) for i in a..b", span)
                     continue
-                ilo, ihi = int(str(lo)), int(str(hi))
-                if ilo > ihi:
-                    self.sink.error("index", f"index range {ilo}..{ihi} is empty", span)
+                assert isinstance(lo, Token) and isinstance(hi, Token)
+                ilo, ihi = self._index_range(lo, hi, span)
+                if ihi - ilo + 1 <= MAX_INDEX_RANGE:  # a longer range is reported already
+                    total += max(0, ihi - ilo + 1)
+                if total > MAX_INSTANCES and not too_many:
+                    too_many = True
+                    self.sink.error("instance", f"system '{name_tok}' has more than "
+                                    f"{MAX_INSTANCES:,} controller instances", span)
                 instances.append(ir.Instance(
                     name=str(target), controller=str(expr_node.children[0]),
                     args=self._call_args(expr_node), index_var=str(var), lo=ilo, hi=ihi,
@@ -811,6 +822,26 @@ class Lowerer:
         out.systems.append(ir.System(
             name=str(name_tok), inputs=self._sys_ports(ins), outputs=self._sys_ports(outs),
             instances=instances, consts=consts, assigns=assigns, span=self.span(name_tok)))
+
+    def _index_range(self, lo_tok: Token, hi_tok: Token, span: Span,
+                     report_empty: bool = True) -> tuple[int, int]:
+        """`lo..hi` of at most MAX_INDEX_RANGE indices (each error reported here)."""
+        bounds = []
+        for tok in (lo_tok, hi_tok):
+            text = str(tok).lstrip("0") or "0"
+            if len(text) > MAX_INDEX_DIGITS:  # int() refuses more than 4300 digits anyway
+                self.sink.error("index", f"the index {_shorten(str(tok))} is too large",
+                                self.span(tok))
+                return 0, 10**MAX_INDEX_DIGITS  # stands in for the range: no cascade
+            bounds.append(int(text))
+        lo, hi = bounds
+        if lo > hi:
+            if report_empty:  # a sum's empty range is reported by the graph check
+                self.sink.error("index", f"index range {lo}..{hi} is empty", span)
+        elif hi - lo + 1 > MAX_INDEX_RANGE:
+            self.sink.error("index", f"the range {lo}..{hi} has {hi - lo + 1:,} indices; "
+                            f"at most {MAX_INDEX_RANGE:,} are allowed", span)
+        return lo, hi
 
     def _call_args(self, call: Tree[Token]) -> list[ir.Expr]:
         args_node = call.children[1]
@@ -860,8 +891,10 @@ class Lowerer:
                 if fname != "sum":
                     self.sink.error("call", f"only sum(... for i in a..b) takes a generator, "
                                     f"not {fname}", span)
+                assert isinstance(lo, Token) and isinstance(hi, Token)
+                ilo, ihi = self._index_range(lo, hi, span, report_empty=False)
                 return ir.Expr(op="sum", name=str(var), args=[self.expr(body)],
-                               lo=int(str(lo)), hi=int(str(hi)), span=span)
+                               lo=ilo, hi=ihi, span=span)
             assert args_node is None or isinstance(args_node, Tree)
             args = [] if args_node is None else [self.expr(a) for a in args_node.children]
             return ir.Expr(op="call", name=fname, args=args, span=span)

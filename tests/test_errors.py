@@ -74,6 +74,7 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "line_not_break_ls": ("unit", 5, 16, "unknown unit 'mms'"),
     "system_index_not_whole": ("not-a-number", 13, 9, "the value is not finite"),
     "resolution_limit": ("resolution", 4, 28, "more than the 1,000,000 points"),
+    "system_instance_limit": ("index", 11, 21, "the index 99999999999999999999 is too large"),
 }
 
 # Where a close name exists, the hint offers it.
