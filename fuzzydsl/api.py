@@ -96,7 +96,7 @@ class CompiledController:
 
         `backend`: "numpy", "numba" (needs the [fast] extra) or "auto".
         """
-        s = None if slots is None else np.asarray(slots, dtype=np.float64)
+        s = finite_slots(slots, self.slots)
         if backend != "numpy":
             from .backend import controller_evaluator_for
 
@@ -144,7 +144,26 @@ class CompiledModel:
             return main.evaluate(slots, backend, **inputs)
         from .backend import system_evaluator_for
 
-        return system_evaluator_for(main, backend)(slots, **inputs)
+        return system_evaluator_for(main, backend)(finite_slots(slots, self.slots), **inputs)
+
+
+def finite_slots(slots: ArrayLike | None, table: SlotTable) -> F64 | None:
+    """`slots` as floats; a NaN or infinite value is refused, naming its slot.
+
+    Non-finite slot values would not fail loudly later: they turn outputs into NaN.
+    """
+    if slots is None:
+        return None
+    s = np.asarray(slots, dtype=np.float64)
+    bad = np.argwhere(~np.isfinite(s))
+    if len(bad):
+        where = tuple(int(i) for i in bad[0])
+        column = where[-1] if where else 0
+        name = table.slots[column].name if column < len(table.slots) else f"#{column}"
+        row = f" (sample {where[0]})" if len(where) > 1 else ""
+        raise ValueError(f"slot '{name}'{row} is {float(s[where])!r}; slot values must be "
+                         "finite numbers")
+    return s
 
 
 def compile(model: LoadedModel) -> CompiledModel:  # shadows the builtin: the API verb

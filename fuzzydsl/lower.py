@@ -8,6 +8,7 @@ the table's signature, constant expressions, units); checks that need the whole 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -139,8 +140,14 @@ class Lowerer:
             self.sink.error("syntax", "expression nested too deeply", span)
             value = math.nan
         if not math.isfinite(value) and not math.isnan(value):
-            self.sink.error("not-a-number", "the value is not finite", span)
+            self.not_finite(self._text(node), span)
         return ir.Num(value=value, text=self._text(node), span=span)
+
+    def not_finite(self, text: str, span: Span) -> None:
+        """Report a number that overflowed to infinity (`1e999`, `1e200 * 1e200`)."""
+        what = f"the number {_shorten(text)}" if text else "the value"
+        self.sink.error("not-a-number", f"{what} is not finite: a number lies within "
+                        f"±{sys.float_info.max:.3g}", span)
 
     def _text(self, node: Tree[Token] | Token) -> str:
         if isinstance(node, Token):
@@ -236,6 +243,14 @@ class Lowerer:
         if lo.value >= hi.value:
             self.sink.error("universe", f"the universe needs lo < hi "
                             f"(got [{lo.value:g}, {hi.value:g}])", self.span(universe))
+        elif math.isfinite(lo.value) and math.isfinite(hi.value) and not math.isfinite(
+            hi.value - lo.value
+        ):
+            # Every grid, partition and membership computes hi - lo: an inf width makes
+            # no rule fire and a Mamdani output inf.
+            self.sink.error("universe", f"the universe [{lo.value:g}, {hi.value:g}] is too "
+                            f"wide: its width hi - lo is not finite", self.span(universe),
+                            f"keep hi - lo below {sys.float_info.max:.3g}")
         terms: list[ir.Term] = []
         if term_block is not None:
             terms = self._terms(term_block, lo.value, hi.value)
@@ -544,6 +559,8 @@ class Lowerer:
             return ir.Cell(key=key, tunable=False, span=span)
         if tok.type == "SIGNED_NUMBER":
             num = ir.Num(value=float(tok), text=str(tok), span=self.span(tok))
+            if not math.isfinite(num.value):
+                self.not_finite(str(tok), self.span(tok))
             return ir.Cell(key=key, value=num, tunable=tunable, span=span)
         return ir.Cell(key=key, label=str(tok), tunable=tunable, span=span)
 
@@ -863,7 +880,7 @@ class Lowerer:
         if kind == "number":
             value = float(str(kids[0]))
             if not math.isfinite(value):
-                self.sink.error("not-a-number", "the value is not finite", span)
+                self.not_finite(str(kids[0]), span)
             return ir.Expr(op="num", num=ir.Num(value=value, text=str(kids[0]), span=span),
                            span=span)
         if kind == "ref":

@@ -25,14 +25,17 @@ def _safe_div(num: Array, den: Array) -> Array:
 
 def gauss(x: Array, a: Array, sigma: Array) -> Array:
     """Paper eq. (5): exp(-((x - a) / sigma)^2)."""
-    z = (x - a) / sigma
-    return np.exp(-(z * z))
+    # A tiny sigma (1e-300) overflows z * z to inf, and exp(-inf) = 0 is the right value.
+    with np.errstate(over="ignore"):
+        z = (x - a) / sigma
+        return np.exp(-(z * z))
 
 
 def gauss_sd(x: Array, mean: Array, sd: Array) -> Array:
     """The standard-deviation Gaussian of MATLAB and fuzzylite: exp(-(x-m)^2 / (2 sd^2))."""
-    z = (x - mean) / sd
-    return np.exp(-0.5 * (z * z))
+    with np.errstate(over="ignore"):  # as in `gauss`: overflow means membership 0
+        z = (x - mean) / sd
+        return np.exp(-0.5 * (z * z))
 
 
 def tri(x: Array, a: Array, b: Array, c: Array) -> Array:
@@ -51,7 +54,8 @@ def trap(x: Array, a: Array, b: Array, c: Array, d: Array) -> Array:
 
 def bell(x: Array, a: Array, b: Array, c: Array) -> Array:
     """Generalised bell: 1 / (1 + |(x - c) / a|^(2b))."""
-    return 1.0 / (1.0 + np.abs((x - c) / a) ** (2.0 * b))
+    with np.errstate(over="ignore"):  # a tiny width: |.|^(2b) = inf, membership 0
+        return 1.0 / (1.0 + np.abs((x - c) / a) ** (2.0 * b))
 
 
 def sigmoid(x: Array, a: Array, c: Array) -> Array:

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import math
 import os
+import re
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
-from conftest import INVALID, fixture_pairs, run_cli
+from conftest import INVALID, VALID, fixture_pairs, run_cli
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -72,9 +76,13 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "line_not_break_ff": ("unit", 5, 16, "unknown unit 'mms'"),
     "line_not_break_fs": ("unit", 5, 16, "unknown unit 'mms'"),
     "line_not_break_ls": ("unit", 5, 16, "unknown unit 'mms'"),
-    "system_index_not_whole": ("not-a-number", 13, 9, "the value is not finite"),
+    "system_index_not_whole": ("not-a-number", 13, 9, "the number 1e999 is not finite"),
     "resolution_limit": ("resolution", 4, 28, "more than the 1,000,000 points"),
     "system_instance_limit": ("index", 11, 21, "the index 99999999999999999999 is too large"),
+    "universe_width": ("universe", 4, 10, "the universe [-1e+308, 1e+308] is too wide"),
+    "cell_not_finite": ("not-a-number", 8, 11, "the number 1e999 is not finite"),
+    "consequent_range": ("range", 17, 15, "the value -2 lies outside the universe [0, 1] of "
+                         "output 'y'"),
 }
 
 # Where a close name exists, the hint offers it.
@@ -260,3 +268,38 @@ def test_a_directory_is_not_a_model(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     run = run_cli(["compile", "dir.fz"])
     assert (run.status, run.stderr) == (2, "fuzzydsl: error: cannot read 'dir.fz': Is a "
                                            "directory\n")
+
+
+# ---- numbers that are not finite, at run time ------------------------------------------
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_slot_values_are_refused_by_name(bad: float) -> None:
+    model = fuzzydsl.compile(fuzzydsl.load(VALID / "shapes_rules.fz"))
+    names = model.slots.names
+    slots = model.slots.values.copy()
+    slots[2] = bad
+    with pytest.raises(ValueError, match=rf"^slot '{re.escape(names[2])}' is {bad!r}; slot "
+                       "values must be finite numbers$"):
+        model.evaluate(slots, e=0.5, de=0.1)
+    per_sample = np.tile(model.slots.values, (3, 1))
+    per_sample[1, 0] = bad
+    with pytest.raises(ValueError, match=rf"^slot '{re.escape(names[0])}' \(sample 1\) is "):
+        model.controller().evaluate_array(np.full((3, 2), 0.5), per_sample)
+
+
+def test_a_tiny_sigma_gives_no_runtime_warning(tmp_path: Path) -> None:
+    # exp(-(z * z)) with z = (x - a) / 1e-300 overflows z * z to inf; the membership is 0.
+    path = tmp_path / "spike.fz"
+    path.write_text("input x [0, 1] {\n  A = gauss(0.5, 1e-300)\n  B = gauss_sd(0, 1e-300)\n"
+                    "  C = bell(1e-300, 2, 1)\n  D = gauss(0, 1)\n}\noutput y [0, 1]\n"
+                    "controller k(x) -> (y) {\n  default 0\n  rules {\n"
+                    "    if x is A then y = 1\n    if x is B then y = 1\n"
+                    "    if x is C then y = 1\n    if x is D then y = 0\n  }\n}\n",
+                    encoding="utf-8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model = fuzzydsl.compile(fuzzydsl.load(path))
+        y = model.evaluate(x=np.array([0.5, 0.25, 0.0, 1.0]))["y"]
+    # Weighted average: at 0.5 A (1) and D; at 0.25 only D (y = 0); at 0 B and D (1
+    # each); at 1 C (1) and D. The spikes are 0 everywhere else.
+    np.testing.assert_allclose(y, [1 / (1 + math.exp(-0.25)), 0.0, 0.5,
+                                   1 / (1 + math.exp(-1))])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..diagnostics import DiagnosticSink
 from ..ir import Model
+from .consequents import check_consequents
 from .controllers import check_controllers
 from .coverage import check_coverage
 from .graph import check_systems
@@ -16,6 +17,7 @@ def check_model(model: Model, sink: DiagnosticSink) -> None:
     check_controllers(model, sink)
     check_systems(model, sink)
     check_coverage(model, sink)
+    check_consequents(model, sink)
 
 
 __all__ = ["check_model"]
