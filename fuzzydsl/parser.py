@@ -21,7 +21,7 @@ from lark.exceptions import (
     UnexpectedToken,
 )
 
-from .diagnostics import DiagnosticSink, Span
+from .diagnostics import DiagnosticSink, Span, did_you_mean
 from .lines import lf_only, position
 
 MAX_NESTING = 64
@@ -258,6 +258,32 @@ def _token_text(tok: Token) -> str:
     return f"'{text}'"
 
 
+def _keyword_hint(exc: UnexpectedInput, text: str) -> str | None:
+    """'did you mean' for a misspelt keyword: the unexpected word, or the word before it.
+
+    `contoller k(...)` fails at the misspelt word itself; `defualt 0` fails at the `0`
+    after it (a controller item may start with a name: `y = table T`).
+    """
+    if not isinstance(exc, UnexpectedToken) or exc.token.type == "$END":
+        return None
+    names = terminal_names()
+    keywords = {text for text in names.values() if text.isalpha()}
+    tok = exc.token
+    if tok.type == "NAME" and str(tok) not in keywords:
+        accepted = _accepted(exc) or set(exc.expected or ())
+        allowed = [names[t] for t in accepted if names.get(t, "").isalpha()]
+        if any(t in accepted for t in DECLARATIONS):
+            allowed += [names[t] for t in DECLARATIONS if t in names]
+        hint = did_you_mean(str(tok), allowed)
+        if hint:
+            return hint
+    start = tok.start_pos or 0
+    before = re.search(r"([A-Za-z_][A-Za-z_0-9]*)[ \t]+$", text[max(0, start - 80):start])
+    if before and before.group(1) not in keywords:
+        return did_you_mean(before.group(1), keywords)
+    return None
+
+
 def _syntax_message(exc: UnexpectedInput, text: str) -> tuple[str, int, int]:
     """A message and the (offset, length) it points at."""
     if isinstance(exc, UnexpectedCharacters):
@@ -287,6 +313,56 @@ def _syntax_message(exc: UnexpectedInput, text: str) -> tuple[str, int, int]:
     if isinstance(exc, UnexpectedEOF):
         return "unexpected end of file", max(0, len(text) - 1), 1
     return str(exc), 0, 1
+
+
+_SKIPPED = re.compile(r'#[^\n]*|"[^"\n]*"?')
+
+
+def _unclosed_brace(text: str) -> tuple[int, int | None] | None:
+    """The first `{` still open where a declaration keyword starts a line, or at the end.
+
+    Returns (offset of that `{`, offset of the declaration or None at the end of file).
+    Comments and strings are skipped; `text` has its lone CRs turned to LFs already.
+    """
+    open_at: list[int] = []
+    pos = 0
+    line_start = True
+    n = len(text)
+    while pos < n:
+        ch = text[pos]
+        if ch in "#\"":
+            m = _SKIPPED.match(text, pos)
+            assert m is not None
+            pos = m.end()
+            continue
+        if line_start and open_at:
+            m = TOP_LEVEL.match(text, pos)
+            if m is not None:
+                return open_at[-1], pos
+        if ch == "\n":
+            line_start = True
+        elif ch not in " \t\r":
+            line_start = False
+            if ch == "{":
+                open_at.append(pos)
+            elif ch == "}" and open_at:
+                open_at.pop()
+        pos += 1
+    return (open_at[-1], None) if open_at else None
+
+
+def _line_of(text: str, offset: int) -> int:
+    return position(text, offset)[0]
+
+
+def _unclosed_message(text: str, brace: int, next_item: int | None) -> str:
+    line = _line_of(text, brace)
+    if next_item is None:
+        return f"the '{{' on line {line} is never closed: the file ends inside its block"
+    word = TOP_LEVEL.match(text, next_item)
+    assert word is not None
+    return (f"the '{{' on line {line} is never closed: '{word.group(1)}' on line "
+            f"{_line_of(text, next_item)} starts a new declaration inside its block")
 
 
 def _blank(text: str, start: int, end: int) -> str:
@@ -366,8 +442,24 @@ def parse_partial(source: SourceText, sink: DiagnosticSink) -> tuple[Tree[Token]
             return None, False
         except UnexpectedInput as exc:
             msg, pos, length = _syntax_message(exc, work)
-            sink.error("syntax", msg, _offset_span(source.path, text, pos, length))
-            start, end = _item_bounds(work, pos)
+            unclosed = _unclosed_brace(work)
+            at_end = isinstance(exc, UnexpectedEOF) or (
+                isinstance(exc, UnexpectedToken) and exc.token.type == "$END")
+            if unclosed is not None and (at_end or (unclosed[1] is not None
+                                         and pos >= unclosed[1])):
+                # The error is only where the parser noticed: report the open brace.
+                brace, next_item = unclosed
+                sink.error("syntax", _unclosed_message(work, brace, next_item),
+                           _offset_span(source.path, text, brace),
+                           "close it with '}'" + ("" if next_item is None else
+                                                  f" before line {_line_of(work, next_item)}"))
+                start, end = _item_bounds(work, brace)
+                if next_item is not None:
+                    end = next_item
+            else:
+                sink.error("syntax", msg, _offset_span(source.path, text, pos, length),
+                           _keyword_hint(exc, work))
+                start, end = _item_bounds(work, pos)
         except (LarkError, RecursionError) as exc:  # a grammar-level surprise: still no traceback
             sink.error("syntax", f"could not parse: {exc}", _offset_span(source.path, text, 0))
             return None, False

@@ -80,6 +80,10 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "resolution_limit": ("resolution", 4, 28, "more than the 1,000,000 points"),
     "system_instance_limit": ("index", 11, 21, "the index 99999999999999999999 is too large"),
     "universe_width": ("universe", 4, 10, "the universe [-1e+308, 1e+308] is too wide"),
+    "syntax_unclosed_brace": ("syntax", 1, 16, "the '{' on line 1 is never closed: 'output' on "
+                              "line 4 starts a new declaration inside its block"),
+    "syntax_unclosed_eof": ("syntax", 8, 9, "the file ends inside its block"),
+    "syntax_keyword_typo": ("syntax", 6, 11, "unexpected 'k'"),
     "cell_not_finite": ("not-a-number", 8, 11, "the number 1e999 is not finite"),
     "consequent_range": ("range", 17, 15, "the value -2 lies outside the universe [0, 1] of "
                          "output 'y'"),
@@ -95,6 +99,8 @@ HINTS = {
     "membership_shape": "did you mean 'gauss'?",
     "operator_unknown": "did you mean 'product'?",
     "system_undefined": "did you mean 'k'?",
+    "syntax_keyword_typo": "did you mean 'controller'?",
+    "syntax_unclosed_brace": "close it with '}' before line 4",
 }
 
 PAIRS = {model.stem: (model, err) for model, err in fixture_pairs(INVALID, ".err")}
