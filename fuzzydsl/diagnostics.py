@@ -104,6 +104,8 @@ class DiagnosticSink:
         self._add(Diagnostic(Severity.WARNING, code, message, span, hint))
 
     def _add(self, diag: Diagnostic) -> None:
+        diag = Diagnostic(diag.severity, diag.code, shorten_names(diag.message), diag.span,
+                          shorten_names(diag.hint) if diag.hint else diag.hint)
         if diag not in self.items:
             self.items.append(diag)
 
@@ -127,6 +129,16 @@ class DiagnosticSink:
         return sorted(self.items, key=_sort_key)
 
 
+MAX_SHOWN_NAME = 80
+_LONG_NAME = re.compile(f"[A-Za-z_0-9]{{{MAX_SHOWN_NAME + 1},}}")
+
+
+def shorten_names(text: str) -> str:
+    """`text` with every name longer than MAX_SHOWN_NAME cut: a 1 MB name is not echoed."""
+    return _LONG_NAME.sub(lambda m: f"{m.group()[:40]}...({len(m.group())} characters)",
+                          text)
+
+
 def _sort_key(d: Diagnostic) -> tuple[str, int, int]:
     if d.span is None:
         return ("", 0, 0)
@@ -134,9 +146,21 @@ def _sort_key(d: Diagnostic) -> tuple[str, int, int]:
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
-    """A 'did you mean X?' hint when a close name exists."""
-    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
-    return f"did you mean '{close[0]}'?" if close else None
+    """A 'did you mean X?' hint when a close name exists (never `name` itself)."""
+    close = close_name(name, candidates)
+    return f"did you mean '{close}'?" if close else None
+
+
+def close_name(name: str, candidates: Iterable[str]) -> str | None:
+    """The candidate closest to `name`, if close enough; `name` itself is no suggestion."""
+    if len(name) > MAX_NAME_FOR_MATCHING:  # difflib is quadratic: a 1 MB name takes minutes
+        return None
+    others = [c for c in candidates if c != name]
+    close = difflib.get_close_matches(name, others, n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+MAX_NAME_FOR_MATCHING = 200
 
 
 MAX_SHOWN_LINE = 200

@@ -111,6 +111,8 @@ class Table(Node):
     # How the grid is drawn: row axis, column axis, optional sub-column axis.
     layout: tuple[str, ...]
     labels: dict[str, list[str]]  # header labels per axis, in printed order
+    # Where each header label is printed (same order as `labels`), for messages.
+    label_spans: dict[str, list[Span]] = Field(default_factory=dict, exclude=True, repr=False)
     value_set: str | None = None
     bounds: Bounds | None = None
     all_tunable: bool = False
@@ -278,3 +280,6 @@ class Model(Node):
     systems: dict[str, System] = Field(default_factory=dict)
     # Which declaration is the model's main one (the last system, else the last controller).
     main: str | None = None
+    # Tables declared but dropped by lowering for their (reported) errors: a use of one
+    # is not reported again as an undefined table.
+    broken_tables: frozenset[str] = Field(default_factory=frozenset, exclude=True, repr=False)

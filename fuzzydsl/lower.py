@@ -28,7 +28,6 @@ MAX_GRID_CELLS = 100_000
 # A Mamdani output's universe is sampled at `resolution` points for every input sample
 # and rule: 10^6 points is ~1 s and 8 MB a sample; 10^10 would ask for 74 GiB.
 MAX_RESOLUTION = 1_000_000
-MAX_SHOWN_NAME = 40
 # Every instance of a system is compiled, drawn and explained one by one: 10^8 of them
 # (`c[i] = k(a) for i in 1..100000000`) took minutes and gigabytes in `explain`.
 MAX_INSTANCES = 10_000
@@ -47,6 +46,7 @@ class FileDecls:
     tables: list[ir.Table] = field(default_factory=list)
     controllers: list[ir.Controller] = field(default_factory=list)
     systems: list[ir.System] = field(default_factory=list)
+    broken_tables: set[str] = field(default_factory=set)  # declared, dropped for errors
 
 
 class NotConstant(Exception):
@@ -145,7 +145,7 @@ class Lowerer:
 
     def not_finite(self, text: str, span: Span) -> None:
         """Report a number that overflowed to infinity (`1e999`, `1e200 * 1e200`)."""
-        what = f"the number {_shorten(text)}" if text else "the value"
+        what = f"the number {text}" if text else "the value"
         self.sink.error("not-a-number", f"{what} is not finite: a number lies within "
                         f"±{sys.float_info.max:.3g}", span)
 
@@ -266,7 +266,7 @@ class Lowerer:
         span = self.span(node.children[0])
         # Compared as text first: int() refuses numbers of more than 4300 digits.
         if len(text.lstrip("0")) > len(str(MAX_RESOLUTION)) or int(text) > MAX_RESOLUTION:
-            self.sink.error("resolution", f"resolution {_shorten(text)} is more than the "
+            self.sink.error("resolution", f"resolution {text} is more than the "
                             f"{MAX_RESOLUTION:,} points a universe may have", span)
             return MAX_RESOLUTION  # the model fails to load; no "needs a resolution" too
         resolution = int(text)
@@ -293,20 +293,21 @@ class Lowerer:
             if fn in PARTITIONS:
                 terms.extend(self._partition(fn, label_toks, args, lo, hi, fn_span))
                 continue
+            if fn not in SHAPES:
+                from .diagnostics import did_you_mean
+
+                # Before the count of names: `A B = tri_partiton()` is a misspelt partition.
+                self.sink.error("shape", f"unknown membership shape '{fn}'", fn_span,
+                                did_you_mean(fn, [*SHAPES, *PARTITIONS])
+                                or f"known shapes: {', '.join([*SHAPES, *PARTITIONS])}")
+                continue
             if len(label_toks) != 1:
                 self.sink.error("shape", f"'{fn}' defines one term, but {len(label_toks)} "
                                 "names stand before '='", self.span(label_toks[1]),
                                 "use a partition such as gauss_partition() for several terms")
                 continue
             params = [self.slot_value(a) for a in args]
-            shape = SHAPES.get(fn)
-            if shape is None:
-                from .diagnostics import did_you_mean
-
-                self.sink.error("shape", f"unknown membership shape '{fn}'", fn_span,
-                                did_you_mean(fn, [*SHAPES, *PARTITIONS])
-                                or f"known shapes: {', '.join([*SHAPES, *PARTITIONS])}")
-                continue
+            shape = SHAPES[fn]
             if len(params) != len(shape.params):
                 self.sink.error("arity", f"'{fn}' takes {len(shape.params)} parameters "
                                 f"({', '.join(shape.params)}), got {len(params)}", fn_span)
@@ -378,13 +379,16 @@ class Lowerer:
                                 self.span(tok))
         if grid is None:
             self.sink.error("table-shape", f"table '{name_tok}' has no grid", span)
+            out.broken_tables.add(str(name_tok))
             return
         if len(axes) not in (1, 2, 3):
             self.sink.error("table-shape", "a table grid has 1, 2 or 3 inputs "
                             f"(got {len(axes)}); write larger rule bases rule by rule", span)
+            out.broken_tables.add(str(name_tok))
             return
         table = self._grid(str(name_tok), axes, grid, span)
         if table is None:
+            out.broken_tables.add(str(name_tok))
             return
         out.tables.append(table.model_copy(update={
             "value_set": value_set, "bounds": bounds, "all_tunable": all_tunable,
@@ -420,6 +424,7 @@ class Lowerer:
             return None
         col_cells = self._grid_items(head)
         labels: dict[str, list[str]] = {}
+        spans: dict[str, list[Span]] = {}
         body = lines[1:]
         if len(axes) == 1:
             return self._grid_1d(name, axes[0], head, col_cells, body, span)
@@ -460,9 +465,12 @@ class Lowerer:
                                     self.span(sub_cells[g * per]))
                     ok = False
             labels[layout[2]] = sub_labels
+            spans[layout[2]] = [self.span(c.children[0]) for c in sub_cells[:per]]
         labels[col_axis] = col_labels
+        spans[col_axis] = [self.span(c.children[0]) for c in col_cells]
         n_cols = len(col_labels) * (len(sub_labels) if sub_labels else 1)
         row_labels: list[str] = []
+        row_spans: list[Span] = []
         seen_rows: set[str] = set()
         cells: list[ir.Cell] = []
         for line in body:
@@ -487,6 +495,7 @@ class Lowerer:
                 ok = False
                 continue
             row_labels.append(row)
+            row_spans.append(self.span(row_tok))
             seen_rows.add(row)
             values = items[1:]
             if len(values) != n_cols:
@@ -507,10 +516,11 @@ class Lowerer:
                 key = tuple(placed[a] for a in axes)
                 cells.append(self._cell(cell_node, key))
         labels[row_axis] = row_labels
+        spans[row_axis] = row_spans
         if not ok:
             return None
         return ir.Table(name=name, axes=axes, layout=layout, labels=labels, cells=cells,
-                        span=span)
+                        label_spans=spans, span=span)
 
     def _grid_1d(self, name: str, axis: str, head: Tree[Token], col_cells: list[Tree[Token]],
                  body: list[Tree[Token]], span: Span) -> ir.Table | None:
@@ -529,6 +539,7 @@ class Lowerer:
             return None
         cells = [self._cell(c, (lab,)) for c, lab in zip(items, col_labels, strict=True)]
         return ir.Table(name=name, axes=[axis], layout=(axis,), labels={axis: col_labels},
+                        label_spans={axis: [self.span(c.children[0]) for c in col_cells]},
                         cells=cells, span=span)
 
     def _label_list(self, cells: list[Tree[Token]], what: str, unique: bool = True
@@ -847,7 +858,7 @@ class Lowerer:
         for tok in (lo_tok, hi_tok):
             text = str(tok).lstrip("0") or "0"
             if len(text) > MAX_INDEX_DIGITS:  # int() refuses more than 4300 digits anyway
-                self.sink.error("index", f"the index {_shorten(str(tok))} is too large",
+                self.sink.error("index", f"the index {tok} is too large",
                                 self.span(tok))
                 return 0, 10**MAX_INDEX_DIGITS  # stands in for the range: no cascade
             bounds.append(int(text))
@@ -917,13 +928,6 @@ class Lowerer:
             return ir.Expr(op="call", name=fname, args=args, span=span)
         self.sink.error("syntax", "unsupported expression", span)  # pragma: no cover
         return ir.Expr(op="num", num=ir.Num(value=math.nan), span=span)
-
-
-def _shorten(text: str) -> str:
-    """`text` for a message: a 1 MB name or number is not echoed whole."""
-    if len(text) <= MAX_SHOWN_NAME:
-        return text
-    return f"{text[:MAX_SHOWN_NAME - 3]}... ({len(text)} characters)"
 
 
 def _starts_with_pipe(line: Tree[Token]) -> bool:

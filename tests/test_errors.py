@@ -32,9 +32,9 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "undefined_constant": ("undefined", 14, 20, "'FASTT' is not a constant of 'speed'"),
     "duplicate_variable": ("duplicate", 4, 7, "variable 'x' is declared twice"),
     "duplicate_term": ("duplicate", 3, 3, "term 'A' is defined twice"),
-    "table_header_order": ("table-header", 7, 7, "read P Z N, but variable 'x' orders its "
+    "table_header_order": ("table-header", 8, 11, "read P Z N, but variable 'x' orders its "
                            "terms N Z P"),
-    "table_header_label": ("table-header", 9, 7, "('MID' is not one of them)"),
+    "table_header_label": ("table-header", 10, 14, "('MID' is not one of them)"),
     "table_header_axes": ("table-header", 3, 3, "header names a, c, but table 't' is "
                           "declared over (a, b)"),
     "cell_label": ("cell", 9, 16, "'SLWO' is not one of the constants of 'speed'"),
@@ -84,6 +84,11 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
                               "line 4 starts a new declaration inside its block"),
     "syntax_unclosed_eof": ("syntax", 8, 9, "the file ends inside its block"),
     "syntax_keyword_typo": ("syntax", 6, 11, "unexpected 'k'"),
+    "table_short_row_used": ("table-shape", 9, 3, "row 'HI' has 1 cells"),
+    "shape_partition_typo": ("shape", 2, 9, "unknown membership shape 'tri_partiton'"),
+    "table_axis_port_typo": ("undefined", 17, 3, "table axis 'service' is matched by name"),
+    "undefined_long_name": ("undefined", 7, 14, "'NNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNN..."
+                            "(5000 characters)' is not a term of 'x'"),
     "cell_not_finite": ("not-a-number", 8, 11, "the number 1e999 is not finite"),
     "consequent_range": ("range", 17, 15, "the value -2 lies outside the universe [0, 1] of "
                          "output 'y'"),
@@ -100,6 +105,9 @@ HINTS = {
     "operator_unknown": "did you mean 'product'?",
     "system_undefined": "did you mean 'k'?",
     "syntax_keyword_typo": "did you mean 'controller'?",
+    "shape_partition_typo": "did you mean 'tri_partition'?",
+    "table_axis_port_typo": "controller 'k' has an input 'servic': rename it, or bind it "
+                            "explicitly: tip = table T(servic, food)",
     "syntax_unclosed_brace": "close it with '}' before line 4",
 }
 

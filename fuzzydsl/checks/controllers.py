@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..diagnostics import DiagnosticSink, Span, did_you_mean
+from ..diagnostics import DiagnosticSink, Span, close_name, did_you_mean
 from ..ir import (
     MAMDANI_DEFUZZIFIERS,
     SUGENO_DEFUZZIFIERS,
@@ -111,8 +111,9 @@ def _check_table_use(model: Model, ctrl: Controller, use: TableUse,
     _check_output_once(ctrl, use.output, use.span, ruled, sink, from_table=True)
     table = model.tables.get(use.table)
     if table is None:
-        sink.error("undefined", f"undefined table '{use.table}'", use.span,
-                   did_you_mean(use.table, model.tables))
+        if use.table not in model.broken_tables:  # else its own errors are reported
+            sink.error("undefined", f"undefined table '{use.table}'", use.span,
+                       did_you_mean(use.table, model.tables))
         return
     bindings = resolve_bindings(table, use)
     if len(bindings) != len(table.axes):
@@ -123,11 +124,16 @@ def _check_table_use(model: Model, ctrl: Controller, use: TableUse,
         port = ctrl.input_port(port_name)
         if port is None:
             how = "bound to" if use.bindings else "matched by name to"
+            bind = (f"bind it explicitly: {use.output} = table {table.name}"
+                    f"({', '.join(p.name for p in ctrl.inputs)})")
+            close = close_name(port_name, [p.name for p in ctrl.inputs])
+            if close is not None and not use.bindings:
+                # The input is most likely misspelt where it is declared, not here.
+                hint = f"controller '{ctrl.name}' has an input '{close}': rename it, or {bind}"
+            else:
+                hint = f"did you mean '{close}'?" if close else bind
             sink.error("undefined", f"table axis '{axis}' is {how} '{port_name}', which is "
-                       f"not an input of controller '{ctrl.name}'", use.span,
-                       did_you_mean(port_name, [p.name for p in ctrl.inputs])
-                       or f"bind it explicitly: {use.output} = table {table.name}"
-                       f"({', '.join(p.name for p in ctrl.inputs)})")
+                       f"not an input of controller '{ctrl.name}'", use.span, hint)
             continue
         var = model.variables.get(port.var)
         if var is None or not var.terms:
@@ -148,8 +154,9 @@ def _check_table_use(model: Model, ctrl: Controller, use: TableUse,
                        f"{' '.join(terms)}")
                 if missing:
                     msg += f" ('{missing[0]}' is not one of them)"
-            sink.error("table-header", msg, table.span, f"used by controller '{ctrl.name}' "
-                       f"at line {use.span.line}" if use.span else None)
+            sink.error("table-header", msg, _header_span(table, axis, printed, terms),
+                       f"used by controller '{ctrl.name}' at line {use.span.line}"
+                       if use.span else None)
     out_port = ctrl.output_port(use.output)
     if out_port is None:
         return
@@ -159,6 +166,21 @@ def _check_table_use(model: Model, ctrl: Controller, use: TableUse,
     if ctrl.kind == "sugeno" and table.value_set in model.variables:
         sink.error("table-kind", f"table '{table.name}' holds output terms; controller "
                    f"'{ctrl.name}' is Sugeno (write `kind mamdani`)", use.span)
+
+
+def _header_span(table: Table, axis: str, printed: list[str], terms: list[str]
+                 ) -> Span | None:
+    """Where the header of `axis` goes wrong: its first foreign or misplaced label."""
+    spans = table.label_spans.get(axis, [])
+    if len(spans) != len(printed) or not spans:
+        return table.span
+    for i, label in enumerate(printed):
+        if label not in terms:
+            return spans[i]
+    for i, (label, term) in enumerate(zip(printed, terms, strict=False)):
+        if label != term:
+            return spans[i]
+    return spans[0].to(spans[-1])  # right labels, but too few of them
 
 
 def _check_rule_block(model: Model, ctrl: Controller, block: RuleBlock,
