@@ -17,7 +17,7 @@ from typing import Protocol
 
 from pydantic import BaseModel, ConfigDict
 
-from .lines import split_lines
+from .lines import rule_for, split_lines
 
 
 class Mark(Protocol):
@@ -195,7 +195,7 @@ class SourceCache:
                 except OSError:
                     return None
                 self._texts[file] = text
-            lines = self._lines[file] = split_lines(text)
+            lines = self._lines[file] = split_lines(text, rule_for(file))
         if 1 <= line <= len(lines):
             return lines[line - 1]
         return ""

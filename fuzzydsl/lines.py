@@ -13,15 +13,23 @@ import re
 from bisect import bisect_right
 
 LINE_BREAK = re.compile(r"\r\n|\r|\n")
+# YAML (scenario and settings files) also breaks lines at NEL, LS and PS: PyYAML's marks,
+# and so the positions of their diagnostics, count those.
+YAML_LINE_BREAK = re.compile("\r\n|[\r\n\x85\u2028\u2029]")
 _LONE_CR = re.compile(r"\r(?!\n)")
 
 
-def split_lines(text: str) -> list[str]:
+def split_lines(text: str, rule: re.Pattern[str] = LINE_BREAK) -> list[str]:
     """The lines of `text`, without their line breaks (a final break opens no extra line)."""
-    lines = LINE_BREAK.split(text)
+    lines = rule.split(text)
     if len(lines) > 1 and lines[-1] == "":
         lines.pop()
     return lines
+
+
+def rule_for(file: str) -> re.Pattern[str]:
+    """The line rule of a file, by its name: YAML's for .yaml/.yml, else ours."""
+    return YAML_LINE_BREAK if file.lower().endswith((".yaml", ".yml")) else LINE_BREAK
 
 
 def line_starts(text: str) -> list[int]:

@@ -317,3 +317,14 @@ def test_a_tiny_sigma_gives_no_runtime_warning(tmp_path: Path) -> None:
     # each); at 1 C (1) and D. The spikes are 0 everywhere else.
     np.testing.assert_allclose(y, [1 / (1 + math.exp(-0.25)), 0.0, 0.5,
                                    1 / (1 + math.exp(-1))])
+
+
+def test_yaml_files_are_shown_by_yaml_line_rule(tmp_path: Path) -> None:
+    # PyYAML's marks count NEL, LS and PS as line breaks: the shown line must agree.
+    path = tmp_path / "s.yaml"
+    path.write_text("a: 1\n# x\u2028b: 2\x85c: 3\n", encoding="utf-8")
+    fz = tmp_path / "s.fz"
+    fz.write_text("a: 1\n# x\u2028b: 2\x85c: 3\n", encoding="utf-8")
+    cache = SourceCache()
+    assert [cache.line(str(path), n) for n in (1, 2, 3, 4)] == ["a: 1", "# x", "b: 2", "c: 3"]
+    assert [cache.line(str(fz), n) for n in (1, 2, 3)] == ["a: 1", "# x\u2028b: 2\x85c: 3", ""]
