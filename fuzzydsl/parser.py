@@ -315,39 +315,25 @@ def _syntax_message(exc: UnexpectedInput, text: str) -> tuple[str, int, int]:
     return str(exc), 0, 1
 
 
-_SKIPPED = re.compile(r'#[^\n]*|"[^"\n]*"?')
+_BRACE_EVENTS = re.compile(r'#[^\n]*|"[^"\n]*"?|[{}\n]')
 
 
 def _unclosed_brace(text: str) -> tuple[int, int | None] | None:
-    """The first `{` still open where a declaration keyword starts a line, or at the end.
+    """The innermost `{` still open where a declaration keyword starts a line, or at the end.
 
     Returns (offset of that `{`, offset of the declaration or None at the end of file).
     Comments and strings are skipped; `text` has its lone CRs turned to LFs already.
     """
     open_at: list[int] = []
-    pos = 0
-    line_start = True
-    n = len(text)
-    while pos < n:
-        ch = text[pos]
-        if ch in "#\"":
-            m = _SKIPPED.match(text, pos)
-            assert m is not None
-            pos = m.end()
-            continue
-        if line_start and open_at:
-            m = TOP_LEVEL.match(text, pos)
-            if m is not None:
-                return open_at[-1], pos
-        if ch == "\n":
-            line_start = True
-        elif ch not in " \t\r":
-            line_start = False
-            if ch == "{":
-                open_at.append(pos)
-            elif ch == "}" and open_at:
+    for m in _BRACE_EVENTS.finditer(text):
+        ch = m.group()
+        if ch == "{":
+            open_at.append(m.start())
+        elif ch == "}":
+            if open_at:
                 open_at.pop()
-        pos += 1
+        elif ch == "\n" and open_at and TOP_LEVEL.match(text, m.end()):
+            return open_at[-1], m.end()
     return (open_at[-1], None) if open_at else None
 
 
@@ -442,9 +428,10 @@ def parse_partial(source: SourceText, sink: DiagnosticSink) -> tuple[Tree[Token]
             return None, False
         except UnexpectedInput as exc:
             msg, pos, length = _syntax_message(exc, work)
-            unclosed = _unclosed_brace(work)
             at_end = isinstance(exc, UnexpectedEOF) or (
                 isinstance(exc, UnexpectedToken) and exc.token.type == "$END")
+            # Only what comes before the error can hold the brace it is blamed on.
+            unclosed = _unclosed_brace(work if at_end else work[:pos + 80])
             if unclosed is not None and (at_end or (unclosed[1] is not None
                                          and pos >= unclosed[1])):
                 # The error is only where the parser noticed: report the open brace.
