@@ -278,7 +278,10 @@ def _keyword_hint(exc: UnexpectedInput, text: str) -> str | None:
         if hint:
             return hint
     start = tok.start_pos or 0
-    before = re.search(r"([A-Za-z_][A-Za-z_0-9]*)[ \t]+$", text[max(0, start - 80):start])
+    # Only a word that begins its line, where a keyword would start an item or setting.
+    nl = text.rfind("\n", max(0, start - 80), start)
+    line = text[nl + 1:start] if nl >= 0 or start <= 80 else ""
+    before = re.fullmatch(r"[ \t]*([A-Za-z_][A-Za-z_0-9]*)[ \t]+", line)
     if before and before.group(1) not in keywords:
         return did_you_mean(before.group(1), keywords)
     return None
