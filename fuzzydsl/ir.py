@@ -70,6 +70,9 @@ class Variable(Node):
     unit: Unit = None
     terms: list[Term] = Field(default_factory=list)
     resolution: int | None = None
+    # Terms declared but dropped by lowering for their (reported) errors: rules and
+    # headers naming one are not reported again.
+    broken_terms: frozenset[str] = Field(default_factory=frozenset, exclude=True, repr=False)
 
     def term_names(self) -> list[str]:
         return [t.name for t in self.terms]

@@ -252,11 +252,15 @@ class Lowerer:
                             f"wide: its width hi - lo is not finite", self.span(universe),
                             f"keep hi - lo below {sys.float_info.max:.3g}")
         terms: list[ir.Term] = []
+        declared: set[str] = set()
         if term_block is not None:
             terms = self._terms(term_block, lo.value, hi.value)
+            declared = {str(t) for d in term_block.children if isinstance(d, Tree)
+                        for t in [c for c in d.children if isinstance(c, Token)][:-1]}
         out.variables.append(ir.Variable(
             name=str(name_tok), role=str(role_tok), lo=lo, hi=hi,
             unit=self.unit(unit_node), terms=terms, resolution=resolution,
+            broken_terms=frozenset(declared - {t.name for t in terms}),
             span=self.span(name_tok),
         ))
 

@@ -136,8 +136,8 @@ def _check_table_use(model: Model, ctrl: Controller, use: TableUse,
                        f"not an input of controller '{ctrl.name}'", use.span, hint)
             continue
         var = model.variables.get(port.var)
-        if var is None or not var.terms:
-            continue
+        if var is None or not var.terms or var.broken_terms:
+            continue  # a term that failed to lower is reported where it is declared
         printed = table.labels.get(axis, [])
         terms = var.term_names()
         if printed != terms:
@@ -203,7 +203,8 @@ def _check_rule_block(model: Model, ctrl: Controller, block: RuleBlock,
                     sink.error("rule-kind", "a Mamdani rule says `output is TERM`", c.span)
                     continue
                 var = model.variables.get(port.var)
-                if var is not None and c.term not in var.term_names():
+                if (var is not None and c.term not in var.term_names()
+                        and c.term not in var.broken_terms):
                     sink.error("undefined", f"'{c.term}' is not a term of '{var.name}'",
                                c.span, did_you_mean(c.term, var.term_names()))
                 continue
@@ -238,7 +239,8 @@ def _check_condition(model: Model, ctrl: Controller, cond: Condition,
                    cond.span, did_you_mean(cond.port, [p.name for p in ctrl.inputs]))
         return
     var = model.variables.get(port.var)
-    if var is not None and var.terms and cond.term not in var.term_names():
+    if (var is not None and var.terms and cond.term not in var.term_names()
+            and cond.term not in var.broken_terms):
         sink.error("undefined", f"'{cond.term}' is not a term of '{var.name}'", cond.span,
                    did_you_mean(cond.term, var.term_names())
                    or f"terms: {' '.join(var.term_names())}")

@@ -17,7 +17,7 @@ SAMPLES = 2001
 def check_coverage(model: Model, sink: DiagnosticSink) -> None:
     """No rule could fire where every term of an input is below 1e-3: say where."""
     for var in model.variables.values():
-        if var.role != "input" or not var.terms:
+        if var.role != "input" or not var.terms or var.broken_terms:
             continue
         lo, hi = var.lo.value, var.hi.value
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):

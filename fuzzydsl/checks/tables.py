@@ -15,7 +15,8 @@ def table_value_labels(model: Model, table: Table) -> tuple[set[str], str]:
         return {c.name for c in cs.consts}, f"constants of '{cs.name}'"
     var = model.variables.get(table.value_set)
     if var is not None and var.role == "output":
-        return set(var.term_names()), f"terms of output '{var.name}'"
+        # A term that failed to lower still names a cell's value: no second error.
+        return set(var.term_names()) | var.broken_terms, f"terms of output '{var.name}'"
     return set(), ""
 
 
