@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from lark import Token, Tree
 
 from .diagnostics import DiagnosticSink, FuzzyDslError, Span
+from .lines import LINE_BREAK
 from .lower import BUILTIN_FUNCTIONS, FileDecls, Lowerer
 from .parser import SourceText, parse_text
 
@@ -659,7 +660,7 @@ def format_text(text: str, path: str = "<text>") -> str:
     tree = parse_text(SourceText(path, text), sink)
     if tree is None:
         raise FuzzyDslError(sink.sorted())
-    src_lines = [ln.rstrip("\r") for ln in text.split("\n")]
+    src_lines = LINE_BREAK.split(text)  # the parser's line rule: \n, \r\n or \r
     blank = {n for n, ln in enumerate(src_lines, start=1)
              if not ln.strip()}
     printer = Printer(blank)

@@ -12,6 +12,7 @@ from conftest import ROOT, VALID, fixture_pairs
 
 import fuzzydsl
 from fuzzydsl import ir
+from fuzzydsl.fmt import format_checked
 
 PAIRS = fixture_pairs(VALID, ".json")
 
@@ -193,3 +194,12 @@ def test_line_endings_do_not_change_the_model(model: Path, expected: Path, brk: 
     text = model.read_text(encoding="utf-8").replace("\n", brk)
     loaded = fuzzydsl.load(model, text=text)
     assert _dump(loaded.ir) == expected.read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize("brk", ["\r", "\r\n"], ids=["CR", "CRLF"])
+@pytest.mark.parametrize(("model", "expected"), PAIRS[:6], ids=[m.stem for m, _ in PAIRS[:6]])
+def test_line_endings_do_not_change_the_formatted_text(model: Path, expected: Path,
+                                                      brk: str) -> None:
+    # The formatter keeps comments by line number: it must split lines as the parser does.
+    text = model.read_text(encoding="utf-8")
+    assert format_checked(text.replace("\n", brk), str(model)) == format_checked(text, str(model))
