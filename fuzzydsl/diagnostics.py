@@ -8,7 +8,9 @@ by the offending source line and a caret under the span, then exits with 2.
 from __future__ import annotations
 
 import difflib
+import os
 import re
+import stat
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -190,9 +192,12 @@ class SourceCache:
             text = self._texts.get(file)
             if text is None:
                 try:
+                    # Never a pipe or device: quoting a line must not block or never end.
+                    if not stat.S_ISREG(os.stat(file).st_mode):
+                        return None
                     # Bytes, not read_text(): its newline translation is not our line rule.
                     text = Path(file).read_bytes().decode("utf-8", errors="replace")
-                except OSError:
+                except (OSError, ValueError):
                     return None
                 self._texts[file] = text
             lines = self._lines[file] = split_lines(text, rule_for(file))

@@ -329,3 +329,10 @@ def test_yaml_files_are_shown_by_yaml_line_rule(tmp_path: Path) -> None:
     cache = SourceCache()
     assert [cache.line(str(path), n) for n in (1, 2, 3, 4)] == ["a: 1", "# x", "b: 2", "c: 3"]
     assert [cache.line(str(fz), n) for n in (1, 2, 3)] == ["a: 1", "# x\u2028b: 2\x85c: 3", ""]
+
+
+def test_a_diagnostic_on_a_pipe_quotes_no_line(tmp_path: Path) -> None:
+    # The printer reads a file it was not handed: a named pipe would block it forever.
+    pipe = tmp_path / "scenarios.yaml"
+    os.mkfifo(pipe)
+    assert SourceCache().line(str(pipe), 1) is None
