@@ -31,6 +31,9 @@ MAX_RESOLUTION = 1_000_000
 # Every instance of a system is compiled, drawn and explained one by one: 10^8 of them
 # (`c[i] = k(a) for i in 1..100000000`) took minutes and gigabytes in `explain`.
 MAX_INSTANCES = 10_000
+# Universes and Sugeno consequents lie within ±MAX_MAGNITUDE: a weighted sum over
+# 10^5 rules (or a centroid over 10^6 grid points) of such values stays finite.
+MAX_MAGNITUDE = 1e300
 MAX_INDEX_RANGE = 10_000
 MAX_INDEX_DIGITS = 18
 
@@ -251,6 +254,12 @@ class Lowerer:
             self.sink.error("universe", f"the universe [{lo.value:g}, {hi.value:g}] is too "
                             f"wide: its width hi - lo is not finite", self.span(universe),
                             f"keep hi - lo below {sys.float_info.max:.3g}")
+        elif max(abs(lo.value), abs(hi.value)) > MAX_MAGNITUDE:
+            # Outputs are sums over rules (and over grid points): bounded universes
+            # keep those sums finite.
+            self.sink.error("universe", f"the universe [{lo.value:g}, {hi.value:g}] is too "
+                            f"large: its bounds lie within ±{MAX_MAGNITUDE:g}",
+                            self.span(universe))
         terms: list[ir.Term] = []
         declared: set[str] = set()
         if term_block is not None:

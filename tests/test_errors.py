@@ -90,6 +90,7 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "undefined_long_name": ("undefined", 7, 14, "'NNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNN..."
                             "(5000 characters)' is not a term of 'x'"),
     "term_broken_no_cascade": ("shape", 2, 8, "unknown membership shape 'gaus'"),
+    "consequent_too_large": ("universe", 5, 10, "the universe [0, 1e+301] is too large"),
     "cell_not_finite": ("not-a-number", 8, 11, "the number 1e999 is not finite"),
     "consequent_range": ("range", 17, 15, "the value -2 lies outside the universe [0, 1] of "
                          "output 'y'"),

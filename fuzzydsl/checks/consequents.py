@@ -1,5 +1,7 @@
 """Checks on Sugeno consequent values against the universe of the output they set.
 
+A value beyond ±MAX_MAGNITUDE is an error: the weighted sum over the rules could overflow.
+
 A value outside its output's universe is legal (nothing clamps a Sugeno output) but is
 almost always a slip: a cell of 1e300 in an output declared [0, 1]. So it is a warning,
 at the value, or at the constant's definition when a constant is used.
@@ -11,6 +13,7 @@ import math
 
 from ..diagnostics import DiagnosticSink, Span
 from ..ir import ConstSet, Controller, Model, Num, RuleBlock, Variable
+from ..lower import MAX_MAGNITUDE
 
 
 def check_consequents(model: Model, sink: DiagnosticSink) -> None:
@@ -43,7 +46,17 @@ def _universe(var: Variable) -> str:
     return f"[{var.lo.value:g}, {var.hi.value:g}]"
 
 
+def _too_large(value: float, span: Span | None, sink: DiagnosticSink) -> bool:
+    if math.isfinite(value) and abs(value) > MAX_MAGNITUDE:
+        sink.error("range", f"the value {value:g} is too large: a consequent lies within "
+                   f"±{MAX_MAGNITUDE:g}, so that the sum over the rules stays finite", span)
+        return True
+    return False
+
+
 def _value(num: Num, span: Span | None, var: Variable, sink: DiagnosticSink) -> None:
+    if _too_large(num.value, span, sink):
+        return
     if _outside(num.value, var):
         sink.warning("range", f"the value {num.value:g} lies outside the universe "
                      f"{_universe(var)} of output '{var.name}'", span,
@@ -52,7 +65,9 @@ def _value(num: Num, span: Span | None, var: Variable, sink: DiagnosticSink) -> 
 
 def _const(consts: ConstSet | None, label: str, var: Variable, sink: DiagnosticSink) -> None:
     const = consts.get(label) if consts is not None else None
-    if const is not None and _outside(const.value.value, var):
+    if const is None or _too_large(const.value.value, const.span, sink):
+        return
+    if _outside(const.value.value, var):
         sink.warning("range", f"constant '{const.name}' ({const.value.value:g}), a value of "
                      f"output '{var.name}', lies outside its universe {_universe(var)}",
                      const.span,
