@@ -104,7 +104,10 @@ class Lowerer:
         kind = node.data
         kids = node.children
         if kind == "number":
-            return float(str(kids[0]))
+            value = float(str(kids[0]))
+            if not math.isfinite(value):  # even where the expression would be (pi / 1e999)
+                raise NotConstant(_not_finite_message(str(kids[0])), self.span(node))
+            return value
         if kind == "ref":
             name = str(kids[0])
             if name in BUILTIN_CONSTANTS:
@@ -148,9 +151,7 @@ class Lowerer:
 
     def not_finite(self, text: str, span: Span) -> None:
         """Report a number that overflowed to infinity (`1e999`, `1e200 * 1e200`)."""
-        what = f"the number {text}" if text else "the value"
-        self.sink.error("not-a-number", f"{what} is not finite: a number lies within "
-                        f"±{sys.float_info.max:.3g}", span)
+        self.sink.error("not-a-number", _not_finite_message(text), span)
 
     def _text(self, node: Tree[Token] | Token) -> str:
         if isinstance(node, Token):
@@ -941,6 +942,11 @@ class Lowerer:
             return ir.Expr(op="call", name=fname, args=args, span=span)
         self.sink.error("syntax", "unsupported expression", span)  # pragma: no cover
         return ir.Expr(op="num", num=ir.Num(value=math.nan), span=span)
+
+
+def _not_finite_message(text: str) -> str:
+    what = f"the number {text}" if text else "the value"
+    return f"{what} is not finite: a number lies within ±{sys.float_info.max:.3g}"
 
 
 def _starts_with_pipe(line: Tree[Token]) -> bool:

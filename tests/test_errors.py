@@ -337,3 +337,37 @@ def test_a_diagnostic_on_a_pipe_quotes_no_line(tmp_path: Path) -> None:
     pipe = tmp_path / "scenarios.yaml"
     os.mkfifo(pipe)
     assert SourceCache().line(str(pipe), 1) is None
+
+
+NUMBER = re.compile(r"(?<![\w.])\d+(\.\d+)?([eE][+-]?\d+)?(?![\w.])")
+
+
+def _number_sites() -> list[tuple[Path, int]]:
+    """(fixture, offset) of every number written outside a comment in the valid fixtures."""
+    sites = []
+    for model in sorted(VALID.glob("*.fz")):
+        text = model.read_text(encoding="utf-8")
+        for m in NUMBER.finditer(text):
+            line_start = text.rfind("\n", 0, m.start()) + 1
+            if "#" not in text[line_start:m.start()] and '"' not in text[line_start:m.start()]:
+                sites.append((model, m.start()))
+    return sites
+
+
+SITES = _number_sites()
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(site=st.sampled_from(SITES), huge=st.sampled_from(["1e999", "1e309", "2e308"]))
+def test_an_overflowing_number_anywhere_is_an_error_on_its_line(site: tuple[Path, int],
+                                                                huge: str) -> None:
+    model, offset = site
+    text = model.read_text(encoding="utf-8")
+    end = NUMBER.match(text, offset)
+    assert end is not None
+    mutated = text[:offset] + huge + text[end.end():]
+    with pytest.raises(FuzzyDslError) as info:
+        fuzzydsl.load(model, text=mutated)
+    line = text.count("\n", 0, offset) + 1
+    assert any(d.span is not None and d.span.line == line and d.span.file.endswith(model.name)
+               for d in info.value.diagnostics if d.severity is Severity.ERROR)
