@@ -351,11 +351,13 @@ class _ErrorLines(SourceCache):
 
     def __init__(self, file: str, lines: dict[int, str]) -> None:
         super().__init__()
-        self._file = file
-        self._lines = lines
+        self._data_file = file
+        self._data_lines = lines
 
     def line(self, file: str, line: int) -> str | None:
-        return self._lines.get(line) if file == self._file else super().line(file, line)
+        if file == self._data_file:
+            return self._data_lines.get(line)
+        return super().line(file, line)
 
 
 def error_sources(file: str, lines: dict[int, str]) -> SourceCache:

@@ -8,6 +8,9 @@ by the offending source line and a caret under the span, then exits with 2.
 from __future__ import annotations
 
 import difflib
+import os
+import re
+import stat
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -15,6 +18,8 @@ from pathlib import Path
 from typing import Protocol
 
 from pydantic import BaseModel, ConfigDict
+
+from .lines import rule_for, split_lines
 
 
 class Mark(Protocol):
@@ -101,6 +106,8 @@ class DiagnosticSink:
         self._add(Diagnostic(Severity.WARNING, code, message, span, hint))
 
     def _add(self, diag: Diagnostic) -> None:
+        diag = Diagnostic(diag.severity, diag.code, shorten_names(diag.message), diag.span,
+                          shorten_names(diag.hint) if diag.hint else diag.hint)
         if diag not in self.items:
             self.items.append(diag)
 
@@ -124,6 +131,16 @@ class DiagnosticSink:
         return sorted(self.items, key=_sort_key)
 
 
+MAX_SHOWN_NAME = 80
+_LONG_NAME = re.compile(f"[A-Za-z_0-9]{{{MAX_SHOWN_NAME + 1},}}")
+
+
+def shorten_names(text: str) -> str:
+    """`text` with every name longer than MAX_SHOWN_NAME cut: a 1 MB name is not echoed."""
+    return _LONG_NAME.sub(lambda m: f"{m.group()[:40]}...({len(m.group())} characters)",
+                          text)
+
+
 def _sort_key(d: Diagnostic) -> tuple[str, int, int]:
     if d.span is None:
         return ("", 0, 0)
@@ -131,12 +148,27 @@ def _sort_key(d: Diagnostic) -> tuple[str, int, int]:
 
 
 def did_you_mean(name: str, candidates: Iterable[str]) -> str | None:
-    """A 'did you mean X?' hint when a close name exists."""
-    close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.6)
-    return f"did you mean '{close[0]}'?" if close else None
+    """A 'did you mean X?' hint when a close name exists (never `name` itself)."""
+    close = close_name(name, candidates)
+    return f"did you mean '{close}'?" if close else None
+
+
+def close_name(name: str, candidates: Iterable[str]) -> str | None:
+    """The candidate closest to `name`, if close enough; `name` itself is no suggestion."""
+    if len(name) > MAX_NAME_FOR_MATCHING:  # difflib is quadratic: a 1 MB name takes minutes
+        return None
+    others = [c for c in candidates if c != name]
+    close = difflib.get_close_matches(name, others, n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
+MAX_NAME_FOR_MATCHING = 200
 
 
 MAX_SHOWN_LINE = 200
+# Shown as a space under which the caret still lines up: a tab, or a control or separator
+# character that a terminal would act on (a vertical tab moves the cursor down).
+_UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029]")
 
 
 class SourceCache:
@@ -144,23 +176,31 @@ class SourceCache:
 
     def __init__(self) -> None:
         self._texts: dict[str, str] = {}
+        self._lines: dict[str, list[str]] = {}
 
     def add(self, file: str, text: str) -> None:
         self._texts[file] = text
+        self._lines.pop(file, None)
 
     def text(self, file: str) -> str | None:
         """The whole text of `file`, if it was loaded."""
         return self._texts.get(file)
 
     def line(self, file: str, line: int) -> str | None:
-        text = self._texts.get(file)
-        if text is None:
-            try:
-                text = Path(file).read_text(encoding="utf-8", errors="replace")
-            except OSError:
-                return None
-            self._texts[file] = text
-        lines = text.splitlines()
+        lines = self._lines.get(file)
+        if lines is None:
+            text = self._texts.get(file)
+            if text is None:
+                try:
+                    # Never a pipe or device: quoting a line must not block or never end.
+                    if not stat.S_ISREG(os.stat(file).st_mode):
+                        return None
+                    # Bytes, not read_text(): its newline translation is not our line rule.
+                    text = Path(file).read_bytes().decode("utf-8", errors="replace")
+                except (OSError, ValueError):
+                    return None
+                self._texts[file] = text
+            lines = self._lines[file] = split_lines(text, rule_for(file))
         if 1 <= line <= len(lines):
             return lines[line - 1]
         return ""
@@ -175,7 +215,7 @@ def render(diag: Diagnostic, sources: SourceCache | None = None) -> str:
     out = [f"{s.file}:{s.line}:{s.column}: {diag.severity.value}: {diag.message}"]
     src = (sources or SourceCache()).line(s.file, s.line)
     if src is not None:
-        src = src.replace("\t", " ")
+        src = _UNPRINTABLE.sub(" ", src)
         start = s.column - 1
         # A 10 MB line must not be printed whole: show a window around the caret.
         offset = 0

@@ -71,6 +71,9 @@ class Variable(Node):
     unit: Unit = None
     terms: list[Term] = Field(default_factory=list)
     resolution: int | None = None
+    # Terms declared but dropped by lowering for their (reported) errors: rules and
+    # headers naming one are not reported again.
+    broken_terms: frozenset[str] = Field(default_factory=frozenset, exclude=True, repr=False)
 
     def term_names(self) -> list[str]:
         return [t.name for t in self.terms]
@@ -112,6 +115,8 @@ class Table(Node):
     # How the grid is drawn: row axis, column axis, optional sub-column axis.
     layout: tuple[str, ...]
     labels: dict[str, list[str]]  # header labels per axis, in printed order
+    # Where each header label is printed (same order as `labels`), for messages.
+    label_spans: dict[str, list[Span]] = Field(default_factory=dict, exclude=True, repr=False)
     value_set: str | None = None
     bounds: Bounds | None = None
     all_tunable: bool = False
@@ -296,3 +301,6 @@ class Model(Node):
     systems: dict[str, System] = Field(default_factory=dict)
     # Which declaration is the model's main one (the last system, else the last controller).
     main: str | None = None
+    # Tables declared but dropped by lowering for their (reported) errors: a use of one
+    # is not reported again as an undefined table.
+    broken_tables: frozenset[str] = Field(default_factory=frozenset, exclude=True, repr=False)

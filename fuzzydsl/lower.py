@@ -8,6 +8,7 @@ the table's signature, constant expressions, units); checks that need the whole 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,6 +26,17 @@ KNOWN_UNITS = {
 BUILTIN_CONSTANTS = {"pi": math.pi, "e": math.e}
 BUILTIN_FUNCTIONS = {"sum", "min", "max", "clip", "abs"}
 MAX_GRID_CELLS = 100_000
+# A Mamdani output's universe is sampled at `resolution` points for every input sample
+# and rule: 10^6 points is ~1 s and 8 MB a sample; 10^10 would ask for 74 GiB.
+MAX_RESOLUTION = 1_000_000
+# Every instance of a system is compiled, drawn and explained one by one: 10^8 of them
+# (`c[i] = k(a) for i in 1..100000000`) took minutes and gigabytes in `explain`.
+MAX_INSTANCES = 10_000
+# Universes and Sugeno consequents lie within ±MAX_MAGNITUDE: a weighted sum over
+# 10^5 rules (or a centroid over 10^6 grid points) of such values stays finite.
+MAX_MAGNITUDE = 1e300
+MAX_INDEX_RANGE = 10_000
+MAX_INDEX_DIGITS = 18
 
 
 @dataclass
@@ -38,6 +50,7 @@ class FileDecls:
     tables: list[ir.Table] = field(default_factory=list)
     controllers: list[ir.Controller] = field(default_factory=list)
     systems: list[ir.System] = field(default_factory=list)
+    broken_tables: set[str] = field(default_factory=set)  # declared, dropped for errors
 
 
 class NotConstant(Exception):
@@ -92,7 +105,10 @@ class Lowerer:
         kind = node.data
         kids = node.children
         if kind == "number":
-            return float(str(kids[0]))
+            value = float(str(kids[0]))
+            if not math.isfinite(value):  # even where the expression would be (pi / 1e999)
+                raise NotConstant(_not_finite_message(str(kids[0])), self.span(node))
+            return value
         if kind == "ref":
             name = str(kids[0])
             if name in BUILTIN_CONSTANTS:
@@ -131,8 +147,12 @@ class Lowerer:
             self.sink.error("syntax", "expression nested too deeply", span)
             value = math.nan
         if not math.isfinite(value) and not math.isnan(value):
-            self.sink.error("not-a-number", "the value is not finite", span)
+            self.not_finite(self._text(node), span)
         return ir.Num(value=value, text=self._text(node), span=span)
+
+    def not_finite(self, text: str, span: Span) -> None:
+        """Report a number that overflowed to infinity (`1e999`, `1e200 * 1e200`)."""
+        self.sink.error("not-a-number", _not_finite_message(text), span)
 
     def _text(self, node: Tree[Token] | Token) -> str:
         if isinstance(node, Token):
@@ -217,10 +237,7 @@ class Lowerer:
             if child is None:
                 continue
             if isinstance(child, Tree) and child.data == "resolution":
-                resolution = int(str(child.children[0]))
-                if resolution < 2:
-                    self.sink.error("resolution", "resolution must be at least 2 points",
-                                    self.span(child))
+                resolution = self._resolution(child)
             elif isinstance(child, Tree) and child.data == "term_block":
                 term_block = child
             else:
@@ -231,14 +248,47 @@ class Lowerer:
         if lo.value >= hi.value:
             self.sink.error("universe", f"the universe needs lo < hi "
                             f"(got [{lo.value:g}, {hi.value:g}])", self.span(universe))
+        elif math.isfinite(lo.value) and math.isfinite(hi.value) and not math.isfinite(
+            hi.value - lo.value
+        ):
+            # Every grid, partition and membership computes hi - lo: an inf width makes
+            # no rule fire and a Mamdani output inf.
+            self.sink.error("universe", f"the universe [{lo.value:g}, {hi.value:g}] is too "
+                            f"wide: its width hi - lo is not finite", self.span(universe),
+                            f"keep hi - lo below {sys.float_info.max:.3g}")
+        elif max(abs(lo.value), abs(hi.value)) > MAX_MAGNITUDE:
+            # Outputs are sums over rules (and over grid points): bounded universes
+            # keep those sums finite.
+            self.sink.error("universe", f"the universe [{lo.value:g}, {hi.value:g}] is too "
+                            f"large: its bounds lie within ±{MAX_MAGNITUDE:g}",
+                            self.span(universe))
         terms: list[ir.Term] = []
+        declared: set[str] = set()
         if term_block is not None:
             terms = self._terms(term_block, lo.value, hi.value)
+            declared = {str(t) for d in term_block.children if isinstance(d, Tree)
+                        for t in [c for c in d.children if isinstance(c, Token)][:-1]}
         out.variables.append(ir.Variable(
             name=str(name_tok), role=str(role_tok), lo=lo, hi=hi,
             unit=self.unit(unit_node), terms=terms, resolution=resolution,
+            broken_terms=frozenset(declared - {t.name for t in terms}),
             span=self.span(name_tok),
         ))
+
+    def _resolution(self, node: Tree[Token]) -> int:
+        """`resolution N`: 2 to MAX_RESOLUTION points (an error, reported, when outside)."""
+        text = str(node.children[0])
+        span = self.span(node.children[0])
+        # Compared as text first: int() refuses numbers of more than 4300 digits.
+        if len(text.lstrip("0")) > len(str(MAX_RESOLUTION)) or int(text) > MAX_RESOLUTION:
+            self.sink.error("resolution", f"resolution {text} is more than the "
+                            f"{MAX_RESOLUTION:,} points a universe may have", span)
+            return MAX_RESOLUTION  # the model fails to load; no "needs a resolution" too
+        resolution = int(text)
+        if resolution < 2:
+            self.sink.error("resolution", "resolution must be at least 2 points",
+                            self.span(node))
+        return resolution
 
     def _terms(self, block: Tree[Token], lo: float, hi: float) -> list[ir.Term]:
         terms: list[ir.Term] = []
@@ -258,20 +308,21 @@ class Lowerer:
             if fn in PARTITIONS:
                 terms.extend(self._partition(fn, label_toks, args, lo, hi, fn_span))
                 continue
+            if fn not in SHAPES:
+                from .diagnostics import did_you_mean
+
+                # Before the count of names: `A B = tri_partiton()` is a misspelt partition.
+                self.sink.error("shape", f"unknown membership shape '{fn}'", fn_span,
+                                did_you_mean(fn, [*SHAPES, *PARTITIONS])
+                                or f"known shapes: {', '.join([*SHAPES, *PARTITIONS])}")
+                continue
             if len(label_toks) != 1:
                 self.sink.error("shape", f"'{fn}' defines one term, but {len(label_toks)} "
                                 "names stand before '='", self.span(label_toks[1]),
                                 "use a partition such as gauss_partition() for several terms")
                 continue
             params = [self.slot_value(a) for a in args]
-            shape = SHAPES.get(fn)
-            if shape is None:
-                from .diagnostics import did_you_mean
-
-                self.sink.error("shape", f"unknown membership shape '{fn}'", fn_span,
-                                did_you_mean(fn, [*SHAPES, *PARTITIONS])
-                                or f"known shapes: {', '.join([*SHAPES, *PARTITIONS])}")
-                continue
+            shape = SHAPES[fn]
             if len(params) != len(shape.params):
                 self.sink.error("arity", f"'{fn}' takes {len(shape.params)} parameters "
                                 f"({', '.join(shape.params)}), got {len(params)}", fn_span)
@@ -343,13 +394,16 @@ class Lowerer:
                                 self.span(tok))
         if grid is None:
             self.sink.error("table-shape", f"table '{name_tok}' has no grid", span)
+            out.broken_tables.add(str(name_tok))
             return
         if len(axes) not in (1, 2, 3):
             self.sink.error("table-shape", "a table grid has 1, 2 or 3 inputs "
                             f"(got {len(axes)}); write larger rule bases rule by rule", span)
+            out.broken_tables.add(str(name_tok))
             return
         table = self._grid(str(name_tok), axes, grid, span)
         if table is None:
+            out.broken_tables.add(str(name_tok))
             return
         out.tables.append(table.model_copy(update={
             "value_set": value_set, "bounds": bounds, "all_tunable": all_tunable,
@@ -385,6 +439,7 @@ class Lowerer:
             return None
         col_cells = self._grid_items(head)
         labels: dict[str, list[str]] = {}
+        spans: dict[str, list[Span]] = {}
         body = lines[1:]
         if len(axes) == 1:
             return self._grid_1d(name, axes[0], head, col_cells, body, span)
@@ -425,9 +480,12 @@ class Lowerer:
                                     self.span(sub_cells[g * per]))
                     ok = False
             labels[layout[2]] = sub_labels
+            spans[layout[2]] = [self.span(c.children[0]) for c in sub_cells[:per]]
         labels[col_axis] = col_labels
+        spans[col_axis] = [self.span(c.children[0]) for c in col_cells]
         n_cols = len(col_labels) * (len(sub_labels) if sub_labels else 1)
         row_labels: list[str] = []
+        row_spans: list[Span] = []
         seen_rows: set[str] = set()
         cells: list[ir.Cell] = []
         for line in body:
@@ -452,6 +510,7 @@ class Lowerer:
                 ok = False
                 continue
             row_labels.append(row)
+            row_spans.append(self.span(row_tok))
             seen_rows.add(row)
             values = items[1:]
             if len(values) != n_cols:
@@ -472,10 +531,11 @@ class Lowerer:
                 key = tuple(placed[a] for a in axes)
                 cells.append(self._cell(cell_node, key))
         labels[row_axis] = row_labels
+        spans[row_axis] = row_spans
         if not ok:
             return None
         return ir.Table(name=name, axes=axes, layout=layout, labels=labels, cells=cells,
-                        span=span)
+                        label_spans=spans, span=span)
 
     def _grid_1d(self, name: str, axis: str, head: Tree[Token], col_cells: list[Tree[Token]],
                  body: list[Tree[Token]], span: Span) -> ir.Table | None:
@@ -494,6 +554,7 @@ class Lowerer:
             return None
         cells = [self._cell(c, (lab,)) for c, lab in zip(items, col_labels, strict=True)]
         return ir.Table(name=name, axes=[axis], layout=(axis,), labels={axis: col_labels},
+                        label_spans={axis: [self.span(c.children[0]) for c in col_cells]},
                         cells=cells, span=span)
 
     def _label_list(self, cells: list[Tree[Token]], what: str, unique: bool = True
@@ -524,6 +585,8 @@ class Lowerer:
             return ir.Cell(key=key, tunable=False, span=span)
         if tok.type == "SIGNED_NUMBER":
             num = ir.Num(value=float(tok), text=str(tok), span=self.span(tok))
+            if not math.isfinite(num.value):
+                self.not_finite(str(tok), self.span(tok))
             return ir.Cell(key=key, value=num, tunable=tunable, span=span)
         return ir.Cell(key=key, label=str(tok), tunable=tunable, span=span)
 
@@ -744,11 +807,9 @@ class Lowerer:
             count = None
             if rng is not None:
                 assert isinstance(rng, Tree)
-                lo, hi = (int(str(t)) for t in rng.children)
-                if lo > hi:
-                    self.sink.error("index", f"index range {lo}..{hi} is empty",
-                                    self.span(rng))
-                count = (lo, hi)
+                lo_tok, hi_tok = rng.children
+                assert isinstance(lo_tok, Token) and isinstance(hi_tok, Token)
+                count = self._index_range(lo_tok, hi_tok, self.span(rng))
             ports.append(ir.SysPort(name=str(name_tok), var=str(var_tok), count=count,
                                     span=self.span(p)))
         return ports
@@ -759,6 +820,8 @@ class Lowerer:
         instances: list[ir.Instance] = []
         consts: list[ir.SysConst] = []
         assigns: list[ir.Assign] = []
+        total = 0  # controller instances, arrays counted element by element
+        too_many = False
         for item in items:
             if not isinstance(item, Tree):
                 continue
@@ -771,6 +834,7 @@ class Lowerer:
                 target, expr_node = item.children
                 assert isinstance(expr_node, Tree)
                 if expr_node.data == "call" and str(expr_node.children[0]) not in BUILTIN_FUNCTIONS:
+                    total += 1
                     instances.append(ir.Instance(
                         name=str(target), controller=str(expr_node.children[0]),
                         args=self._call_args(expr_node), span=self.span(target)))
@@ -787,9 +851,14 @@ class Lowerer:
                     self.sink.error("instance", "an indexed definition instantiates a "
                                     "controller: name[i] = controller(args) for i in a..b", span)
                     continue
-                ilo, ihi = int(str(lo)), int(str(hi))
-                if ilo > ihi:
-                    self.sink.error("index", f"index range {ilo}..{ihi} is empty", span)
+                assert isinstance(lo, Token) and isinstance(hi, Token)
+                ilo, ihi = self._index_range(lo, hi, span)
+                if ihi - ilo + 1 <= MAX_INDEX_RANGE:  # a longer range is reported already
+                    total += max(0, ihi - ilo + 1)
+                if total > MAX_INSTANCES and not too_many:
+                    too_many = True
+                    self.sink.error("instance", f"system '{name_tok}' has more than "
+                                    f"{MAX_INSTANCES:,} controller instances", span)
                 instances.append(ir.Instance(
                     name=str(target), controller=str(expr_node.children[0]),
                     args=self._call_args(expr_node), index_var=str(var), lo=ilo, hi=ihi,
@@ -797,6 +866,26 @@ class Lowerer:
         out.systems.append(ir.System(
             name=str(name_tok), inputs=self._sys_ports(ins), outputs=self._sys_ports(outs),
             instances=instances, consts=consts, assigns=assigns, span=self.span(name_tok)))
+
+    def _index_range(self, lo_tok: Token, hi_tok: Token, span: Span,
+                     report_empty: bool = True) -> tuple[int, int]:
+        """`lo..hi` of at most MAX_INDEX_RANGE indices (each error reported here)."""
+        bounds = []
+        for tok in (lo_tok, hi_tok):
+            text = str(tok).lstrip("0") or "0"
+            if len(text) > MAX_INDEX_DIGITS:  # int() refuses more than 4300 digits anyway
+                self.sink.error("index", f"the index {tok} is too large",
+                                self.span(tok))
+                return 0, 10**MAX_INDEX_DIGITS  # stands in for the range: no cascade
+            bounds.append(int(text))
+        lo, hi = bounds
+        if lo > hi:
+            if report_empty:  # a sum's empty range is reported by the graph check
+                self.sink.error("index", f"index range {lo}..{hi} is empty", span)
+        elif hi - lo + 1 > MAX_INDEX_RANGE:
+            self.sink.error("index", f"the range {lo}..{hi} has {hi - lo + 1:,} indices; "
+                            f"at most {MAX_INDEX_RANGE:,} are allowed", span)
+        return lo, hi
 
     def _call_args(self, call: Tree[Token]) -> list[ir.Expr]:
         args_node = call.children[1]
@@ -816,8 +905,11 @@ class Lowerer:
         kind = node.data
         kids = node.children
         if kind == "number":
-            return ir.Expr(op="num", num=ir.Num(value=float(str(kids[0])), text=str(kids[0]),
-                                                span=span), span=span)
+            value = float(str(kids[0]))
+            if not math.isfinite(value):
+                self.not_finite(str(kids[0]), span)
+            return ir.Expr(op="num", num=ir.Num(value=value, text=str(kids[0]), span=span),
+                           span=span)
         if kind == "ref":
             name = str(kids[0])
             if name in BUILTIN_CONSTANTS:
@@ -843,13 +935,20 @@ class Lowerer:
                 if fname != "sum":
                     self.sink.error("call", f"only sum(... for i in a..b) takes a generator, "
                                     f"not {fname}", span)
+                assert isinstance(lo, Token) and isinstance(hi, Token)
+                ilo, ihi = self._index_range(lo, hi, span, report_empty=False)
                 return ir.Expr(op="sum", name=str(var), args=[self.expr(body)],
-                               lo=int(str(lo)), hi=int(str(hi)), span=span)
+                               lo=ilo, hi=ihi, span=span)
             assert args_node is None or isinstance(args_node, Tree)
             args = [] if args_node is None else [self.expr(a) for a in args_node.children]
             return ir.Expr(op="call", name=fname, args=args, span=span)
         self.sink.error("syntax", "unsupported expression", span)  # pragma: no cover
         return ir.Expr(op="num", num=ir.Num(value=math.nan), span=span)
+
+
+def _not_finite_message(text: str) -> str:
+    what = f"the number {text}" if text else "the value"
+    return f"{what} is not finite: a number lies within ±{sys.float_info.max:.3g}"
 
 
 def _starts_with_pipe(line: Tree[Token]) -> bool:

@@ -30,8 +30,10 @@ def _safe_div(num: Array, den: Array) -> Array:
 
 def gaussian(x: Array, centre: Array, width: Array, scale: float) -> Array:
     """exp(scale ((x - centre) / width)^2): every Gaussian shape, by its registry scale."""
-    z = (x - centre) / width
-    return np.exp(scale * (z * z))
+    # A tiny width (1e-300) overflows z * z to inf, and exp(-inf) = 0 is the right value.
+    with np.errstate(over="ignore"):
+        z = (x - centre) / width
+        return np.exp(scale * (z * z))
 
 
 def gauss(x: Array, a: Array, sigma: Array) -> Array:
@@ -61,7 +63,8 @@ def trap(x: Array, a: Array, b: Array, c: Array, d: Array) -> Array:
 
 def bell(x: Array, a: Array, b: Array, c: Array) -> Array:
     """Generalised bell: 1 / (1 + |(x - c) / a|^(2b))."""
-    return 1.0 / (1.0 + np.abs((x - c) / a) ** (2.0 * b))
+    with np.errstate(over="ignore"):  # a tiny width: |.|^(2b) = inf, membership 0
+        return 1.0 / (1.0 + np.abs((x - c) / a) ** (2.0 * b))
 
 
 def sigmoid(x: Array, a: Array, c: Array) -> Array:

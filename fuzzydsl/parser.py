@@ -21,7 +21,8 @@ from lark.exceptions import (
     UnexpectedToken,
 )
 
-from .diagnostics import DiagnosticSink, Span
+from .diagnostics import DiagnosticSink, Span, did_you_mean
+from .lines import lf_only, position
 
 MAX_NESTING = 64
 # LALR parsing costs ~30 us a token: a 10 MB line of tokens would take minutes, so a file
@@ -173,8 +174,7 @@ def decode_source(path: str, data: bytes, sink: DiagnosticSink) -> SourceText | 
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
         prefix = data[: exc.start].decode("utf-8", errors="replace")
-        line = prefix.count("\n") + 1
-        col = len(prefix) - (prefix.rfind("\n") + 1) + 1
+        line, col = position(prefix, len(prefix))
         sink.error(
             "encoding",
             f"the file is not valid UTF-8 (byte 0x{data[exc.start]:02x} at offset {exc.start})",
@@ -193,8 +193,7 @@ def decode_source(path: str, data: bytes, sink: DiagnosticSink) -> SourceText | 
 
 
 def _offset_span(path: str, text: str, offset: int, length: int = 1) -> Span:
-    line = text.count("\n", 0, offset) + 1
-    col = offset - (text.rfind("\n", 0, offset) + 1) + 1
+    line, col = position(text, offset)
     return Span(file=path, line=line, column=col, end_line=line, end_column=col + length,
                 start=offset, end=offset + length)
 
@@ -259,6 +258,35 @@ def _token_text(tok: Token) -> str:
     return f"'{text}'"
 
 
+def _keyword_hint(exc: UnexpectedInput, text: str) -> str | None:
+    """'did you mean' for a misspelt keyword: the unexpected word, or the word before it.
+
+    `contoller k(...)` fails at the misspelt word itself; `defualt 0` fails at the `0`
+    after it (a controller item may start with a name: `y = table T`).
+    """
+    if not isinstance(exc, UnexpectedToken) or exc.token.type == "$END":
+        return None
+    names = terminal_names()
+    keywords = {text for text in names.values() if text.isalpha()}
+    tok = exc.token
+    if tok.type == "NAME" and str(tok) not in keywords:
+        accepted = _accepted(exc) or set(exc.expected or ())
+        allowed = [names[t] for t in accepted if names.get(t, "").isalpha()]
+        if any(t in accepted for t in DECLARATIONS):
+            allowed += [names[t] for t in DECLARATIONS if t in names]
+        hint = did_you_mean(str(tok), allowed)
+        if hint:
+            return hint
+    start = tok.start_pos or 0
+    # Only a word that begins its line, where a keyword would start an item or setting.
+    nl = text.rfind("\n", max(0, start - 80), start)
+    line = text[nl + 1:start] if nl >= 0 or start <= 80 else ""
+    before = re.fullmatch(r"[ \t]*([A-Za-z_][A-Za-z_0-9]*)[ \t]+", line)
+    if before and before.group(1) not in keywords:
+        return did_you_mean(before.group(1), keywords)
+    return None
+
+
 def _syntax_message(exc: UnexpectedInput, text: str) -> tuple[str, int, int]:
     """A message and the (offset, length) it points at."""
     if isinstance(exc, UnexpectedCharacters):
@@ -288,6 +316,42 @@ def _syntax_message(exc: UnexpectedInput, text: str) -> tuple[str, int, int]:
     if isinstance(exc, UnexpectedEOF):
         return "unexpected end of file", max(0, len(text) - 1), 1
     return str(exc), 0, 1
+
+
+_BRACE_EVENTS = re.compile(r'#[^\n]*|"[^"\n]*"?|[{}\n]')
+
+
+def _unclosed_brace(text: str) -> tuple[int, int | None] | None:
+    """The innermost `{` still open where a declaration keyword starts a line, or at the end.
+
+    Returns (offset of that `{`, offset of the declaration or None at the end of file).
+    Comments and strings are skipped; `text` has its lone CRs turned to LFs already.
+    """
+    open_at: list[int] = []
+    for m in _BRACE_EVENTS.finditer(text):
+        ch = m.group()
+        if ch == "{":
+            open_at.append(m.start())
+        elif ch == "}":
+            if open_at:
+                open_at.pop()
+        elif ch == "\n" and open_at and TOP_LEVEL.match(text, m.end()):
+            return open_at[-1], m.end()
+    return (open_at[-1], None) if open_at else None
+
+
+def _line_of(text: str, offset: int) -> int:
+    return position(text, offset)[0]
+
+
+def _unclosed_message(text: str, brace: int, next_item: int | None) -> str:
+    line = _line_of(text, brace)
+    if next_item is None:
+        return f"the '{{' on line {line} is never closed: the file ends inside its block"
+    word = TOP_LEVEL.match(text, next_item)
+    assert word is not None
+    return (f"the '{{' on line {line} is never closed: '{word.group(1)}' on line "
+            f"{_line_of(text, next_item)} starts a new declaration inside its block")
 
 
 def _blank(text: str, start: int, end: int) -> str:
@@ -349,7 +413,8 @@ def parse_partial(source: SourceText, sink: DiagnosticSink) -> tuple[Tree[Token]
     Lowering the partial tree still reports the local errors of the items that parsed.
     """
     text = source.text
-    work = text
+    # Same offsets as `text`, but every line break ends in \n, the only one lark counts.
+    work = lf_only(text)
     found = 0
     while True:
         try:
@@ -366,8 +431,25 @@ def parse_partial(source: SourceText, sink: DiagnosticSink) -> tuple[Tree[Token]
             return None, False
         except UnexpectedInput as exc:
             msg, pos, length = _syntax_message(exc, work)
-            sink.error("syntax", msg, _offset_span(source.path, text, pos, length))
-            start, end = _item_bounds(work, pos)
+            at_end = isinstance(exc, UnexpectedEOF) or (
+                isinstance(exc, UnexpectedToken) and exc.token.type == "$END")
+            # Only what comes before the error can hold the brace it is blamed on.
+            unclosed = _unclosed_brace(work if at_end else work[:pos + 80])
+            if unclosed is not None and (at_end or (unclosed[1] is not None
+                                         and pos >= unclosed[1])):
+                # The error is only where the parser noticed: report the open brace.
+                brace, next_item = unclosed
+                sink.error("syntax", _unclosed_message(work, brace, next_item),
+                           _offset_span(source.path, text, brace),
+                           "close it with '}'" + ("" if next_item is None else
+                                                  f" before line {_line_of(work, next_item)}"))
+                start, end = _item_bounds(work, brace)
+                if next_item is not None:
+                    end = next_item
+            else:
+                sink.error("syntax", msg, _offset_span(source.path, text, pos, length),
+                           _keyword_hint(exc, work))
+                start, end = _item_bounds(work, pos)
         except (LarkError, RecursionError) as exc:  # a grammar-level surprise: still no traceback
             sink.error("syntax", f"could not parse: {exc}", _offset_span(source.path, text, 0))
             return None, False

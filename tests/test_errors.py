@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+import math
+import os
+import re
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
-from conftest import INVALID, fixture_pairs, run_cli
+from conftest import INVALID, VALID, fixture_pairs, run_cli
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity
+from fuzzydsl import lines
+from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity, SourceCache, render
 
 # fixture -> (code, line, column, a fragment of the message) of its first diagnostic.
 KINDS: dict[str, tuple[str, int, int, str]] = {
@@ -24,9 +32,9 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "undefined_constant": ("undefined", 14, 20, "'FASTT' is not a constant of 'speed'"),
     "duplicate_variable": ("duplicate", 4, 7, "variable 'x' is declared twice"),
     "duplicate_term": ("duplicate", 3, 3, "term 'A' is defined twice"),
-    "table_header_order": ("table-header", 7, 7, "read P Z N, but variable 'x' orders its "
+    "table_header_order": ("table-header", 8, 11, "read P Z N, but variable 'x' orders its "
                            "terms N Z P"),
-    "table_header_label": ("table-header", 9, 7, "('MID' is not one of them)"),
+    "table_header_label": ("table-header", 10, 14, "('MID' is not one of them)"),
     "table_header_axes": ("table-header", 3, 3, "header names a, c, but table 't' is "
                           "declared over (a, b)"),
     "cell_label": ("cell", 9, 16, "'SLWO' is not one of the constants of 'speed'"),
@@ -62,6 +70,31 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "system_cycle": ("cycle", 12, 3, "the graph has a loop: a -> b -> a"),
     "system_undefined": ("undefined", 12, 3, "undefined controller 'kk'"),
     "many_errors": ("unit", 2, 16, "unknown unit 'mms'"),
+    # Lines end at \n, \r\n and \r only: each file puts its error on line 5.
+    "line_break_cr": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_break_mixed": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_not_break_vt": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_not_break_ff": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_not_break_fs": ("unit", 5, 16, "unknown unit 'mms'"),
+    "line_not_break_ls": ("unit", 5, 16, "unknown unit 'mms'"),
+    "system_index_not_whole": ("not-a-number", 13, 9, "the number 1e999 is not finite"),
+    "resolution_limit": ("resolution", 4, 28, "more than the 1,000,000 points"),
+    "system_instance_limit": ("index", 11, 21, "the index 99999999999999999999 is too large"),
+    "universe_width": ("universe", 4, 10, "the universe [-1e+308, 1e+308] is too wide"),
+    "syntax_unclosed_brace": ("syntax", 1, 16, "the '{' on line 1 is never closed: 'output' on "
+                              "line 4 starts a new declaration inside its block"),
+    "syntax_unclosed_eof": ("syntax", 8, 9, "the file ends inside its block"),
+    "syntax_keyword_typo": ("syntax", 6, 11, "unexpected 'k'"),
+    "table_short_row_used": ("table-shape", 9, 3, "row 'HI' has 1 cells"),
+    "shape_partition_typo": ("shape", 2, 9, "unknown membership shape 'tri_partiton'"),
+    "table_axis_port_typo": ("undefined", 17, 3, "table axis 'service' is matched by name"),
+    "undefined_long_name": ("undefined", 7, 14, "'NNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNN..."
+                            "(5000 characters)' is not a term of 'x'"),
+    "term_broken_no_cascade": ("shape", 2, 8, "unknown membership shape 'gaus'"),
+    "consequent_too_large": ("universe", 5, 10, "the universe [0, 1e+301] is too large"),
+    "cell_not_finite": ("not-a-number", 8, 11, "the number 1e999 is not finite"),
+    "consequent_range": ("range", 17, 15, "the value -2 lies outside the universe [0, 1] of "
+                         "output 'y'"),
 }
 
 # Where a close name exists, the hint offers it.
@@ -75,6 +108,11 @@ HINTS = {
     "operator_unknown": "did you mean 'product'?",
     "nan_policy": "did you mean 'ignore'?",
     "system_undefined": "did you mean 'k'?",
+    "syntax_keyword_typo": "did you mean 'controller'?",
+    "shape_partition_typo": "did you mean 'tri_partition'?",
+    "table_axis_port_typo": "controller 'k' has an input 'servic': rename it, or bind it "
+                            "explicitly: tip = table T(servic, food)",
+    "syntax_unclosed_brace": "close it with '}' before line 4",
 }
 
 PAIRS = {model.stem: (model, err) for model, err in fixture_pairs(INVALID, ".err")}
@@ -138,3 +176,200 @@ def test_caret_underlines_the_span(monkeypatch: pytest.MonkeyPatch) -> None:
     source, caret = lines[1], lines[2]
     start = caret.index("^")
     assert source[start:start + len(caret.strip())] == "y = table gian"
+
+
+# ---- the line rule: lines end at \n, \r\n and \r, and at nothing else -------------------
+BREAKS = ["\n", "\r\n", "\r"]
+# Characters str.splitlines() also breaks at: inside a comment they are plain text.
+NOT_BREAKS = ["\x0b", "\x0c", "\x1c", "\x1d", "\x1e", "\x85", "\u2028", "\u2029"]
+ERROR_LINE = "input y [0, 1] mms"
+
+
+def _filler() -> st.SearchStrategy[str]:
+    """A line that declares nothing: a comment holding non-break characters, or spaces.
+
+    Never empty, so that a `\\r` break followed by a `\\n` break cannot fuse into one `\\r\\n`.
+    """
+    comment = st.text(st.sampled_from([*NOT_BREAKS, "a", " ", "#", "\t"]), max_size=6)
+    return st.one_of(comment.map(lambda t: "#" + t), st.sampled_from([" ", "\t", " \x0c "]))
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(before=st.lists(_filler(), max_size=6), after=st.lists(_filler(), max_size=3),
+       indent=st.sampled_from(["", "  ", "\x0c"]), data=st.data())
+def test_caret_line_is_the_line_of_the_error(before: list[str], after: list[str],
+                                              indent: str, data: st.DataObject) -> None:
+    lines = [*before, indent + ERROR_LINE, *after]
+    breaks = data.draw(st.lists(st.sampled_from(BREAKS), min_size=len(lines),
+                                max_size=len(lines)))
+    text = "".join(line + brk for line, brk in zip(lines, breaks, strict=True))
+    with pytest.raises(FuzzyDslError) as info:
+        fuzzydsl.load(INVALID / "line_rule.fz", text=text)
+    (diag,) = info.value.diagnostics
+    line, column = len(before) + 1, len(indent) + 16
+    assert diag.span is not None
+    assert (diag.span.line, diag.span.column) == (line, column)
+    sources = SourceCache()
+    sources.add(diag.span.file, text)
+    shown = render(diag, sources).split("\n")
+    assert shown[1] == "    " + " " * len(indent) + ERROR_LINE
+    assert shown[2] == "    " + " " * (column - 1) + "^~~"
+
+
+@pytest.mark.parametrize("text", ["a\rb\r\nc\nd", "a\r\r\nb\n\rc\r", "", "\n", "\r\r", "x\u2028y"])
+def test_split_lines_follows_the_rule(text: str) -> None:
+    expected = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    if len(expected) > 1 and expected[-1] == "":
+        expected.pop()
+    assert lines.split_lines(text) == expected
+    starts = lines.line_starts(text)
+    for offset in range(len(text)):
+        line, col = lines.position(text, offset)
+        assert text[starts[line - 1] + col - 1] == text[offset]
+        if text[offset - 1:offset + 1] == "\r\n":
+            continue  # the LF of a CR LF belongs to the line the CR ends
+        # Count the breaks before `offset` directly: CR LF is one, a CR or LF alone is one.
+        assert line == text[:offset].replace("\r\n", "\n").replace("\r", "\n").count("\n") + 1
+
+
+def test_grammar_breaks_lines_where_the_rule_does() -> None:
+    grammar = (Path(fuzzydsl.__file__).parent / "fz.lark").read_text(encoding="utf-8")
+    assert "_NL: /(\\r\\n|\\r|\\n)+/" in grammar
+    assert lines.LINE_BREAK.pattern == "\\r\\n|\\r|\\n"
+
+
+# ---- files that are not regular files --------------------------------------------------
+MODEL = "input x [0, 1] {\n  A = gauss(0, 1)\n}\n"
+
+
+def test_symlink_loop_as_the_root_model(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("a.fz").symlink_to("b.fz")
+    Path("b.fz").symlink_to("a.fz")
+    run = run_cli(["compile", "a.fz"])
+    assert (run.status, run.stderr) == (2, "fuzzydsl: error: 'a.fz' is a symbolic link that "
+                                           "loops\n")
+
+
+def test_symlink_loop_as_an_import(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("loop.fz").symlink_to("loop.fz")
+    Path("main.fz").write_text('import "loop.fz"\n' + MODEL, encoding="utf-8")
+    run = run_cli(["compile", "main.fz"])
+    assert run.status == 2
+    assert run.stderr == ("main.fz:1:8: error: import 'loop.fz' is a symbolic link that loops\n"
+                          '    import "loop.fz"\n'
+                          "           ^~~~~~~~~\n")
+
+
+def test_a_named_pipe_is_never_read(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Reading a pipe that no one writes to would block forever: refused without opening it
+    # for a blocking read, as an import and as the root model.
+    monkeypatch.chdir(tmp_path)
+    os.mkfifo("pipe.fz")
+    Path("main.fz").write_text('import "pipe.fz"\n' + MODEL, encoding="utf-8")
+    run = run_cli(["compile", "main.fz"])
+    assert run.status == 2
+    assert run.stderr == ("main.fz:1:8: error: 'pipe.fz' is not a regular file (a pipe, "
+                          "socket or device is never read as a model)\n"
+                          '    import "pipe.fz"\n'
+                          "           ^~~~~~~~~\n")
+    run = run_cli(["compile", "pipe.fz"])
+    assert (run.status, run.stderr) == (2, "fuzzydsl: error: 'pipe.fz' is not a regular file "
+                                           "(a pipe, socket or device is never read as a "
+                                           "model)\n")
+
+
+def test_a_directory_is_not_a_model(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("dir.fz").mkdir()
+    run = run_cli(["compile", "dir.fz"])
+    assert (run.status, run.stderr) == (2, "fuzzydsl: error: cannot read 'dir.fz': Is a "
+                                           "directory\n")
+
+
+# ---- numbers that are not finite, at run time ------------------------------------------
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_slot_values_are_refused_by_name(bad: float) -> None:
+    model = fuzzydsl.compile(fuzzydsl.load(VALID / "shapes_rules.fz"))
+    names = model.slots.names
+    slots = model.slots.values.copy()
+    slots[2] = bad
+    with pytest.raises(ValueError, match=rf"^slot '{re.escape(names[2])}' is {bad!r}; slot "
+                       "values must be finite numbers$"):
+        model.evaluate(slots, e=0.5, de=0.1)
+    per_sample = np.tile(model.slots.values, (3, 1))
+    per_sample[1, 0] = bad
+    with pytest.raises(ValueError, match=rf"^slot '{re.escape(names[0])}' \(sample 1\) is "):
+        model.controller().evaluate_array(np.full((3, 2), 0.5), per_sample)
+
+
+def test_a_tiny_sigma_gives_no_runtime_warning(tmp_path: Path) -> None:
+    # exp(-(z * z)) with z = (x - a) / 1e-300 overflows z * z to inf; the membership is 0.
+    path = tmp_path / "spike.fz"
+    path.write_text("input x [0, 1] {\n  A = gauss(0.5, 1e-300)\n  B = gauss_sd(0, 1e-300)\n"
+                    "  C = bell(1e-300, 2, 1)\n  D = gauss(0, 1)\n}\noutput y [0, 1]\n"
+                    "controller k(x) -> (y) {\n  default 0\n  rules {\n"
+                    "    if x is A then y = 1\n    if x is B then y = 1\n"
+                    "    if x is C then y = 1\n    if x is D then y = 0\n  }\n}\n",
+                    encoding="utf-8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        model = fuzzydsl.compile(fuzzydsl.load(path))
+        y = model.evaluate(x=np.array([0.5, 0.25, 0.0, 1.0]))["y"]
+    # Weighted average: at 0.5 A (1) and D; at 0.25 only D (y = 0); at 0 B and D (1
+    # each); at 1 C (1) and D. The spikes are 0 everywhere else.
+    np.testing.assert_allclose(y, [1 / (1 + math.exp(-0.25)), 0.0, 0.5,
+                                   1 / (1 + math.exp(-1))])
+
+
+def test_yaml_files_are_shown_by_yaml_line_rule(tmp_path: Path) -> None:
+    # PyYAML's marks count NEL, LS and PS as line breaks: the shown line must agree.
+    path = tmp_path / "s.yaml"
+    path.write_text("a: 1\n# x\u2028b: 2\x85c: 3\n", encoding="utf-8")
+    fz = tmp_path / "s.fz"
+    fz.write_text("a: 1\n# x\u2028b: 2\x85c: 3\n", encoding="utf-8")
+    cache = SourceCache()
+    assert [cache.line(str(path), n) for n in (1, 2, 3, 4)] == ["a: 1", "# x", "b: 2", "c: 3"]
+    assert [cache.line(str(fz), n) for n in (1, 2, 3)] == ["a: 1", "# x\u2028b: 2\x85c: 3", ""]
+
+
+def test_a_diagnostic_on_a_pipe_quotes_no_line(tmp_path: Path) -> None:
+    # The printer reads a file it was not handed: a named pipe would block it forever.
+    pipe = tmp_path / "scenarios.yaml"
+    os.mkfifo(pipe)
+    assert SourceCache().line(str(pipe), 1) is None
+
+
+NUMBER = re.compile(r"(?<![\w.])\d+(\.\d+)?([eE][+-]?\d+)?(?![\w.])")
+
+
+def _number_sites() -> list[tuple[Path, int]]:
+    """(fixture, offset) of every number written outside a comment in the valid fixtures."""
+    sites = []
+    for model in sorted(VALID.glob("*.fz")):
+        text = model.read_text(encoding="utf-8")
+        for m in NUMBER.finditer(text):
+            line_start = text.rfind("\n", 0, m.start()) + 1
+            if "#" not in text[line_start:m.start()] and '"' not in text[line_start:m.start()]:
+                sites.append((model, m.start()))
+    return sites
+
+
+SITES = _number_sites()
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(site=st.sampled_from(SITES), huge=st.sampled_from(["1e999", "1e309", "2e308"]))
+def test_an_overflowing_number_anywhere_is_an_error_on_its_line(site: tuple[Path, int],
+                                                                huge: str) -> None:
+    model, offset = site
+    text = model.read_text(encoding="utf-8")
+    end = NUMBER.match(text, offset)
+    assert end is not None
+    mutated = text[:offset] + huge + text[end.end():]
+    with pytest.raises(FuzzyDslError) as info:
+        fuzzydsl.load(model, text=mutated)
+    line = text.count("\n", 0, offset) + 1
+    assert any(d.span is not None and d.span.line == line and d.span.file.endswith(model.name)
+               for d in info.value.diagnostics if d.severity is Severity.ERROR)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from ..diagnostics import DiagnosticSink
 from ..graph import ResolvedSystem
 from ..ir import Model
+from .consequents import check_consequents
 from .controllers import check_controllers
 from .coverage import check_coverage
 from .graph import check_systems
@@ -18,6 +19,7 @@ def check_model(model: Model, sink: DiagnosticSink) -> dict[str, ResolvedSystem]
     check_controllers(model, sink)
     resolved = check_systems(model, sink)
     check_coverage(model, sink)
+    check_consequents(model, sink)
     return resolved
 
 
