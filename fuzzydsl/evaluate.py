@@ -24,6 +24,9 @@ SHAPE_ARITY = [len(s.params) for s in SHAPES.values()]
 # Samples per block: the temporaries stay in a core's L2, and OpenBLAS stays single-threaded
 # (its threads spin and lose badly on a shared machine: 8x slower at 8192 rows, measured).
 CHUNK = 4096
+# Values per block of the `and min` conjunction: gathering (samples, clauses, literals) at
+# once took 1.6 GB for a 316 x 316 table and 1000 samples (issue 12).
+MIN_GATHER = 1 << 18
 
 
 @dataclass(frozen=True)
@@ -96,12 +99,33 @@ def memberships(plan: ControllerPlan, x: F64, params: F64) -> F64:
     return mu
 
 
+def min_conjunction(ext: F64, lits: I64, budget: int | None = None) -> F64:
+    """min over each clause's literals, (N, C), in blocks of whole sample rows holding at most
+    `budget` values (at least one row): a minimum is exact, so the blocks change no bit.
+
+    One literal column at a time: a (rows, C, L) gather reduced over its short last axis
+    would cost L times the memory and run 10x slower.
+    """
+    n, (c, width) = ext.shape[0], lits.shape
+    rows = max(1, (MIN_GATHER if budget is None else budget) // max(1, c))
+    conj = np.empty((n, c))
+    cols = [np.ascontiguousarray(lits[:, k]) for k in range(width)]
+    for a in range(0, n, rows):
+        block, out = ext[a:a + rows], conj[a:a + rows]
+        np.take(block, cols[0], axis=1, out=out)
+        for col in cols[1:]:
+            np.minimum(out, np.take(block, col, axis=1), out=out)
+    return conj
+
+
 def firing(plan: ControllerPlan, mu: F64, weight: F64) -> F64:
     """Firing strength of every rule: (N, R)."""
     n = mu.shape[0]
     ext = np.concatenate([mu, 1.0 - mu, np.ones((n, 1))], axis=1)
-    vals = ext[:, plan.clause_lits]
-    conj = vals.prod(axis=2) if plan.and_code == 0 else vals.min(axis=2)
+    if plan.and_code == 0:
+        conj = ext[:, plan.clause_lits].prod(axis=2)
+    else:
+        conj = min_conjunction(ext, plan.clause_lits)
     if plan.single_clause:
         fire = conj
     else:
@@ -112,7 +136,8 @@ def firing(plan: ControllerPlan, mu: F64, weight: F64) -> F64:
             fire = 1.0 - np.multiply.reduceat(1.0 - conj, starts, axis=1)
         else:
             fire = np.minimum(1.0, np.add.reduceat(conj, starts, axis=1))
-    return fire * weight
+    # In place: fire is always a fresh (N, R) array, and at (1000, 1e5) a copy is 800 MB.
+    return np.multiply(fire, weight, out=fire)
 
 
 def _grid_block_outputs(plan: ControllerPlan, mu: F64, cons: F64, out: F64, den: F64) -> set[int]:

@@ -292,3 +292,62 @@ def test_single_samples_match_the_general_path(hierarchy: CompiledModel, d: floa
     plan = hierarchy.controllers["target"].plan
     x = np.array([[d, phi]]) if row else np.array([d, phi])
     assert_close(evaluate_plan(plan, x), evaluate_plan(general(plan), x))
+
+
+# `and min` over many rules: the conjunction runs in blocks of sample rows (issue 12).
+MIN_MODEL = """
+input e [-1, 1] {
+  NEG = sigmoid(-8, -0.3)
+  ZERO = bell(0.3, 2, 0)
+  POS = sigmoid(8, 0.3)
+}
+input de [-1, 1] {
+  DN DZ DP = tri_partition()
+}
+input q [0, 1] {
+  LO HI = tri_partition()
+}
+output u [-2, 2]
+output w [0, 1]
+
+controller pid(e, de, q) -> (u, w) {
+  and min
+  or max
+  default 0
+  rules {
+    if e is NEG and de is DN and q is HI then u = -1.5, w = 0.9
+    if e is POS or de is DP then u = 1 weight 0.8
+    if e is ZERO and not de is DZ then u = 0.5 * e - 0.25 * de + 0.1
+    if not (e is NEG or e is POS) and q is LO then w = 0.1
+    if e is not ZERO then w = 0.9 weight 0.5
+    if q is LO then u = 0.25
+  }
+}
+"""
+
+
+def test_min_conjunction_equals_the_one_gather_reduction() -> None:
+    rng = np.random.default_rng(11)
+    ext = rng.uniform(0, 1, (37, 9))
+    ext[3, 4] = np.nan  # a NaN membership stays NaN in every clause that reads it
+    lits = rng.integers(0, 9, (23, 3))
+    want = ext[:, lits].min(axis=2)
+    for budget in (1, 5, 23, 24, 10**6):
+        np.testing.assert_array_equal(evaluate.min_conjunction(ext, lits, budget), want)
+
+
+def test_min_blocks_change_no_bit(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = tmp_path / "pid.fz"
+    path.write_text(MIN_MODEL)
+    plan = fuzzydsl.compile(fuzzydsl.load(path)).controllers["pid"].plan
+    assert plan.and_code != 0 and not plan.single_clause
+    x = inputs(plan, np.random.default_rng(3), 500)
+    whole = evaluate_plan(plan, x)
+    monkeypatch.setattr(evaluate, "MIN_GATHER", 1)  # one sample row per block
+    np.testing.assert_array_equal(evaluate_plan(plan, x), whole)
+    # The unblocked reference, by hand: min over each clause's literals, max over clauses.
+    mu = evaluate.memberships(plan, evaluate.clamp_inputs(plan, x), plan.term_params)
+    ext = np.concatenate([mu, 1.0 - mu, np.ones((x.shape[0], 1))], axis=1)
+    conj = ext[:, plan.clause_lits].min(axis=2)
+    fire = np.maximum.reduceat(conj, plan.rule_clause_start[:-1], axis=1) * plan.rule_weight
+    np.testing.assert_array_equal(evaluate.firing(plan, mu, plan.rule_weight), fire)
