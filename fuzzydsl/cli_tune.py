@@ -251,7 +251,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     print(f"tuning {len(indices)} of {len(slots)} slots of {model.path} on "
           f"{len(scenarios.scenarios)} scenarios: population {settings.population}, "
           f"{settings.generations} generations, seed {settings.seed}", file=sys.stderr)
-    before = problem.simulate(problem.full(slots.values[indices][None, :]), record=True)
+    # Trajectories only for the picture: the report needs J and the outcome flags alone.
+    drawn = bool(args.plot)
+    before = problem.simulate(problem.full(slots.values[indices][None, :]), record=drawn)
     started = time.monotonic()
     with Progress(settings.generations, "gen") as bar:
         def on_generation(stats: GenerationStats) -> None:
@@ -274,7 +276,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     # J after: simulate the values as written (rounded to 6 digits), not the GA's floats.
     rounded = np.array([written_value(float(v), slots.slots[i].lo, slots.slots[i].hi)
                         for v, i in zip(best, indices, strict=True)])
-    after = problem.simulate(problem.full(rounded[None, :]), record=True)
+    after = problem.simulate(problem.full(rounded[None, :]), record=drawn)
     rows = report_rows(scenarios, before, after)
     meta = {"model": model.path, "seed": settings.seed, "generations": result.generations_done,
             "population": settings.population, "slots": len(indices),

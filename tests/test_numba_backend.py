@@ -509,3 +509,23 @@ def test_emitted_module_stands_alone(tmp_path: Path, monkeypatch: pytest.MonkeyP
     close(module.evaluate(x), evaluate_plan(plan, x))
     rows = random_slots(500, seed=13, slots=fuzzydsl.load(TARGET).slots)
     close(module.evaluate(x, rows), evaluate_plan(plan, x, rows))
+
+
+def test_decimated_trajectories_match_numpy(paper_hierarchy: fuzzydsl.CompiledModel,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every k-th step and the last, frozen after each robot's stop, on both backends."""
+    from fuzzydsl.numba_backend import simulate_compiled
+    from fuzzydsl.scenarios import load_scenarios
+    from fuzzydsl.sim import closed_loop
+    from fuzzydsl.sim.runner import run_scenarios
+
+    monkeypatch.setattr(closed_loop, "RECORD_POINTS", 37)
+    scen = load_scenarios(ROOT / "models" / "scenarios" / "paper.yaml")
+    a = run_scenarios(paper_hierarchy, scen, t_max=9.0)
+    b = simulate_compiled(paper_hierarchy, scen, t_max=9.0)
+    assert_same_runs(a, b)
+    assert a.trajectories is not None and b.trajectories is not None
+    assert a.trajectories.t.size <= 39
+    np.testing.assert_array_equal(b.trajectories.t, a.trajectories.t)
+    np.testing.assert_allclose(b.trajectories.x, a.trajectories.x, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(b.trajectories.y, a.trajectories.y, rtol=0, atol=1e-6)

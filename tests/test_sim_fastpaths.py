@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 import fuzzydsl
 from fuzzydsl.scenarios import Scenario, ScenarioSet, load_scenarios, parse_scenarios
-from fuzzydsl.sim import KHEPERA_II, Observation, RobotSpec, SimResult, simulate
+from fuzzydsl.sim import KHEPERA_II, Observation, RobotSpec, SimResult, closed_loop, simulate
 from fuzzydsl.sim.closed_loop import _layout
 from fuzzydsl.sim.kinematics import _sinc, arc_step, arc_step_and_advance, saturate, wrap_angle
 from fuzzydsl.sim.model_policy import make_policy
@@ -409,3 +409,31 @@ def test_layout_scenarios_stay_variant_major() -> None:
     arrays = field_arrays(_layout(items, 3).field)
     # Robot b runs scenario b % 2: only the even robots have the disc.
     assert arrays.mask[0].tolist() == [True, False] * 3
+
+
+@pytest.mark.parametrize("points", [7, 50])
+def test_decimated_recording_is_bounded_and_keeps_the_last_pose(
+        points: int, monkeypatch: pytest.MonkeyPatch) -> None:
+    scenarios = _scenario_sets()[1]
+    policy = SteerAndAvoid(len(scenarios.scenarios))
+    full = simulate(policy, scenarios, n_variants=4, dt=0.02, t_max=12.0)
+    monkeypatch.setattr(closed_loop, "RECORD_POINTS", points)
+    part = simulate(policy, scenarios, n_variants=4, dt=0.02, t_max=12.0)
+    ft, pt = full.trajectories, part.trajectories
+    assert ft is not None and pt is not None
+    stride = math.ceil(600 / points)
+    n_full = ft.t.size
+    # Every stride-th step and the last recorded step, nothing else.
+    kept = sorted({*range(0, n_full, stride), n_full - 1})
+    assert pt.t.size == len(kept) <= points + 2
+    assert _same(pt.t, ft.t[kept])
+    for got, want in ((pt.x, ft.x), (pt.y, ft.y), (pt.alpha, ft.alpha)):
+        assert _same(got, want[..., kept])
+    # Each robot's drawn path ends at the pose where it stopped.
+    for v in range(4):
+        for s in range(len(scenarios.scenarios)):
+            stop = float(part.time[v, s])
+            t, x, y = pt.path(v, s, stop)
+            last = round(stop / 0.02)
+            assert t[-1] == stop and x[-1] == ft.x[v, s, last] and y[-1] == ft.y[v, s, last]
+            assert (np.diff(t) > 0).all() and t.size <= points + 2

@@ -22,7 +22,14 @@ from ..api import CompiledController, CompiledModel
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
 from ..scenarios import ScenarioSet
-from ..sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult, Trajectories, _layout
+from ..sim.closed_loop import (
+    DEFAULT_DT,
+    DEFAULT_T_MAX,
+    SimResult,
+    Trajectories,
+    _layout,
+    record_stride,
+)
 from ..sim.kinematics import wrap_angle
 from ..sim.model_policy import RobotInterface, interface_of, robot_for
 from ..sim.robot import KHEPERA_II, RobotSpec
@@ -152,7 +159,7 @@ KERNEL = '''
 @njit(cache=True, nogil=True, error_model="numpy")
 def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member, sl,
              axes, wrapped_axes, body_r, wheel_base, vmax, half_fov, srange, no_det, tol, dt,
-             n_steps, record, poses, reached, collided, timed_out, path_out, steps_out,
+             n_steps, record, stride, poses, reached, collided, timed_out, path_out, steps_out,
              gap_out, bad):
     """Robots lo..hi-1, each from its start until it reaches, collides, times out."""
     n_sens = axes.shape[0]
@@ -231,10 +238,14 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
                 rea = rea or arrived
                 stop = step
                 active = False
-            if record:
-                poses[b, step, 0] = x
-                poses[b, step, 1] = y
-                poses[b, step, 2] = alpha
+            if record and step % stride == 0:
+                poses[b, step // stride, 0] = x
+                poses[b, step // stride, 1] = y
+                poses[b, step // stride, 2] = alpha
+        if record:  # the last column: the pose the robot stopped at
+            poses[b, -1, 0] = x
+            poses[b, -1, 1] = y
+            poses[b, -1, 2] = alpha
         timed_out[b] = active
         reached[b] = rea
         collided[b] = col
@@ -321,7 +332,8 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
     member = (np.arange(batch, dtype=np.int64) // n_scen if rows.shape[0] > 1
               else np.zeros(batch, dtype=np.int64))
     axes = robot.sensor_angle_array()
-    poses = np.zeros((batch, n_steps + 1 if record else 1, 3))
+    stride = record_stride(n_steps)
+    poses = np.zeros((batch, n_steps // stride + 2 if record else 1, 3))
     reached = np.zeros(batch, dtype=np.bool_)
     collided = np.zeros(batch, dtype=np.bool_)
     timed_out = np.zeros(batch, dtype=np.bool_)
@@ -337,7 +349,7 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
         axes, wrap_angle(axes), robot.body_radius, robot.wheel_base,
         robot.max_wheel_speed, robot.sensor_half_fov, robot.sensor_range,
         robot.no_detection_distance, robot.reach_tolerance, float(dt), n_steps, record,
-        poses, reached, collided, timed_out, path, steps, gap, bad), grain=1)
+        stride, poses, reached, collided, timed_out, path, steps, gap, bad), grain=1)
     if bad.any():
         raise ValueError("policy returned a non-finite wheel speed")
     # The NumPy loop runs until the last robot stops; so many steps are recorded for all.
@@ -347,11 +359,18 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
     shape = (n_variants, n_scen)
     trajectories = None
     if record:
-        count = last + 1
-        idx = np.minimum(np.arange(count)[None, :], steps[:, None])  # frozen after the stop
+        # The steps the NumPy loop records: every stride-th, and the last one.
+        posed = np.arange(0, last + 1, stride)
+        if posed[-1] != last:
+            posed = np.append(posed, last)
+        # Frozen after the stop: a step past a robot's stop reads its last column.
+        idx = np.where(posed[None, :] <= steps[:, None], posed[None, :] // stride,
+                       poses.shape[1] - 1)
+        idx = np.where(posed[None, :] % stride == 0, idx, poses.shape[1] - 1)
         frozen = np.take_along_axis(poses, idx[:, :, None], axis=1)
+        count = posed.size
         trajectories = Trajectories(
-            t=np.arange(count, dtype=np.float64) * float(dt),
+            t=posed.astype(np.float64) * float(dt),
             x=frozen[:, :, 0].reshape(*shape, count),
             y=frozen[:, :, 1].reshape(*shape, count),
             alpha=frozen[:, :, 2].reshape(*shape, count),

@@ -25,6 +25,10 @@ from fuzzydsl.sim.sensing import (
 # dt = 0.005 s: halving it moves J by < 0.1 % on the paper scenarios (docs/simulation.md).
 DEFAULT_DT = 0.005
 DEFAULT_T_MAX = 60.0
+# Recorded poses per robot at most: every k-th step, k = ceil(steps / RECORD_POINTS), and the
+# last. 60 s at dt = 0.005 s keeps every 5th step (40 a second, 25 ms apart: under a pixel at
+# the plots' scale), and 1000 timed-out robots take 58 MB instead of 3 GB (issue 12).
+RECORD_POINTS = 2400
 
 
 @dataclass(frozen=True)
@@ -41,14 +45,30 @@ Policy = Callable[[Observation], tuple[FloatArray, FloatArray]]
 Progress = Callable[[int, int], None]
 
 
+def record_stride(n_steps: int, points: int | None = None) -> int:
+    """Steps between recorded poses: at most `points` (default RECORD_POINTS) + 2 poses over
+    `n_steps` steps, the last step always among them."""
+    return max(1, math.ceil(n_steps / max(1, RECORD_POINTS if points is None else points)))
+
+
 @dataclass(frozen=True)
 class Trajectories:
-    """Poses per robot and step, (n_variants, n_scen, n_recorded); frozen after a robot stops."""
+    """Poses per robot at the recorded steps `t` (every k-th step and the last one),
+    (n_variants, n_scen, n_recorded); frozen after a robot stops."""
 
     t: FloatArray
     x: FloatArray
     y: FloatArray
     alpha: FloatArray
+
+    def path(self, variant: int, scenario: int, stop: float
+             ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """One robot's (t, x, y) from its start to its stop at time `stop`, the stop
+        included: the recorded poses before it, then the frozen last one."""
+        before = int(np.searchsorted(self.t, stop - 1e-9))
+        x, y = self.x[variant, scenario], self.y[variant, scenario]
+        return (np.append(self.t[:before], stop), np.append(x[:before], x[-1]),
+                np.append(y[:before], y[-1]))
 
 
 @dataclass(frozen=True)
@@ -188,7 +208,9 @@ def simulate(
     reached = ~collided & (geo.dist[0] <= tol)
     active = ~(collided | reached)
     n_active = int(np.count_nonzero(active))
+    stride = record_stride(n_steps)
     poses: list[tuple[FloatArray, FloatArray, FloatArray]] = [(x, y, alpha)] if record else []
+    posed = [0]
 
     step = 0
     while step < n_steps and n_active:
@@ -228,8 +250,9 @@ def simulate(
             stop_step[ended] = step
             active &= ~ended
             n_active = int(np.count_nonzero(active))
-        if record:
+        if record and (step % stride == 0 or not n_active or step == n_steps):
             poses.append((x, y, alpha))
+            posed.append(step)
         if progress is not None:
             progress(step, n_steps)
 
@@ -240,7 +263,7 @@ def simulate(
     if record:
         stacked = np.asarray(poses).reshape(len(poses), 3, n_variants, n_scen)
         trajectories = Trajectories(
-            t=np.arange(len(poses), dtype=np.float64) * dt,
+            t=np.asarray(posed[: len(poses)], dtype=np.float64) * dt,
             x=np.moveaxis(stacked[:, 0], 0, -1),
             y=np.moveaxis(stacked[:, 1], 0, -1),
             alpha=np.moveaxis(stacked[:, 2], 0, -1),
