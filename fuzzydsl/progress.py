@@ -5,24 +5,59 @@
             ...
             bar.update(g, best=best, mean=mean)
 
-draws ``gen 12/40 [######..............] best 3412.5 mean 3620.1  eta 4s`` in place. A progress
-bar must never stop the work it reports on, so nothing here raises on odd values or a broken
-stream: it draws what it can, or stops drawing.
+draws ``gen 12/40 [######..............] best 3412.5 mean 3620.1  eta 00:04`` in place. The
+drawing, throttling and rate estimate are tqdm's; this wrapper adds what tqdm lacks for us:
+an absolute count (a resumed tune starts at gen 12), named fields in a short number format,
+and a bar that never stops the work it reports on: odd values are drawn as 0 or as short
+text, and any error of the stream (a pipe whose reader left) stops the drawing, not the run.
 """
 
 from __future__ import annotations
 
 import math
-import shutil
 import sys
-import time
-from collections.abc import Callable
 from types import TracebackType
 from typing import TextIO
+
+from tqdm import tqdm
 
 BAR_WIDTH = 20
 # Redraw at most this often: a simulator may report every step, a terminal needs far fewer.
 MIN_REDRAW_SECONDS = 0.1
+
+
+def bar_format(total: float, fields: dict[str, object], done: bool = False) -> str:
+    """tqdm's template for one line: the fields are literal text in it (tqdm's own postfix
+    would print them after a comma); with no total (0: not known yet) there is nothing to
+    fill and no time left to estimate; once done, the time it took."""
+    text = "".join(f" {k} {format_value(v)}" for k, v in fields.items())
+    text = text.replace("{", "{{").replace("}", "}}")
+    if total > 0:
+        tail = "  in {elapsed}" if done else "  eta {remaining}"
+        return "{desc}{n_fmt}/{total_fmt} [{bar:" + str(BAR_WIDTH) + "}]" + text + tail
+    return "{desc}{n_fmt}" + text
+
+
+class _GuardedStream:
+    """The stream tqdm writes to; the first failing write or flush silences it for good."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.broken = False
+
+    def write(self, text: str) -> None:
+        self._call(lambda: self.stream.write(text))
+
+    def flush(self) -> None:
+        self._call(self.stream.flush)
+
+    def _call(self, action: object) -> None:
+        if self.broken:
+            return
+        try:
+            action()  # type: ignore[operator]
+        except Exception:
+            self.broken = True
 
 
 class Progress:
@@ -35,20 +70,27 @@ class Progress:
         stream: TextIO | None = None,
         enabled: bool | None = None,
         *,
-        clock: Callable[[], float] = time.monotonic,
         width: int | None = None,
     ) -> None:
-        self.total = _as_count(total)
         self.label = str(label)
-        self.stream = stream if stream is not None else sys.stderr
-        self.enabled = _is_tty(self.stream) if enabled is None else bool(enabled)
-        self._clock = clock
+        out = stream if stream is not None else sys.stderr
+        self.enabled = _is_tty(out) if enabled is None else bool(enabled)
+        self._out = _GuardedStream(out)
+        self._bar: tqdm[None] | None = None
+        self._fields: dict[str, object] = {}
+        self._total = _as_count(total)
         self._width = width
-        self._started = self._safe_clock()
-        self._first: tuple[float, float] | None = None  # (count, time) of the first update
-        self._last_draw = -math.inf
-        self._drawn = 0  # length of what is on the line now, to blank it out
-        self._line = ""
+
+    @property
+    def total(self) -> float:
+        return self._total
+
+    @total.setter
+    def total(self, value: float) -> None:
+        self._total = _as_count(value)
+        if self._bar is not None:
+            self._bar.total = self._total if self._total > 0 else None
+            self._bar.bar_format = bar_format(self._total, self._fields)
 
     def __enter__(self) -> Progress:
         return self
@@ -63,90 +105,55 @@ class Progress:
 
     def update(self, n: float, **fields: object) -> None:
         """Show that `n` of `total` steps are done, with `fields` shown as ``name value``."""
-        if not self.enabled:
+        if not self._live():
             return
-        now = self._safe_clock()
         count = _as_count(n)
-        if self._first is None:
-            self._first = (count, now)
-        done = self.total > 0 and count >= self.total
-        if now - self._last_draw < MIN_REDRAW_SECONDS and not done:
-            return
-        self._last_draw = now
-        self._line = format_line(
-            self.label, count, self.total, fields, self._eta(count, now), self._columns()
-        )
-        self._draw(self._line)
+        self._fields = fields
+        bar = self._bar
+        if bar is None:
+            # Started at the first update, so that the rate counts from the first count.
+            bar = self._bar = self._start(count)
+        done = self._total > 0 and count >= self._total
+        bar.bar_format = bar_format(self._total, fields, done)
+        if done or count < bar.n:
+            bar.n = count
+            bar.refresh()
+        else:
+            bar.update(count - bar.n)  # tqdm throttles these to MIN_REDRAW_SECONDS
+        if self._out.broken:
+            self.enabled = False
 
     def close(self, *, keep: bool = True) -> None:
         """End the bar: leave its last line on screen (`keep`) or wipe it; idempotent."""
-        if not self.enabled or self._drawn == 0:
+        bar, self._bar = self._bar, None
+        if bar is None:
             return
-        if keep:
-            self._write("\r" + self._line + "\n")
-        else:
-            self._write("\r" + " " * self._drawn + "\r")
-        self._drawn = 0
-
-    def _eta(self, count: float, now: float) -> float | None:
-        """Seconds left at the rate seen since the first update, or None when unknown."""
-        if self._first is None or self.total <= 0:
-            return None
-        first_count, first_time = self._first
-        # Measured from the first update, not construction: a resumed tune starts at gen 12.
-        rate_steps = count - first_count
-        elapsed = now - first_time
-        if rate_steps <= 0 or elapsed <= 0:
-            return None
-        return max(0.0, (self.total - count) * elapsed / rate_steps)
-
-    def _columns(self) -> int:
-        if self._width is not None:
-            return max(1, self._width)
-        try:
-            return max(20, shutil.get_terminal_size().columns - 1)
-        except (OSError, ValueError):
-            return 79
-
-    def _draw(self, line: str) -> None:
-        pad = " " * max(0, self._drawn - len(line))
-        self._write("\r" + line + pad)
-        self._drawn = len(line)
-
-    def _write(self, text: str) -> None:
-        try:
-            self.stream.write(text)
-            self.stream.flush()
-        except Exception:
-            # A closed or broken stream (a pipe whose reader left): stop drawing, keep working.
+        bar.leave = keep
+        if self._live():
+            bar.close()
+        if self._out.broken:
             self.enabled = False
 
-    def _safe_clock(self) -> float:
-        try:
-            return float(self._clock())
-        except Exception:
-            return 0.0
+    def _live(self) -> bool:
+        if self._out.broken:
+            self.enabled = False
+        return self.enabled
 
-
-def format_line(
-    label: str,
-    count: float,
-    total: float,
-    fields: dict[str, object],
-    eta: float | None,
-    columns: int = 79,
-) -> str:
-    """The text of one bar, e.g. ``gen 12/40 [######....] best 3412.5  eta 4s``, cut to fit."""
-    fraction = min(1.0, max(0.0, count / total)) if total > 0 else 0.0
-    filled = round(fraction * BAR_WIDTH)
-    bar = "[" + "#" * filled + "." * (BAR_WIDTH - filled) + "]"
-    counter = f"{format_value(count)}/{format_value(total)}" if total > 0 else format_value(count)
-    parts = [p for p in (label, counter, bar) if p]
-    parts += [f"{name} {format_value(value)}" for name, value in fields.items()]
-    line = " ".join(parts)
-    if eta is not None:
-        line += f"  eta {format_duration(eta)}"
-    return line if len(line) <= columns else line[: max(0, columns - 3)] + "..."
+    def _start(self, count: float) -> tqdm[None]:
+        total = self._total if self._total > 0 else None
+        return tqdm(
+            total=total,
+            initial=count,
+            desc=f"{self.label} " if self.label else "",
+            file=self._out,
+            ncols=self._width if self._width is not None else None,
+            dynamic_ncols=self._width is None,
+            mininterval=MIN_REDRAW_SECONDS,
+            miniters=1,
+            smoothing=0,  # the mean rate since the first update: generations cost alike
+            ascii=".#",
+            bar_format=bar_format(self._total, self._fields),
+        )
 
 
 def format_value(value: object) -> str:
@@ -168,25 +175,16 @@ def format_value(value: object) -> str:
     return f"{x:.1f}" if abs(x) >= 100 else f"{x:.4g}"
 
 
-def format_duration(seconds: float) -> str:
-    """Seconds as ``4s``, ``2m05s`` or ``3h07m``."""
-    if not math.isfinite(seconds) or seconds < 0:
-        return "?"
-    s = round(seconds)
-    if s < 60:
-        return f"{s}s"
-    if s < 3600:
-        return f"{s // 60}m{s % 60:02d}s"
-    return f"{s // 3600}h{s % 3600 // 60:02d}m"
-
-
 def _as_count(n: object) -> float:
-    """A number of steps, with nonsense (None, NaN, text) read as 0."""
+    """A number of steps, with nonsense (None, NaN, inf, text) read as 0; whole counts as
+    int, which tqdm shows without a decimal point."""
     try:
         x = float(n)  # type: ignore[arg-type]
     except (TypeError, ValueError, OverflowError):
-        return 0.0
-    return x if math.isfinite(x) else 0.0
+        return 0
+    if not math.isfinite(x):
+        return 0
+    return int(x) if x == int(x) and abs(x) < 2**53 else x
 
 
 def _short_text(value: object) -> str:
