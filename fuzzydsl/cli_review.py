@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import math
 import os
 import stat
 import sys
@@ -227,13 +228,18 @@ def _plot_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="the .fz model file")
     p.add_argument("--what", choices=["mf", "surface", "graph"], default="mf",
                    help="membership functions (default), a control surface, or the system graph")
-    p.add_argument("--controller", help="surface: the 2-input controller (default: the first)")
+    p.add_argument("--controller", help="surface: the controller (default: the first with 2 "
+                   "inputs, else the first)")
     p.add_argument("--output", dest="out_name", metavar="NAME",
                    help="surface: which output (default: the controller's first)")
     p.add_argument("--variable", action="append", default=[], metavar="NAME",
                    help="mf: draw only these variables (repeatable)")
     p.add_argument("--3d", dest="three_d", action="store_true",
                    help="surface: a 3-D surface instead of a heat map with contours")
+    p.add_argument("--at", action="append", default=[], metavar="INPUT=VALUE",
+                   help="surface: hold this input at VALUE (repeatable); the surface runs "
+                        "over the first two inputs not held, others sit at their universe's "
+                        "midpoint (the title says which); one free input draws a curve")
     p.add_argument("--system", help="graph: the system to draw")
     p.add_argument("-o", dest="file", required=True, metavar="FILE",
                    help="the picture to write, .png or .svg (replaced if it exists)")
@@ -250,12 +256,14 @@ def cmd_plot(args: argparse.Namespace) -> int:
         if args.what == "mf":
             plot.save(plot.plot_memberships(model.ir, args.variable), args.file)
         elif args.what == "surface":
+            at = _held_inputs(args.at)
             compiled = api.compile(model)
-            choices = plot.two_input_controllers(compiled)
+            choices = plot.two_input_controllers(compiled) or list(compiled.controllers)
             name = args.controller or (choices[0] if choices else None)
             if name is None:
-                raise plot.PlotError("the model has no 2-input controller to draw")
-            plot.save(plot.plot_surface(compiled, name, args.out_name, args.three_d), args.file)
+                raise plot.PlotError("the model has no controller to draw")
+            plot.save(plot.plot_surface(compiled, name, args.out_name, args.three_d, at,
+                                        model.ir), args.file)
         else:
             return _plot_graph(model.ir, args.system, args.file)
     except plot.PlotError as exc:
@@ -263,6 +271,23 @@ def cmd_plot(args: argparse.Namespace) -> int:
         return ExitCode.ERROR
     print(f"wrote {args.file}", file=sys.stderr)
     return ExitCode.OK
+
+
+def _held_inputs(items: list[str]) -> dict[str, float]:
+    """--at INPUT=VALUE options as a dict; a malformed or non-finite one is a PlotError."""
+    from .plot import PlotError
+
+    held: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not sep or not name.strip() or not math.isfinite(value):
+            raise PlotError(f"--at '{item[:60]}': expected INPUT=NUMBER, e.g. --at d=150")
+        held[name.strip()] = value
+    return held
 
 
 def _plot_graph(model: ir.Model, system: str | None, file: str) -> int:

@@ -1,4 +1,4 @@
-"""Pictures of a model: membership functions per variable, a 2-input control surface.
+"""Pictures of a model: membership functions per variable, control surfaces and curves.
 
 matplotlib runs with the Agg backend (no display needed); a figure is rendered to bytes
 and written atomically, PNG or SVG by the file's extension.
@@ -11,6 +11,7 @@ import math
 import os
 import stat
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -77,6 +78,16 @@ def term_curves(var: ir.Variable, points: int = MF_POINTS) -> Curves:
     return x, curves
 
 
+def _label_alignment(peak: int, points: int) -> tuple[str, float]:
+    """A term label's alignment and x offset (points): a peak in the outer 5 % of the
+    universe gets its label inside the panel, not centred across the frame."""
+    if peak < 0.05 * points:
+        return "left", 2.0
+    if peak > 0.95 * points:
+        return "right", -2.0
+    return "center", 0.0
+
+
 def plot_memberships(model: ir.Model, names: Sequence[str] | None = None) -> Figure:
     """One panel per variable with terms (like the paper's Figs. 4, 5 and 10)."""
     chosen = [v for v in model.variables.values() if v.terms and (not names or v.name in names)]
@@ -96,10 +107,11 @@ def plot_memberships(model: ir.Model, names: Sequence[str] | None = None) -> Fig
         for name, mu in curves.items():
             (line,) = ax.plot(x, mu, label=name)
             peak = int(np.argmax(mu))
-            ax.annotate(name, (x[peak], mu[peak]), textcoords="offset points", xytext=(0, 3),
-                        ha="center", fontsize=8, color=line.get_color())
+            ha, dx = _label_alignment(peak, x.size)
+            ax.annotate(name, (x[peak], mu[peak]), textcoords="offset points", xytext=(dx, 3),
+                        ha=ha, fontsize=8, color=line.get_color())
         ax.set_xlim(x[0], x[-1])
-        ax.set_ylim(0, 1.1)
+        ax.set_ylim(0, 1.15)
         ax.set_title(f"{var.role} {var.name}", fontsize=10)
         ax.set_xlabel(var.name + (f" [{var.unit}]" if var.unit else ""))
         ax.set_ylabel("membership")
@@ -107,52 +119,137 @@ def plot_memberships(model: ir.Model, names: Sequence[str] | None = None) -> Fig
     return fig
 
 
-def surface_grid(compiled: CompiledModel, controller: str, output: str | None = None,
-                 points: int = SURFACE_POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
-    """(x1, x2, z, output name): the output over a grid of the controller's two inputs."""
+@dataclass(frozen=True)
+class Section:
+    """The controller's output over one or two free inputs, the other inputs held fixed."""
+
+    controller: str
+    output: str
+    free: tuple[str, ...]  # the inputs along the axes, 1 or 2
+    axes: tuple[np.ndarray, ...]  # their sample points
+    z: np.ndarray  # output values, shape (len(axes[0]),) or (len(axes[0]), len(axes[1]))
+    fixed: dict[str, float]  # the held inputs and their values
+    midpoints: tuple[str, ...]  # held inputs whose value is the universe's midpoint
+    units: dict[str, str]  # input or output name -> unit, where the model declares one
+
+    def label(self, name: str) -> str:
+        """An axis label: the name and its unit, e.g. 'd [mm]'."""
+        unit = self.units.get(name)
+        return f"{name} [{unit}]" if unit else name
+
+    def title(self) -> str:
+        """e.g. 'flc: VR(d, phi) at d_o = 150 (midpoint)'."""
+        text = f"{self.controller}: {self.output}({', '.join(self.free)})"
+        if self.fixed:
+            held = [f"{k} = {v:.4g}" + (" (midpoint)" if k in self.midpoints else "")
+                    for k, v in self.fixed.items()]
+            text += " at " + ", ".join(held)
+        return text
+
+
+def _units(model: ir.Model | None, controller: str) -> dict[str, str]:
+    """Unit of each of the controller's ports, through the variables they read."""
+    c = model.controllers.get(controller) if model is not None else None
+    if c is None:
+        return {}
+    units = {}
+    for port in [*c.inputs, *c.outputs]:
+        var = model.variables.get(port.var) if model is not None else None
+        if var is not None and var.unit and var.unit != "none":
+            units[port.name] = str(var.unit)
+    return units
+
+
+def section(compiled: CompiledModel, controller: str, output: str | None = None,
+            at: dict[str, float] | None = None, points: int = SURFACE_POINTS,
+            model: ir.Model | None = None) -> Section:
+    """The output over the first two inputs not held by `at` (one, if only one is left);
+    inputs neither free nor in `at` sit at their universe's midpoint."""
     if controller not in compiled.controllers:
         raise PlotError(f"no controller '{controller}' "
                         f"(controllers: {', '.join(compiled.controllers) or 'none'})")
     c = compiled.controllers[controller]
     plan = c.plan
-    if len(plan.inputs) != 2:
-        raise PlotError(f"controller '{controller}' has {len(plan.inputs)} inputs; a control "
-                        "surface needs exactly 2")
     out = output or plan.outputs[0]
     if out not in plan.outputs:
         raise PlotError(f"controller '{controller}' has no output '{out}' "
                         f"(outputs: {', '.join(plan.outputs)})")
-    x1 = np.linspace(plan.input_lo[0], plan.input_hi[0], points)
-    x2 = np.linspace(plan.input_lo[1], plan.input_hi[1], points)
-    g1, g2 = np.meshgrid(x1, x2, indexing="ij")
-    y = c.evaluate_array(np.stack([g1.ravel(), g2.ravel()], axis=1))
-    z = y[:, plan.outputs.index(out)].reshape(g1.shape)
-    return x1, x2, z, out
+    at = dict(at or {})
+    unknown = [k for k in at if k not in plan.inputs]
+    if unknown:
+        raise PlotError(f"--at {', '.join(unknown)}: controller '{controller}' has no such "
+                        f"input (inputs: {', '.join(plan.inputs)})")
+    free = [k for k in plan.inputs if k not in at][:2]
+    if not free:
+        raise PlotError(f"--at holds every input of '{controller}'; leave one or two free")
+    midpoints = []
+    values = {}
+    for j, name in enumerate(plan.inputs):
+        if name in free:
+            continue
+        if name not in at:
+            at[name] = 0.5 * (float(plan.input_lo[j]) + float(plan.input_hi[j]))
+            midpoints.append(name)
+        values[name] = at[name]
+    cols = [plan.inputs.index(k) for k in free]
+    axes = tuple(np.linspace(plan.input_lo[j], plan.input_hi[j], points) for j in cols)
+    grids = np.meshgrid(*axes, indexing="ij")
+    x = np.empty((grids[0].size, len(plan.inputs)))
+    for j, name in enumerate(plan.inputs):
+        x[:, j] = grids[free.index(name)].ravel() if name in free else values[name]
+    z = c.evaluate_array(x)[:, plan.outputs.index(out)].reshape(grids[0].shape)
+    fixed = {k: values[k] for k in plan.inputs if k in values}
+    return Section(controller, out, tuple(free), axes, z, fixed, tuple(midpoints),
+                   _units(model, controller))
+
+
+def surface_grid(compiled: CompiledModel, controller: str, output: str | None = None,
+                 points: int = SURFACE_POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
+    """(x1, x2, z, output name): the output over a grid of a 2-input controller's inputs."""
+    if controller in compiled.controllers and len(compiled.controllers[controller].plan.inputs
+                                                  ) != 2:
+        n = len(compiled.controllers[controller].plan.inputs)
+        raise PlotError(f"controller '{controller}' has {n} inputs; surface_grid needs "
+                        "exactly 2 (see section())")
+    sec = section(compiled, controller, output, points=points)
+    return sec.axes[0], sec.axes[1], sec.z, sec.output
 
 
 def plot_surface(compiled: CompiledModel, controller: str, output: str | None = None,
-                 three_d: bool = False) -> Figure:
-    """The control surface of a 2-input controller: a heat map with contours, or 3-D."""
-    x1, x2, z, out = surface_grid(compiled, controller, output)
-    plan = compiled.controllers[controller].plan
+                 three_d: bool = False, at: dict[str, float] | None = None,
+                 model: ir.Model | None = None) -> Figure:
+    """The control surface over two inputs (a heat map with contours, or 3-D with a
+    colorbar), or the response curve of a controller with one free input."""
+    sec = section(compiled, controller, output, at, model=model)
     fig = _figure(6.4, 4.8)
-    if three_d:
+    if len(sec.free) == 1:
+        ax = fig.add_subplot()
+        ax.plot(sec.axes[0], sec.z, color="#2563eb")
+        ax.set_xlim(sec.axes[0][0], sec.axes[0][-1])
+        ax.set_xlabel(sec.label(sec.free[0]))
+        ax.set_ylabel(sec.label(sec.output))
+        ax.grid(alpha=0.3)
+    elif three_d:
         ax = fig.add_subplot(projection="3d")
-        g1, g2 = np.meshgrid(x1, x2, indexing="ij")
-        ax.plot_surface(g1, g2, z, cmap="viridis", linewidth=0, antialiased=True)
-        ax.set_zlabel(out)
+        g1, g2 = np.meshgrid(*sec.axes, indexing="ij")
+        surf = ax.plot_surface(g1, g2, sec.z, cmap="viridis", linewidth=0, antialiased=True)
+        ax.set_zlabel(sec.label(sec.output))
+        fig.colorbar(surf, ax=ax, label=sec.label(sec.output), shrink=0.7, pad=0.1)
     else:
         ax = fig.add_subplot()
-        mesh = ax.pcolormesh(x1, x2, z.T, shading="auto", cmap="viridis")
-        lines = ax.contour(x1, x2, z.T, levels=10, colors="white", linewidths=0.6)
-        ax.clabel(lines, fontsize=7, fmt="%.3g")
-        fig.colorbar(mesh, ax=ax, label=out)
-    ax.set_xlabel(plan.inputs[0])
-    ax.set_ylabel(plan.inputs[1])
-    ax.set_title(f"{controller}: {out}({plan.inputs[0]}, {plan.inputs[1]})", fontsize=10)
+        x1, x2 = sec.axes
+        mesh = ax.pcolormesh(x1, x2, sec.z.T, shading="auto", cmap="viridis")
+        if float(np.ptp(sec.z)) > 0:
+            lines = ax.contour(x1, x2, sec.z.T, levels=10, colors="white", linewidths=0.6)
+            ax.clabel(lines, fontsize=7, fmt="%.3g")
+        fig.colorbar(mesh, ax=ax, label=sec.label(sec.output))
+    if len(sec.free) == 2:
+        ax.set_xlabel(sec.label(sec.free[0]))
+        ax.set_ylabel(sec.label(sec.free[1]))
+    ax.set_title(sec.title(), fontsize=10)
     return fig
 
 
 def two_input_controllers(compiled: CompiledModel) -> list[str]:
-    """Controllers a surface can be drawn for."""
+    """Controllers with exactly two inputs (the default surface is the first of them)."""
     return [n for n, c in compiled.controllers.items() if len(c.plan.inputs) == 2]
