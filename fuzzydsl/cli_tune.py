@@ -186,30 +186,50 @@ def report_text(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def plot_convergence(path: str, result: GAResult, title: str) -> None:
-    """Best and mean cost per generation."""
-    import io
-
+def convergence_figure(result: GAResult, title: str) -> Any:
+    """Best and mean cost per generation, both lines whole, generations as whole numbers."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     gens = [h.generation for h in result.history]
-    fig, ax = plt.subplots(figsize=(6, 3.6))
-    ax.plot(gens, [h.best_cost for h in result.history], label="best", color="#2563eb")
+    best = [h.best_cost if math.isfinite(h.best_cost) else np.nan for h in result.history]
     means = [h.mean_cost if math.isfinite(h.mean_cost) else np.nan for h in result.history]
-    ax.plot(gens, means, label="mean", color="#9ca3af")
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.plot(gens, best, label="best", color="#2563eb", marker="o" if len(gens) < 3 else None)
+    ax.plot(gens, means, label="mean", color="#9ca3af", marker="o" if len(gens) < 3 else None)
     ax.set_xlabel("generation")
     ax.set_ylabel("cost (sum of J, mm; failures penalised)")
-    best = [h.best_cost for h in result.history]
-    if best and math.isfinite(best[-1]):
-        ax.set_ylim(min(best) * 0.98, min(max(best), min(best) * 1.5) * 1.02)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    shown = np.array([v for v in [*best, *means] if v > 0 and math.isfinite(v)])
+    if shown.size:
+        lo, hi = float(shown.min()), float(shown.max())
+        # Penalised failures put the mean decades above the best: a log axis shows both.
+        if hi > 20 * lo:
+            ax.set_yscale("log")
+            ax.set_ylim(lo / 1.1, hi * 1.1)
+        else:
+            pad = 0.04 * (hi - lo) if hi > lo else 0.02 * hi
+            ax.set_ylim(lo - pad, hi + pad)
+    if len(gens) == 1:
+        ax.set_xlim(gens[0] - 1, gens[0] + 1)
     ax.legend()
     ax.grid(True, lw=0.3)
     ax.set_title(title)
-    buf = io.BytesIO()
     fig.tight_layout()
+    return fig
+
+
+def plot_convergence(path: str, result: GAResult, title: str) -> None:
+    """`convergence_figure` written to a .png or .svg file (atomically)."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    fig = convergence_figure(result, title)
+    buf = io.BytesIO()
     fig.savefig(buf, format="svg" if path.lower().endswith(".svg") else "png", dpi=130)
     plt.close(fig)
     from .atomic import write_bytes_atomic
