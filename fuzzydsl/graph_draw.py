@@ -8,6 +8,7 @@ outputs; an edge says which node reads which. An instance array (`sensor[i] ... 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from . import ir
 from .atomic import write_bytes_atomic
@@ -148,48 +149,113 @@ def _layers(pic: Picture) -> dict[str, int]:
     return depth
 
 
+@dataclass
+class Layout:
+    """Where each node sits, and the route of each drawn edge: (src, dst) -> points from
+    src to dst, through one waypoint per layer the edge skips (so it passes between boxes)."""
+
+    pos: dict[str, tuple[float, float]]
+    routes: dict[tuple[str, str], list[tuple[float, float]]]
+    layers: int
+    tallest: int
+
+
+LAYER_GAP = 3.0
+
+
+def layout(pic: Picture) -> Layout:
+    """A layered layout: depth per node, a waypoint for every skipped layer, and within each
+    layer the order of the mean row of what feeds it (the barycentre heuristic), which keeps
+    edges short and crossings few."""
+    depth = _layers(pic)
+    pairs = list(dict.fromkeys((src, dst) for src, dst, _label in pic.edges))
+    columns: dict[int, list[str]] = {}
+    for n, d in depth.items():
+        columns.setdefault(d, []).append(n)
+    feeds: dict[str, list[str]] = {n: [] for n in pic.nodes}
+    chains: dict[tuple[str, str], list[str]] = {}
+    for src, dst in pairs:
+        chain = [src]
+        for d in range(depth[src] + 1, depth[dst]):
+            way = f"way:{src}->{dst}@{d}"
+            columns[d].append(way)
+            feeds[way] = [chain[-1]]
+            chain.append(way)
+        feeds[dst].append(chain[-1])
+        chain.append(dst)
+        chains[(src, dst)] = chain
+    row: dict[str, float] = {}
+    for d in sorted(columns):
+        nodes = columns[d]
+        if d > 0:
+            nodes.sort(key=lambda n: (sum(row[f] for f in feeds[n]) / len(feeds[n])
+                                      if feeds[n] else 0.0))
+        for k, n in enumerate(nodes):
+            row[n] = float(k)
+    tallest = max((len(v) for v in columns.values()), default=1)
+    pos: dict[str, tuple[float, float]] = {}
+    for d, nodes in columns.items():
+        for k, n in enumerate(nodes):
+            pos[n] = (d * LAYER_GAP, (len(nodes) - 1) / 2.0 - k)
+    routes = {pair: [pos[n] for n in chain] for pair, chain in chains.items()}
+    return Layout({n: pos[n] for n in pic.nodes}, routes, len(columns), tallest)
+
+
 def draw(pic: Picture, path: str) -> None:
     """Draw `pic` left to right in layers (like the paper's Fig. 9); PNG or SVG by name."""
     import io
 
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    depth = _layers(pic)
-    columns: dict[int, list[str]] = {}
-    for n, d in depth.items():
-        columns.setdefault(d, []).append(n)
-    pos: dict[str, tuple[float, float]] = {}
-    tallest = max(len(v) for v in columns.values()) if columns else 1
-    for d, nodes in columns.items():
-        for k, n in enumerate(nodes):
-            pos[n] = (d * 3.0, (len(nodes) - 1) / 2.0 - k)
-    fig, ax = plt.subplots(figsize=(3.0 + 2.6 * len(columns), 1.2 + 0.75 * tallest))
-    colours = {"input": "#dbeafe", "const": "#fef3c7", "controller": "#dcfce7",
-               "signal": "#f3f4f6", "output": "#fee2e2"}
-    labels: dict[tuple[str, str], list[str]] = {}
-    for src, dst, label in pic.edges:
-        labels.setdefault((src, dst), []).append(label)
-    for (src, dst), names in labels.items():
-        (x0, y0), (x1, y1) = pos[src], pos[dst]
-        ax.annotate("", xy=(x1 - 0.7, y1), xytext=(x0 + 0.7, y0),
-                    arrowprops={"arrowstyle": "->", "color": "#6b7280", "lw": 0.8})
-        if pic.nodes[src][1] == "controller":
-            # Label each edge with the outputs it carries, a third of the way along.
-            ax.text(x0 + 0.7 + (x1 - x0 - 1.4) / 3, y0 + (y1 - y0) / 3 + 0.08,
-                    ", ".join(names), fontsize=6, color="#374151", ha="center")
-    for n, (label, kind) in pic.nodes.items():
-        x, y = pos[n]
-        ax.text(x, y, label, ha="center", va="center", fontsize=7,
-                bbox={"boxstyle": "round,pad=0.3", "fc": colours[kind], "ec": "#374151"})
-    ax.set_xlim(-1.2, 3.0 * max(columns, default=0) + 1.2)
-    ax.set_ylim(-tallest / 2.0 - 0.5, tallest / 2.0 + 0.5)
-    ax.axis("off")
-    ax.set_title(f"system {pic.name}")
+    fig = figure(pic)
     buf = io.BytesIO()
     fmt = "svg" if path.lower().endswith(".svg") else "png"
     fig.savefig(buf, format=fmt, dpi=150, bbox_inches="tight")
     plt.close(fig)
     write_bytes_atomic(path, buf.getvalue())
+
+
+def figure(pic: Picture) -> Any:
+    """The matplotlib figure of `pic`: boxes, and arrows that end on the boxes' edges."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lay = layout(pic)
+    fig, ax = plt.subplots(figsize=(3.0 + 2.6 * lay.layers, 1.2 + 0.75 * lay.tallest))
+    colours = {"input": "#dbeafe", "const": "#fef3c7", "controller": "#dcfce7",
+               "signal": "#f3f4f6", "output": "#fee2e2"}
+    boxes = {}
+    for n, (label, kind) in pic.nodes.items():
+        x, y = lay.pos[n]
+        boxes[n] = ax.text(x, y, label, ha="center", va="center", fontsize=7, zorder=3,
+                           bbox={"boxstyle": "round,pad=0.3", "fc": colours[kind],
+                                 "ec": "#374151"})
+    labels: dict[tuple[str, str], list[str]] = {}
+    for src, dst, label in pic.edges:
+        labels.setdefault((src, dst), []).append(label)
+    style = {"color": "#6b7280", "lw": 0.8, "mutation_scale": 9}
+    for (src, dst), names in labels.items():
+        points = lay.routes[(src, dst)]
+        # Each leg is clipped to the box it leaves or enters (patchA / patchB), so an
+        # arrow starts and ends on a box's edge whatever the label's width.
+        for k in range(len(points) - 1):
+            last = k == len(points) - 2
+            ax.annotate("", xy=points[k + 1], xytext=points[k], zorder=4, arrowprops={
+                **style, "arrowstyle": "-|>" if last else "-",
+                "shrinkA": 1 if k == 0 else 0, "shrinkB": 1 if last else 0,
+                "patchA": boxes[src].get_bbox_patch() if k == 0 else None,
+                "patchB": boxes[dst].get_bbox_patch() if last else None})
+        if pic.nodes[src][1] == "controller":
+            # The outputs the edge carries, on its first leg just past the box, on a white
+            # ground so that no other edge strikes through the text.
+            (x0, y0), (x1, y1) = points[0], points[1]
+            ax.text(x0 + 0.4 * (x1 - x0), y0 + 0.4 * (y1 - y0), ", ".join(names),
+                    fontsize=6, color="#374151", ha="center", va="center", zorder=5,
+                    bbox={"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none"})
+    ax.set_xlim(-1.2, LAYER_GAP * max(lay.layers - 1, 0) + 1.2)
+    ax.set_ylim(-lay.tallest / 2.0 - 0.5, lay.tallest / 2.0 + 0.5)
+    ax.axis("off")
+    ax.set_title(f"system {pic.name}")
+    return fig
