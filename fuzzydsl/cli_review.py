@@ -195,6 +195,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
     try:
         given = ex.parse_inputs(args.input)
         terms = ex.output_terms(model.ir)
+        texts = ex.rule_texts(model.ir, model.sources.text)
         use_system = args.controller is None and (
             args.system is not None or compiled.main in compiled.systems)
         if use_system:
@@ -204,7 +205,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
                                       f"{', '.join(compiled.systems) or 'none'})")
             graph = compiled.systems[name]
             inputs = ex.system_inputs(graph, model.ir.systems[name], model.ir, given)
-            result = ex.explain_system(graph, inputs, args.node, min_strength, terms)
+            result = ex.explain_system(graph, inputs, args.node, min_strength, terms, texts)
         else:
             name = args.controller or args.node or compiled.main
             if name not in compiled.controllers:
@@ -212,7 +213,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
                                       f"{', '.join(compiled.controllers) or 'none'})")
             plan = compiled.controllers[name].plan
             report = ex.explain_controller(plan, ex.controller_inputs(plan, given), None,
-                                           min_strength, terms.get(name, {}))
+                                           min_strength, terms.get(name, {}), texts.get(name))
             result = ex.Explanation(name, [report])
     except ex.ExplainError as exc:
         print(f"fuzzydsl explain: error: {exc}", file=sys.stderr)
@@ -226,8 +227,11 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
 def _plot_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="the .fz model file")
-    p.add_argument("--what", choices=["mf", "surface", "graph"], default="mf",
-                   help="membership functions (default), a control surface, or the system graph")
+    p.add_argument("--what", choices=["mf", "surface", "graph", "explain"], default="mf",
+                   help="membership functions (default), a control surface, the system graph, "
+                        "or a Mamdani output's sets at one --input point")
+    p.add_argument("--input", action="append", default=[], metavar="NAME=VALUE",
+                   help="explain: the controller's input values, as for `fuzzydsl explain`")
     p.add_argument("--controller", help="surface: the controller (default: the first with 2 "
                    "inputs, else the first)")
     p.add_argument("--output", dest="out_name", metavar="NAME",
@@ -264,6 +268,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
                 raise plot.PlotError("the model has no controller to draw")
             plot.save(plot.plot_surface(compiled, name, args.out_name, args.three_d, at,
                                         model.ir), args.file)
+        elif args.what == "explain":
+            _plot_explain(args, model)
         else:
             return _plot_graph(model.ir, args.system, args.file)
     except plot.PlotError as exc:
@@ -271,6 +277,28 @@ def cmd_plot(args: argparse.Namespace) -> int:
         return ExitCode.ERROR
     print(f"wrote {args.file}", file=sys.stderr)
     return ExitCode.OK
+
+
+def _plot_explain(args: argparse.Namespace, model: api.LoadedModel) -> None:
+    """--what explain: the controller (default: the first Mamdani one) at the --input point."""
+    from . import explain as ex
+    from . import plot
+
+    compiled = api.compile(model)
+    mamdani = [n for n, c in compiled.controllers.items() if c.plan.kind == "mamdani"]
+    name = args.controller or (mamdani[0] if mamdani else None)
+    if name is None:
+        raise plot.PlotError("the model has no Mamdani controller: --what explain draws "
+                             "output fuzzy sets")
+    if name not in compiled.controllers:
+        raise plot.PlotError(f"no controller '{name}' "
+                             f"(controllers: {', '.join(compiled.controllers)})")
+    try:
+        values = ex.controller_inputs(compiled.controllers[name].plan,
+                                      ex.parse_inputs(args.input))
+    except ex.ExplainError as exc:
+        raise plot.PlotError(str(exc)) from exc
+    plot.save(plot.plot_output_set(compiled, name, values, args.out_name, model.ir), args.file)
 
 
 def _held_inputs(items: list[str]) -> dict[str, float]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from . import ir
 from .evaluate import clamp_inputs, evaluate_plan, firing, memberships
 from .graph_compiler import Env, GraphPlan, InstanceStage
+from .mamdani import aggregate, term_degrees
 from .plan import ControllerPlan
 
 F64 = NDArray[np.float64]
@@ -36,13 +37,34 @@ class InputReport:
 
 @dataclass(frozen=True)
 class RuleReport:
-    """A rule that fired: its source (table cell or rule number), where, how strongly."""
+    """A rule that fired: its source (table cell or rule number), where, how strongly, and
+    for a rule of a `rules` block its text."""
 
     index: int
     source: str
     at: str | None
     strength: float
     then: dict[str, float | str]
+    text: str | None = None
+
+
+@dataclass(frozen=True)
+class OutputSetReport:
+    """A Mamdani output's aggregated fuzzy set at this input point, on the output's grid."""
+
+    output: str
+    grid: list[float]
+    degrees: list[float]
+    support: tuple[float, float] | None  # first and last grid point above 0
+    peak: float  # the highest degree
+    peak_at: tuple[float, float] | None  # first and last grid point at the peak
+    area: float  # sum of degrees x grid step: the integral the centroid divides by
+    value: float  # the defuzzified output
+
+    def samples(self, count: int = 11) -> list[tuple[float, float]]:
+        """`count` evenly spaced (x, degree) points of the set, ends included."""
+        picks = np.unique(np.linspace(0, len(self.grid) - 1, count).round().astype(int))
+        return [(self.grid[k], self.degrees[k]) for k in picks]
 
 
 @dataclass(frozen=True)
@@ -56,6 +78,7 @@ class ControllerReport:
     outputs: dict[str, float]
     rules_total: int
     rules_hidden: int
+    output_sets: list[OutputSetReport] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -97,11 +120,56 @@ def _term_label(term: str) -> str:
     return term.rsplit(".", 1)[-1]
 
 
+def output_sets(plan: ControllerPlan, fire: F64, outputs: F64) -> list[OutputSetReport]:
+    """Each Mamdani output's aggregated set for one sample's firing strengths fire (R,)."""
+    if plan.kind != "mamdani":
+        return []
+    fire = np.where(np.isnan(fire), 0.0, fire)[None, :]
+    reports = []
+    for o, name in enumerate(plan.outputs):
+        rules = np.flatnonzero(plan.cons_term[:, o] >= 0)
+        grid = np.asarray(plan.out_grid[o])
+        degrees, sets = term_degrees(plan.aggregation_code, fire[:, rules],
+                                     plan.cons_term[rules, o])
+        agg = aggregate(plan.implication_code, plan.aggregation_code, degrees,
+                        np.asarray(plan.out_term_mu[o])[sets])[0]
+        above = np.flatnonzero(agg > 0)
+        peak = float(agg.max(initial=0.0))
+        top = np.flatnonzero(agg == peak) if peak > 0 else above
+        step = float(grid[1] - grid[0]) if grid.size > 1 else 0.0
+        reports.append(OutputSetReport(
+            name, [float(v) for v in grid], [float(v) for v in agg],
+            (float(grid[above[0]]), float(grid[above[-1]])) if above.size else None,
+            peak, (float(grid[top[0]]), float(grid[top[-1]])) if top.size else None,
+            float(agg.sum()) * step, float(outputs[o])))
+    return reports
+
+
+def rule_texts(model: ir.Model, source: Callable[[str], str | None] | None = None
+               ) -> dict[str, dict[str, str]]:
+    """Per controller, the text of each rule-block rule by its plan name (`tipper.rule3`):
+    as written in the file (`source(file)` gives a file's text), else as `fmt` writes it."""
+    from .diff import rule_text
+
+    def written(r: ir.Rule) -> str:
+        text = source(r.span.file) if source is not None and r.span is not None else None
+        if text is None or r.span is None:
+            return rule_text(r)
+        return " ".join(text[r.span.start:r.span.end].split())  # one line, single spaces
+
+    out: dict[str, dict[str, str]] = {}
+    for c in model.controllers.values():
+        rules = [r for block in c.rule_blocks for r in block.rules]
+        out[c.name] = {f"{c.name}.rule{k}": written(r) for k, r in enumerate(rules, start=1)}
+    return out
+
+
 def explain_controller(plan: ControllerPlan, values: Sequence[float], node: str | None = None,
                        min_strength: float = DEFAULT_MIN_STRENGTH,
-                       out_terms: Mapping[str, Sequence[str]] | None = None
-                       ) -> ControllerReport:
-    """Memberships, rules fired at `min_strength` or more (strongest first), and outputs."""
+                       out_terms: Mapping[str, Sequence[str]] | None = None,
+                       texts: Mapping[str, str] | None = None) -> ControllerReport:
+    """Memberships, rules fired at `min_strength` or more (strongest first), outputs, and
+    a Mamdani controller's aggregated output sets; `texts` gives rule-block rules' text."""
     x = np.asarray(values, dtype=np.float64).reshape(1, -1)
     if x.shape[1] != len(plan.inputs):
         raise ExplainError(f"controller '{plan.name}' takes {len(plan.inputs)} inputs "
@@ -123,11 +191,12 @@ def explain_controller(plan: ControllerPlan, values: Sequence[float], node: str 
         span = plan.rule_spans[r] if r < len(plan.rule_spans) else None
         source = plan.rule_text[r] if r < len(plan.rule_text) else f"rule {r + 1}"
         rules.append(RuleReport(r, source, f"{span.file}:{span.line}" if span else None,
-                                float(fire[r]), _consequents(plan, r, used[0], out_terms or {})))
+                                float(fire[r]), _consequents(plan, r, used[0], out_terms or {}),
+                                (texts or {}).get(source)))
     y = evaluate_plan(plan, x)[0]
     return ControllerReport(node or plan.name, plan.name, inputs, rules,
                             {name: float(y[o]) for o, name in enumerate(plan.outputs)},
-                            plan.n_rules, plan.n_rules - len(rules))
+                            plan.n_rules, plan.n_rules - len(rules), output_sets(plan, fire, y))
 
 
 # ---- systems ------------------------------------------------------------------------------------
@@ -149,8 +218,8 @@ def _stage_inputs(stage: InstanceStage, env: Env) -> F64:
 
 def explain_system(graph: GraphPlan, inputs: Mapping[str, ArrayLike], node: str | None = None,
                    min_strength: float = DEFAULT_MIN_STRENGTH,
-                   out_terms: Mapping[str, Mapping[str, Sequence[str]]] | None = None
-                   ) -> Explanation:
+                   out_terms: Mapping[str, Mapping[str, Sequence[str]]] | None = None,
+                   texts: Mapping[str, Mapping[str, str]] | None = None) -> Explanation:
     """Every instance of a system (or the one named `node`, like `sensor[3]`) explained."""
     want_name, want_index = _node_name(node)
     names = [s.name for s in graph.stages if isinstance(s, InstanceStage)]
@@ -174,7 +243,8 @@ def explain_system(graph: GraphPlan, inputs: Mapping[str, ArrayLike], node: str 
             if stage.index_var is not None and want_index not in (None, index):
                 continue
             label = f"{stage.name}[{index}]" if stage.index_var is not None else stage.name
-            reports.append(explain_controller(stage.plan, x[k], label, min_strength, terms))
+            reports.append(explain_controller(stage.plan, x[k], label, min_strength, terms,
+                                              (texts or {}).get(stage.plan.name)))
     if want_index is not None and not reports:
         raise ExplainError(f"node '{want_name}' has no member [{want_index}]")
     probes = graph.evaluate(probes=True, **dict(inputs))
@@ -308,13 +378,42 @@ def render_controller(r: ControllerReport) -> list[str]:
     for x in r.rules:
         then = ", ".join(f"{k} = {_g(v) if isinstance(v, float) else v}"
                          for k, v in x.then.items())
-        lines.append(f"    {x.strength:.4f}  {x.source.ljust(width)}  -> {then}"
-                     + (f"  ({x.at})" if x.at else ""))
+        where = f"  ({x.at})" if x.at else ""
+        if x.text is not None:
+            # A rule of a `rules` block: its text says more than its number.
+            lines.append(f"    {x.strength:.4f}  {x.source.ljust(width)}  {x.text}{where}")
+            if any(isinstance(v, float) and not _plain_number(v, x.text) for v in
+                   x.then.values()):
+                lines.append(f"    {'':6}  {'':{width}}  -> {then}")
+            continue
+        lines.append(f"    {x.strength:.4f}  {x.source.ljust(width)}  -> {then}{where}")
     if r.rules_hidden:
         lines.append(f"    ... {r.rules_hidden} weaker rules not shown")
+    for o in r.output_sets:
+        lines.extend(render_output_set(o))
     outs = ", ".join(f"{k} = {_g(v)}" for k, v in r.outputs.items())
     lines.append(f"  outputs: {outs}")
     return lines
+
+
+def _plain_number(value: float, text: str) -> bool:
+    """Whether the rule's text already shows the consequent's value (a constant)."""
+    return f"= {_g(value)}" in text
+
+
+def render_output_set(o: OutputSetReport) -> list[str]:
+    """A Mamdani output's aggregated set: its support, peak, area and 11 samples."""
+    if o.support is None or o.peak_at is None:
+        return [f"  aggregated set {o.output}: empty (no rule fired; the default is used)"]
+    lo, hi = o.support
+    a, b = o.peak_at
+    at = f"{a:.4g}" if a == b else f"[{a:.4g}, {b:.4g}]"
+    picks = o.samples()
+    width = max(len(o.output), 2)
+    return [f"  aggregated set {o.output} ({len(o.grid)} points): support [{lo:.4g}, {hi:.4g}], "
+            f"peak {o.peak:.4f} at {at}, area {o.area:.4g}",
+            f"    {o.output:>{width}} " + " ".join(f"{x:>6.4g}" for x, _ in picks),
+            f"    {'mu':>{width}} " + " ".join(f"{mu:>6.3f}" for _, mu in picks)]
 
 
 def render_text(e: Explanation) -> str:

@@ -18,7 +18,7 @@ from .diagnostics import DiagnosticSink, Span
 from .membership import PARTITIONS, SHAPES, partition_params
 
 KNOWN_UNITS = {
-    "mm", "cm", "m", "rad", "deg", "s", "ms", "mm/s", "cm/s", "m/s", "rad/s", "deg/s",
+    "mm", "cm", "m", "rad", "deg", "s", "ms", "mm/s", "cm/s", "m/s", "rad/s", "deg/s", "%",
     "none",
 }
 BUILTIN_CONSTANTS = {"pi": math.pi, "e": math.e}

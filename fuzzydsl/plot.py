@@ -250,6 +250,68 @@ def plot_surface(compiled: CompiledModel, controller: str, output: str | None = 
     return fig
 
 
+def plot_output_set(compiled: CompiledModel, controller: str, values: Sequence[float],
+                    output: str | None = None, model: ir.Model | None = None) -> Figure:
+    """A Mamdani output at one input point: each rule's activated set (dashed), the
+    aggregated set (filled) and the defuzzified value (a vertical line), as `explain` lists
+    them in numbers."""
+    from .explain import ExplainError, explain_controller
+
+    if controller not in compiled.controllers:
+        raise PlotError(f"no controller '{controller}' "
+                        f"(controllers: {', '.join(compiled.controllers) or 'none'})")
+    plan = compiled.controllers[controller].plan
+    if plan.kind != "mamdani":
+        raise PlotError(f"controller '{controller}' is a Sugeno controller: its outputs are "
+                        "numbers, not fuzzy sets (use explain)")
+    out = output or plan.outputs[0]
+    if out not in plan.outputs:
+        raise PlotError(f"controller '{controller}' has no output '{out}' "
+                        f"(outputs: {', '.join(plan.outputs)})")
+    try:
+        report = explain_controller(plan, values, min_strength=0.0)
+    except ExplainError as exc:
+        raise PlotError(str(exc)) from exc
+    o = plan.outputs.index(out)
+    sec = report.output_sets[o]
+    grid = np.asarray(sec.grid)
+    names = _output_term_names(model, controller, out)
+    fig = _figure(6.4, 4.0)
+    ax = fig.add_subplot()
+    mu = np.asarray(plan.out_term_mu[o])
+    shown: set[int] = set()
+    for rule in report.rules:
+        t = int(plan.cons_term[rule.index, o])
+        if t < 0:
+            continue
+        clipped = (np.minimum(rule.strength, mu[t]) if plan.implication_code == 0
+                   else rule.strength * mu[t])
+        term = names[t] if t < len(names) else f"term {t}"
+        ax.plot(grid, mu[t], color="#9ca3af", lw=0.8, ls=":",
+                label="output terms" if not shown else None)
+        ax.plot(grid, clipped, lw=1.0, ls="--", label=f"{term} at {rule.strength:.3f}")
+        shown.add(t)
+    ax.fill_between(grid, sec.degrees, color="#2563eb", alpha=0.3, label="aggregated set")
+    ax.axvline(sec.value, color="#dc2626", lw=1.2, label=f"output {sec.value:.4g}")
+    ax.set_xlim(grid[0], grid[-1])
+    ax.set_ylim(0, 1.05)
+    units = _units(model, controller)
+    ax.set_xlabel(f"{out} [{units[out]}]" if out in units else out)
+    ax.set_ylabel("membership")
+    point = ", ".join(f"{i.name} = {i.value:.4g}" for i in report.inputs)
+    ax.set_title(f"{controller}: {out} at {point}", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def _output_term_names(model: ir.Model | None, controller: str, output: str) -> list[str]:
+    c = model.controllers.get(controller) if model is not None else None
+    port = c.output_port(output) if c is not None else None
+    var = model.variables.get(port.var) if model is not None and port is not None else None
+    return var.term_names() if var is not None else []
+
+
 def two_input_controllers(compiled: CompiledModel) -> list[str]:
     """Controllers with exactly two inputs (the default surface is the first of them)."""
     return [n for n, c in compiled.controllers.items() if len(c.plan.inputs) == 2]

@@ -198,3 +198,84 @@ def test_cli_text_and_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert "t[1] (tab):" in capsys.readouterr().out
     assert main(["explain", str(path), "--controller", "tab", "--input", "x=1"]) == 2
     assert "missing y" in capsys.readouterr().err
+
+
+def test_rule_block_rules_show_their_text_and_line(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "tiny.fz"
+    path.write_text(MODEL)
+    assert main(["explain", str(path), "--controller", "rul", "--input", "x=4",
+                 "--input", "y=-0.5"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    a, b, n = gauss(4, 2, 3), gauss(4, 8, 3), gauss(-0.5, -1, 0.8)
+    # Strongest first: rule 3 (not A), rule 2 (B or N, weight 0.5), rule 1 (A and P).
+    w = {"rul.rule1": min(a, gauss(-0.5, 1, 0.8)), "rul.rule2": max(b, n) * 0.5,
+         "rul.rule3": 1 - a}
+    texts = {"rul.rule1": "if x is A and y is P then o = 20",
+             "rul.rule2": "if x is B or y is N then o = 80 weight 0.5",
+             "rul.rule3": "if not x is A then o = 50"}
+    lines = {"rul.rule1": line_of("    if x is A"), "rul.rule2": line_of("    if x is B"),
+             "rul.rule3": line_of("    if not x")}
+    order = sorted(w, key=lambda k: -w[k])
+    rules_at = out.index("  rules fired (3 of 3 shown, strongest first):")
+    got = out[rules_at + 1:rules_at + 4]
+    assert [g.split("  (")[0] for g in got] == [f"    {w[k]:.4f}  {k}  {texts[k]}" for k in order]
+    assert all(g.endswith(f"tiny.fz:{lines[k]})") for g, k in zip(got, order, strict=True))
+
+
+MAMDANI = """\
+input temp [0, 40] {
+  COLD WARM HOT = tri_partition()
+}
+output fan [0, 100] % resolution 101 {
+  OFF = trap(0, 0, 10, 30)
+  LOW = tri(20, 45, 70)
+  HIGH = trap(60, 90, 100, 100)
+}
+controller cooler(temp) -> (fan) {
+  kind mamdani
+  default 0
+  rules {
+    if temp is WARM then fan is LOW
+    if temp is HOT then fan is HIGH
+  }
+}
+"""
+
+
+def test_mamdani_aggregated_set_by_hand(tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "cooler.fz"
+    path.write_text(MAMDANI)
+    model = api.load(path)
+    assert model.ir.variables["fan"].unit == "%"  # '%' is a unit
+    plan = api.compile(model).controllers["cooler"].plan
+    (s,) = explain_controller(plan, [33.0]).output_sets
+    warm, hot = (40 - 33) / 20, (33 - 20) / 20  # tri_partition over [0, 40]: peaks 0, 20, 40
+    grid = [(k + 0.5) * 100 / 101 for k in range(101)]  # midpoints of 101 cells of [0, 100]
+
+    def low(x: float) -> float:
+        return max(0.0, min((x - 20) / 25, (70 - x) / 25))
+
+    def high(x: float) -> float:
+        return max(0.0, min((x - 60) / 30, 1.0))
+
+    want = [max(min(warm, low(x)), min(hot, high(x))) for x in grid]
+    assert s.grid == pytest.approx(grid, abs=1e-12)
+    assert s.degrees == pytest.approx(want, abs=1e-12)
+    first = next(x for x, m in zip(grid, want, strict=True) if m > 0)
+    assert s.support == pytest.approx((first, grid[-1])) and s.peak == pytest.approx(hot)
+    assert s.area == pytest.approx(sum(want) * 100 / 101, rel=1e-12)
+    centroid = sum(x * m for x, m in zip(grid, want, strict=True)) / sum(want)
+    assert s.value == pytest.approx(centroid, rel=1e-12)
+    assert main(["explain", str(path), "--input", "temp=33"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    head = next(k for k, line in enumerate(out) if line.startswith("  aggregated set fan"))
+    peak_from = next(x for x, m in zip(grid, want, strict=True) if m == pytest.approx(hot))
+    assert out[head] == (f"  aggregated set fan (101 points): support [{first:.4g}, "
+                         f"{grid[-1]:.4g}], peak {hot:.4f} at [{peak_from:.4g}, "
+                         f"{grid[-1]:.4g}], area {sum(want) * 100 / 101:.4g}")
+    xs = [grid[k] for k in range(0, 101, 10)]
+    assert out[head + 1] == "    fan " + " ".join(f"{x:>6.4g}" for x in xs)
+    assert out[head + 2] == "     mu " + " ".join(
+        f"{want[k]:>6.3f}" for k in range(0, 101, 10))

@@ -10,10 +10,12 @@ import pytest
 
 from fuzzydsl import api
 from fuzzydsl.cli import main
+from fuzzydsl.explain import explain_controller
 from fuzzydsl.plot import (
     PlotError,
     format_of,
     plot_memberships,
+    plot_output_set,
     plot_surface,
     section,
     surface_grid,
@@ -143,3 +145,34 @@ def test_edge_labels_sit_inside_the_panel() -> None:
     for t in ax.texts:
         extent = t.get_window_extent()
         assert box.x0 <= extent.x0 and extent.x1 <= box.x1 and extent.y1 <= box.y1
+
+
+def test_explain_picture_is_the_aggregated_set(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    fixture = ROOT / "tests" / "fixtures" / "valid" / "mamdani.fz"
+    model = api.load(fixture)
+    compiled = api.compile(model)
+    fig = plot_output_set(compiled, "cooler", [33.0], model=model.ir)
+    (ax,) = fig.axes
+    (filled,) = ax.collections
+    want = explain_controller(compiled.controllers["cooler"].plan, [33.0]).output_sets[0]
+    top = np.asarray(filled.get_paths()[0].vertices, dtype=float)[:, 1]
+    assert float(top.max()) == pytest.approx(want.peak)
+    value = compiled.controllers["cooler"].evaluate(temp=33.0)["fan"][0]
+    vertical = [line for line in ax.get_lines() if line.get_label() == f"output {value:.4g}"]
+    assert len(vertical) == 1
+    legend = ax.get_legend()
+    assert legend is not None
+    labels = [t.get_text() for t in legend.get_texts()]
+    assert labels[:3] == ["output terms", "HIGH at 0.650", "LOW at 0.350"]
+    out = tmp_path / "e.png"
+    assert main(["plot", str(fixture), "--what", "explain", "--input", "temp=33",
+                 "-o", str(out)]) == 0
+    assert out.read_bytes().startswith(PNG_MAGIC)
+    assert main(["plot", TARGET, "--what", "explain", "--input", "d=1", "--input", "phi=0",
+                 "-o", str(out)]) == 2
+    assert capsys.readouterr().err.endswith(
+        "fuzzydsl plot: error: the model has no Mamdani controller: --what explain draws "
+        "output fuzzy sets\n")
+    assert main(["plot", str(fixture), "--what", "explain", "-o", str(out)]) == 2
+    assert "missing temp" in capsys.readouterr().err
