@@ -294,10 +294,9 @@ class _ControllerCompiler:
         if ctrl.kind == "mamdani":
             for p in ctrl.outputs:
                 var = self.model.variables[p.var]
-                assert var.resolution is not None
                 # Midpoints of `resolution` equal cells, as fuzzylite's integral defuzzifiers.
-                step = (var.hi.value - var.lo.value) / var.resolution
-                grid = var.lo.value + (np.arange(var.resolution, dtype=np.float64) + 0.5) * step
+                step = (var.hi.value - var.lo.value) / var.grid_points
+                grid = var.lo.value + (np.arange(var.grid_points, dtype=np.float64) + 0.5) * step
                 mus = [evaluate(t.shape, grid[:, None],
                                 np.asarray([[q.value for q in t.params]]))[:, 0]
                        for t in var.terms]

@@ -52,6 +52,9 @@ class Num(Node):
 # ---- variables ------------------------------------------------------------------------
 
 Unit = str | None
+# Points of a Mamdani output's grid when the model gives no `resolution N`: fuzzylite's
+# default for its integral defuzzifiers, and what its FIS and FCL importers use.
+DEFAULT_RESOLUTION = 100
 
 
 class Term(Node):
@@ -73,6 +76,12 @@ class Variable(Node):
 
     def term_names(self) -> list[str]:
         return [t.name for t in self.terms]
+
+    @property
+    def grid_points(self) -> int:
+        """Points of a Mamdani output's discretised universe: `resolution`, else the
+        default (fuzzylite's, so exported models evaluate alike)."""
+        return self.resolution if self.resolution is not None else DEFAULT_RESOLUTION
 
 
 class Const(Node):

@@ -57,7 +57,7 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "linear_consequent": ("linear", 8, 30, "must be linear in the inputs"),
     "port_role": ("port-role", 6, 14, "'y' is an output variable, used as an input"),
     "rule_kind": ("rule-kind", 10, 26, "a Sugeno rule gives a value"),
-    "mamdani_resolution": ("resolution", 8, 21, "needs a `resolution N`"),
+    "mamdani_resolution": ("resolution", 4, 17, "resolution must be at least 2 points"),
     "system_cycle": ("cycle", 12, 3, "the graph has a loop: a -> b -> a"),
     "system_undefined": ("undefined", 12, 3, "undefined controller 'kk'"),
     "many_errors": ("unit", 2, 16, "unknown unit 'mms'"),

@@ -64,9 +64,6 @@ def _check_ports(model: Model, ctrl: Controller, sink: DiagnosticSink) -> None:
             if role == "output" and ctrl.kind == "mamdani" and not var.terms:
                 sink.error("no-terms", f"output '{var.name}' of a Mamdani controller needs "
                            "terms", p.span)
-            if role == "output" and ctrl.kind == "mamdani" and var.resolution is None:
-                sink.error("resolution", f"output '{var.name}' of a Mamdani controller needs "
-                           "a `resolution N` (points of the discretised universe)", p.span)
 
 
 def _check_settings(ctrl: Controller, sink: DiagnosticSink) -> None:

@@ -135,7 +135,7 @@ def engine_from_controller(loaded: LoadedModel, compiled: CompiledController) ->
             names = var.term_names()
             by_rule = {int(r): names[int(plan.cons_term[r, o])]
                        for r in np.flatnonzero(plan.cons_term[:, o] >= 0)}
-            resolution = var.resolution
+            resolution = var.grid_points
         else:
             taken = {p.name for p in ctrl.inputs}  # a .fz constant so named reads as the input
             terms, by_rule = _sugeno_terms(model, plan, o, taken)
