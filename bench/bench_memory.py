@@ -1,8 +1,10 @@
 """Peak memory (max RSS) of `run --plot` on 1000 timed-out robots and `tune --generations 0`.
 
 Run by hand: `python bench/bench_memory.py [--robots 1000] [--backend numpy|numba|auto]`.
-Three cases: `run --plot` on the timed-out robots, `tune --generations 0` on the paper's
-scenarios, and `tune --generations 0 --population 2` on `--tune-robots` timed-out robots.
+Cases: `run --plot` on the timed-out robots, `tune --generations 0` on the paper's
+scenarios, `tune --generations 0 --population 2` on `--tune-robots` timed-out robots, and
+one evaluation of 1000 samples by a 316 x 316 table controller with `and min` / `and
+product` (B13; the table cases ignore --backend).
 The scenario file comes from the layout generator (`python -m fuzzydsl.sim.layouts`), with
 every target moved 100 m away along its own bearing: no robot arrives within t_max = 60 s,
 so every robot runs every step (the worst case for recording trajectories, issue 12 B12).
@@ -40,6 +42,24 @@ def timed_out_layouts(out: Path, robots: int) -> None:
     out.write_text(yaml.safe_dump(doc, sort_keys=False))
 
 
+def big_table_model(out: Path, operator: str, n: int = 316) -> None:
+    """An n x n table over two tri_partition inputs, `and OPERATOR` (issue 12 B13)."""
+    names = [f"T{i}" for i in range(n)]
+    rows = [" ".join(f"{(i * 7 + j * 3) % 97 / 97:.3f}" for j in range(n)) for i in range(n)]
+    out.write_text("\n".join([
+        "input a [0, 1] {", f"  {' '.join(names)} = tri_partition()", "}",
+        "input b [0, 1] {", f"  {' '.join(names)} = tri_partition()", "}",
+        "output v [0, 1]", "table big(a, b) {", "  a \\ b | " + " ".join(names),
+        *(f"  {names[i]} | {rows[i]}" for i in range(n)), "}",
+        "controller c(a, b) -> (v) {", f"  and {operator}", "  default 0", "  v = table big",
+        "}", ""]))
+
+
+EVALUATE = ("import sys, numpy as np, fuzzydsl; "
+            "c = fuzzydsl.compile(fuzzydsl.load(sys.argv[1])).main_evaluator(); "
+            "c.evaluate_array(np.random.default_rng(0).uniform(0, 1, (1000, 2)))")
+
+
 def peak_mb(argv: list[str]) -> tuple[float, float, int]:
     """(peak RSS in MB, wall seconds, exit status) of one child process."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -61,13 +81,16 @@ def main() -> None:
     ap.add_argument("--backend", default="numpy", choices=["numpy", "numba", "auto"])
     ap.add_argument("--tune-robots", type=int, default=100,
                     help="timed-out robots of the second tune case (population 2)")
-    ap.add_argument("--only", choices=["run", "tune", "tune-timeouts"])
+    ap.add_argument("--only", choices=["run", "tune", "tune-timeouts", "table-min",
+                                       "table-product"])
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         scen = Path(tmp) / "timeouts.yaml"
         timed_out_layouts(scen, args.robots)
         few = Path(tmp) / "few.yaml"
         timed_out_layouts(few, args.tune_robots)
+        for op in ("min", "product"):
+            big_table_model(Path(tmp) / f"table_{op}.fz", op)
         cases = {
             "run": [sys.executable, "-m", "fuzzydsl", "run", str(MODEL), "--scenarios",
                     str(scen), "--plot", str(Path(tmp) / "run.png"), "--backend",
@@ -77,6 +100,9 @@ def main() -> None:
             "tune-timeouts": [sys.executable, "-m", "fuzzydsl", "tune", str(MODEL),
                               "--scenarios", str(few), "--generations", "0", "--population",
                               "2", "--backend", args.backend],
+            "table-min": [sys.executable, "-c", EVALUATE, str(Path(tmp) / "table_min.fz")],
+            "table-product": [sys.executable, "-c", EVALUATE,
+                              str(Path(tmp) / "table_product.fz")],
         }
         for name, argv in cases.items():
             if args.only and name != args.only:
@@ -84,7 +110,9 @@ def main() -> None:
             mb, seconds, status = peak_mb(argv)
             what = {"run": f"run --plot, {args.robots} timed-out robots",
                     "tune": "tune --generations 0 (paper scenarios)",
-                    "tune-timeouts": f"tune --generations 0, {args.tune_robots} timed out"}[name]
+                    "tune-timeouts": f"tune --generations 0, {args.tune_robots} timed out",
+                    "table-min": "316 x 316 table, and min, 1000 samples",
+                    "table-product": "316 x 316 table, and product, 1000 samples"}[name]
             print(f"{what:<42} backend {args.backend:<6} peak RSS {mb:8.0f} MB  "
                   f"{seconds:6.1f} s  exit {status}")
 
