@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import math
 import os
 import stat
 import sys
@@ -219,6 +220,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
     try:
         given = ex.parse_inputs(args.input)
         terms = ex.output_terms(model.ir)
+        texts = ex.rule_texts(model.ir, model.sources.text)
         use_system = args.controller is None and (
             args.system is not None or compiled.main in compiled.systems)
         if use_system:
@@ -228,7 +230,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
                                       f"{', '.join(compiled.systems) or 'none'})")
             graph = compiled.systems[name]
             inputs = ex.system_inputs(graph, model.ir.systems[name], model.ir, given)
-            result = ex.explain_system(graph, inputs, args.node, min_strength, terms)
+            result = ex.explain_system(graph, inputs, args.node, min_strength, terms, texts)
         else:
             name = args.controller or args.node or compiled.main
             if name not in compiled.controllers:
@@ -236,7 +238,7 @@ def cmd_explain(args: argparse.Namespace) -> int:
                                       f"{', '.join(compiled.controllers) or 'none'})")
             plan = compiled.controllers[name].plan
             report = ex.explain_controller(plan, ex.controller_inputs(plan, given), None,
-                                           min_strength, terms.get(name, {}))
+                                           min_strength, terms.get(name, {}), texts.get(name))
             result = ex.Explanation(name, [report])
     except ex.ExplainError as exc:
         print(f"fuzzydsl explain: error: {exc}", file=sys.stderr)
@@ -250,15 +252,23 @@ def cmd_explain(args: argparse.Namespace) -> int:
 
 def _plot_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="the .fz model file")
-    p.add_argument("--what", choices=["mf", "surface", "graph"], default="mf",
-                   help="membership functions (default), a control surface, or the system graph")
-    p.add_argument("--controller", help="surface: the 2-input controller (default: the first)")
+    p.add_argument("--what", choices=["mf", "surface", "graph", "explain"], default="mf",
+                   help="membership functions (default), a control surface, the system graph, "
+                        "or a Mamdani output's sets at one --input point")
+    p.add_argument("--input", action="append", default=[], metavar="NAME=VALUE",
+                   help="explain: the controller's input values, as for `fuzzydsl explain`")
+    p.add_argument("--controller", help="surface: the controller (default: the first with 2 "
+                   "inputs, else the first)")
     p.add_argument("--output", dest="out_name", metavar="NAME",
                    help="surface: which output (default: the controller's first)")
     p.add_argument("--variable", action="append", default=[], metavar="NAME",
                    help="mf: draw only these variables (repeatable)")
     p.add_argument("--3d", dest="three_d", action="store_true",
                    help="surface: a 3-D surface instead of a heat map with contours")
+    p.add_argument("--at", action="append", default=[], metavar="INPUT=VALUE",
+                   help="surface: hold this input at VALUE (repeatable); the surface runs "
+                        "over the first two inputs not held, others sit at their universe's "
+                        "midpoint (the title says which); one free input draws a curve")
     p.add_argument("--system", help="graph: the system to draw")
     p.add_argument("-o", dest="file", required=True, metavar="FILE",
                    help="the picture to write, .png or .svg")
@@ -278,12 +288,16 @@ def cmd_plot(args: argparse.Namespace) -> int:
         if args.what == "mf":
             plot.save(plot.plot_memberships(model.ir, args.variable), args.file)
         elif args.what == "surface":
+            at = _held_inputs(args.at)
             compiled = api.compile(model)
-            choices = plot.two_input_controllers(compiled)
+            choices = plot.two_input_controllers(compiled) or list(compiled.controllers)
             name = args.controller or (choices[0] if choices else None)
             if name is None:
-                raise plot.PlotError("the model has no 2-input controller to draw")
-            plot.save(plot.plot_surface(compiled, name, args.out_name, args.three_d), args.file)
+                raise plot.PlotError("the model has no controller to draw")
+            plot.save(plot.plot_surface(compiled, name, args.out_name, args.three_d, at,
+                                        model.ir), args.file)
+        elif args.what == "explain":
+            _plot_explain(args, model)
         else:
             return _plot_graph(model.ir, args.system, args.file)
     except plot.PlotError as exc:
@@ -291,6 +305,45 @@ def cmd_plot(args: argparse.Namespace) -> int:
         return ExitCode.ERROR
     print(f"wrote {args.file}", file=sys.stderr)
     return ExitCode.OK
+
+
+def _plot_explain(args: argparse.Namespace, model: api.LoadedModel) -> None:
+    """--what explain: the controller (default: the first Mamdani one) at the --input point."""
+    from . import explain as ex
+    from . import plot
+
+    compiled = api.compile(model)
+    mamdani = [n for n, c in compiled.controllers.items() if c.plan.kind == "mamdani"]
+    name = args.controller or (mamdani[0] if mamdani else None)
+    if name is None:
+        raise plot.PlotError("the model has no Mamdani controller: --what explain draws "
+                             "output fuzzy sets")
+    if name not in compiled.controllers:
+        raise plot.PlotError(f"no controller '{name}' "
+                             f"(controllers: {', '.join(compiled.controllers)})")
+    try:
+        values = ex.controller_inputs(compiled.controllers[name].plan,
+                                      ex.parse_inputs(args.input))
+    except ex.ExplainError as exc:
+        raise plot.PlotError(str(exc)) from exc
+    plot.save(plot.plot_output_set(compiled, name, values, args.out_name, model.ir), args.file)
+
+
+def _held_inputs(items: list[str]) -> dict[str, float]:
+    """--at INPUT=VALUE options as a dict; a malformed or non-finite one is a PlotError."""
+    from .plot import PlotError
+
+    held: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not sep or not name.strip() or not math.isfinite(value):
+            raise PlotError(f"--at '{item[:60]}': expected INPUT=NUMBER, e.g. --at d=150")
+        held[name.strip()] = value
+    return held
 
 
 def _plot_graph(model: ir.Model, system: str | None, file: str) -> int:

@@ -20,7 +20,7 @@ from .membership import PARTITIONS, SHAPES, partition_params
 from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 
 KNOWN_UNITS = {
-    "mm", "cm", "m", "rad", "deg", "s", "ms", "mm/s", "cm/s", "m/s", "rad/s", "deg/s",
+    "mm", "cm", "m", "rad", "deg", "s", "ms", "mm/s", "cm/s", "m/s", "rad/s", "deg/s", "%",
     "none",
 }
 BUILTIN_CONSTANTS = {"pi": math.pi, "e": math.e}
