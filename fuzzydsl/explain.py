@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import ir, nan_policy
 from .evaluate import clamp_inputs, evaluate_plan, firing, memberships
+from .fz_print import SHORT
 from .graph_compiler import Env, GraphPlan, InstanceStage
 from .mamdani import aggregate, term_degrees
 from .plan import ControllerPlan
@@ -149,12 +150,10 @@ def rule_texts(model: ir.Model, source: Callable[[str], str | None] | None = Non
                ) -> dict[str, dict[str, str]]:
     """Per controller, the text of each rule-block rule by its plan name (`tipper.rule3`):
     as written in the file (`source(file)` gives a file's text), else as `fmt` writes it."""
-    from .diff import rule_text
-
     def written(r: ir.Rule) -> str:
         text = source(r.span.file) if source is not None and r.span is not None else None
         if text is None or r.span is None:
-            return rule_text(r)
+            return SHORT.rule(r)
         return " ".join(text[r.span.start:r.span.end].split())  # one line, single spaces
 
     out: dict[str, dict[str, str]] = {}
