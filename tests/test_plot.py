@@ -171,10 +171,11 @@ def test_explain_picture_is_the_aggregated_set(tmp_path: Path,
     assert main(["plot", str(fixture), "--what", "explain", "--input", "temp=33",
                  "-o", str(out)]) == 0
     assert out.read_bytes().startswith(PNG_MAGIC)
+    other = tmp_path / "other.png"  # an existing -o would be refused before the check
     assert main(["plot", TARGET, "--what", "explain", "--input", "d=1", "--input", "phi=0",
-                 "-o", str(out)]) == 2
+                 "-o", str(other)]) == 2
     assert capsys.readouterr().err.endswith(
         "fuzzydsl plot: error: the model has no Mamdani controller: --what explain draws "
         "output fuzzy sets\n")
-    assert main(["plot", str(fixture), "--what", "explain", "-o", str(out)]) == 2
+    assert main(["plot", str(fixture), "--what", "explain", "-o", str(other)]) == 2
     assert "missing temp" in capsys.readouterr().err
