@@ -10,25 +10,60 @@ from typing import Any
 
 from . import api
 from .cli import ExitCode, command, load_or_exit
+from .cli_args import seconds
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .progress import Progress
 from .scenarios import ScenarioSet, load_scenarios
-from .sim.closed_loop import SimResult
+from .sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult
+
+BUNDLED_SCENARIOS = Path("scenarios") / "paper.yaml"
+# A folder holding one of these is a project root: the search for bundled scenarios stops there.
+ROOT_MARKERS = (".git", "pyproject.toml")
 
 
-def default_scenarios(model_path: str) -> Path:
-    """The bundled paper scenarios beside the model (models/scenarios/paper.yaml)."""
-    return Path(model_path).resolve().parent / "scenarios" / "paper.yaml"
+def scenario_search_folders(model_path: str) -> list[Path]:
+    """The model's folder and its parents, up to the first project root (or the file system's).
+
+    So a copy of a model in a subfolder (models/variants/tuned/) finds the scenarios its
+    source found (models/scenarios/paper.yaml), and nothing above the project is looked at.
+    """
+    folders = []
+    for folder in Path(model_path).resolve().parents:
+        folders.append(folder)
+        if any((folder / marker).exists() for marker in ROOT_MARKERS):
+            break
+    return folders
+
+
+def default_scenarios(model_path: str) -> Path | None:
+    """The nearest scenarios/paper.yaml in the model's folder or a parent (see above)."""
+    for folder in scenario_search_folders(model_path):
+        candidate = folder / BUNDLED_SCENARIOS
+        if candidate.is_file():
+            return candidate
+    return None
 
 
 def scenarios_for(model_path: str, given: str | None) -> tuple[ScenarioSet, str]:
     """The scenario set a command runs on, and the file it came from."""
     path = Path(given) if given else default_scenarios(model_path)
-    if not given and not path.exists():
+    if path is None:
+        folders = scenario_search_folders(model_path)
         raise FuzzyDslError([Diagnostic(
-            Severity.ERROR, "scenario-io", f"no --scenarios given and no bundled scenarios "
-            f"at '{path}'", None)])
+            Severity.ERROR, "scenario-io", f"no --scenarios given and no bundled "
+            f"{BUNDLED_SCENARIOS.as_posix()} in '{folders[0]}' or a parent folder up to "
+            f"'{folders[-1]}'", None)])
     return load_scenarios(path), str(path)
+
+
+def require_main(compiled: api.CompiledModel) -> None:
+    """Stop with a clear error when the model has no controller or system to simulate."""
+    if compiled.main is None:
+        path = compiled.model.path
+        raise FuzzyDslError([Diagnostic(
+            Severity.ERROR, "no-main", f"{path} defines no controller or system to run",
+            None, "run the model that imports this file, or add a controller or system "
+            "to it")])
 
 
 def result_rows(scenarios: ScenarioSet, res: SimResult, variant: int = 0) -> list[dict[str, Any]]:
@@ -69,11 +104,14 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="the .fz model file")
     p.add_argument("--scenarios", help="a YAML scenario file (default: the bundled paper "
-                   "scenarios, scenarios/paper.yaml beside the model)")
+                   "scenarios: the nearest scenarios/paper.yaml in the model's folder or a "
+                   "parent, up to the project root)")
     p.add_argument("--plot", help="draw the trajectories into this .png or .svg")
     p.add_argument("--json", action="store_true", help="print the results as JSON")
-    p.add_argument("--dt", type=float, help="integration step in seconds")
-    p.add_argument("--t-max", type=float, help="timeout per robot in seconds")
+    p.add_argument("--dt", type=seconds, help="integration step in seconds (default: the "
+                   f"scenario file's, else {DEFAULT_DT:g})")
+    p.add_argument("--t-max", type=seconds, help="timeout per robot in seconds (default: the "
+                   f"scenario file's, else {DEFAULT_T_MAX:g})")
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="auto",
                    help="evaluator backend; auto: numba when installed (pip install .[fast])")
 
@@ -101,6 +139,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """Simulate the model in closed loop on every scenario, in one batch."""
     model = load_or_exit(args.model)
     compiled = api.compile(model)
+    require_main(compiled)
     scenarios, _source = scenarios_for(args.model, args.scenarios)
     res = simulate_model(compiled, scenarios, dt=args.dt, t_max=args.t_max,
                          backend=args.backend, record=bool(args.plot))

@@ -13,16 +13,18 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import ValidationError
 
 from . import api
 from .atomic import write_text_atomic
 from .cli import ExitCode, command, load_or_exit
-from .cli_sim import scenarios_for
+from .cli_args import count, fraction, seconds
+from .cli_sim import require_main, scenarios_for
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .loader import display_path
 from .progress import Progress
 from .scenarios import ScenarioSet
-from .sim.closed_loop import SimResult
+from .sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult
 from .sim.model_policy import interface_of, robot_for
 from .sim.robot import KHEPERA_II
 from .tune.fitness import penalised_cost
@@ -36,7 +38,7 @@ F64 = NDArray[np.float64]
 def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="the .fz model file")
     p.add_argument("--scenarios", help="YAML scenarios to tune on (default: the bundled "
-                   "paper scenarios beside the model)")
+                   "paper scenarios, found as for `run`)")
     p.add_argument("-o", "--output", help="write the tuned model here (imported files with "
                    "tuned slots are written beside it, keeping their relative paths)")
     p.add_argument("--in-place", action="store_true", help="write the tuned values into the "
@@ -45,14 +47,15 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--slots", nargs="+", metavar="PATTERN",
                    help="tune only slots whose names match these globs (e.g. 'VR[*')")
     p.add_argument("--settings", help="GA settings from a YAML file (options below win)")
-    p.add_argument("--generations", type=int)
-    p.add_argument("--population", type=int)
-    p.add_argument("--seed", type=int)
-    p.add_argument("--crossover-rate", type=float)
-    p.add_argument("--mutation-rate", type=float)
-    p.add_argument("--mutation-scale", type=float)
-    p.add_argument("--tournament-size", type=int)
-    p.add_argument("--elite", type=int)
+    for flag, parse in (("--generations", count(0)), ("--population", count(2)),
+                        ("--seed", count(0)), ("--crossover-rate", fraction()),
+                        ("--mutation-rate", fraction()),
+                        ("--mutation-scale", fraction(zero=False)),
+                        ("--tournament-size", count(1)), ("--elite", count(0))):
+        field = GASettings.model_fields[flag[2:].replace("-", "_")]
+        p.add_argument(flag, type=parse, metavar="N" if parse.__name__.startswith("count")
+                       else "X", help=f"{field.description} (default: {field.default}, or "
+                       "the --settings file's)")
     p.add_argument("--init", choices=["random", "current"],
                    help="generation 0: all random, or seeded with the model's own values "
                    "(default: current)")
@@ -60,8 +63,10 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", help="continue from a checkpoint")
     p.add_argument("--report", help="save the report as .md or .json")
     p.add_argument("--plot", help="draw convergence (FILE) and trajectories (FILE-paths.EXT)")
-    p.add_argument("--dt", type=float)
-    p.add_argument("--t-max", type=float)
+    p.add_argument("--dt", type=seconds, help="integration step in seconds (default: the "
+                   f"scenario file's, else {DEFAULT_DT:g})")
+    p.add_argument("--t-max", type=seconds, help="timeout per robot in seconds (default: the "
+                   f"scenario file's, else {DEFAULT_T_MAX:g})")
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="auto",
                    help="evaluator backend; auto: numba when installed (pip install .[fast])")
 
@@ -81,9 +86,17 @@ def settings_from(args: argparse.Namespace) -> GASettings:
         return base
     try:
         return GASettings.model_validate({**base.model_dump(), **update})
-    except ValueError as exc:
+    except ValidationError as exc:
+        # Our own words, one line per problem: never pydantic's dump with its errors URL.
         raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-settings",
-                                        f"invalid GA settings: {exc}", None)]) from exc
+                                        f"invalid GA settings: {_setting_problem(err)}", None)
+                             for err in exc.errors()]) from None
+
+
+def _setting_problem(err: Any) -> str:
+    message = str(err.get("msg", "invalid value")).removeprefix("Value error, ")
+    loc = err.get("loc", ())
+    return f"--{str(loc[-1]).replace('_', '-')}: {message}" if loc else message
 
 
 @dataclass
@@ -230,6 +243,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         return ExitCode.ERROR
     model = load_or_exit(args.model)
     compiled = api.compile(model)
+    require_main(compiled)
     scenarios, _src = scenarios_for(args.model, args.scenarios)
     settings = settings_from(args)
     slots = model.slots

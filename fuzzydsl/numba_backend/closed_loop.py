@@ -12,7 +12,6 @@ reported (ValueError) for a robot that is still moving (NumPy also checks stoppe
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np
@@ -22,7 +21,7 @@ from ..api import CompiledController, CompiledModel
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
 from ..scenarios import ScenarioSet
-from ..sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult, Trajectories, _layout
+from ..sim.closed_loop import SimResult, Trajectories, _layout, step_and_horizon
 from ..sim.kinematics import wrap_angle
 from ..sim.model_policy import RobotInterface, interface_of, robot_for
 from ..sim.robot import KHEPERA_II, RobotSpec
@@ -302,17 +301,12 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
     main = _main_plan(compiled)
     module = load_source(simulation_source(main, iface))
     items = scenarios.scenarios
-    dflt = scenarios.defaults
-    dt = dt if dt is not None else (dflt.dt if dflt.dt else DEFAULT_DT)
-    t_max = t_max if t_max is not None else (dflt.t_max if dflt.t_max else DEFAULT_T_MAX)
-    if dt <= 0 or t_max <= 0:
-        raise ValueError("n_variants, dt and t_max must be positive")
+    dt, t_max, n_steps = step_and_horizon(scenarios, dt, t_max)
     n_variants = 1
     if slots is not None and np.asarray(slots).ndim == 2:
         n_variants = int(np.asarray(slots).shape[0])
     n_scen = len(items)
     batch = n_variants * n_scen
-    n_steps = math.ceil(t_max / dt - 1e-9)
     lay = _layout(items, n_variants)
 
     own = graph_slot_row(main) if isinstance(main, GraphPlan) else own_slot_row(main)

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity
 from fuzzydsl.scenarios import DEFAULT_OBSTACLE_RADIUS, Scenario, ScenarioSet
 from fuzzydsl.sim.kinematics import FloatArray, arc_step_and_advance, saturate
 from fuzzydsl.sim.robot import KHEPERA_II, RobotSpec
@@ -25,6 +26,9 @@ from fuzzydsl.sim.sensing import (
 # dt = 0.005 s: halving it moves J by < 0.1 % on the paper scenarios (docs/simulation.md).
 DEFAULT_DT = 0.005
 DEFAULT_T_MAX = 60.0
+# A declared bound on ceil(t_max / dt): the paper's runs take 12,000 steps; a million keeps
+# `--dt 1e-12` from running for ever (docs/simulation.md). About 100 s of NumPy at 7 robots.
+MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -136,17 +140,31 @@ def _check_command(vr: FloatArray, vl: FloatArray, batch: int) -> tuple[FloatArr
     return vr, vl
 
 
-def _step_and_horizon(
+def step_and_horizon(
     scenarios: Sequence[Scenario] | ScenarioSet, dt: float | None, t_max: float | None
-) -> tuple[float, float]:
-    """dt and t_max: the caller's, else the scenario file's defaults, else the module's."""
+) -> tuple[float, float, int]:
+    """dt, t_max (the caller's, else the scenario file's, else the module's) and the step count.
+
+    Raises FuzzyDslError when they are not finite and positive or need more than MAX_STEPS.
+    """
     defaults = scenarios.defaults if isinstance(scenarios, ScenarioSet) else None
     file_dt = defaults.dt if defaults is not None else None
     file_t_max = defaults.t_max if defaults is not None else None
-    return (
-        dt if dt is not None else file_dt or DEFAULT_DT,
-        t_max if t_max is not None else file_t_max or DEFAULT_T_MAX,
-    )
+    dt = dt if dt is not None else file_dt or DEFAULT_DT
+    t_max = t_max if t_max is not None else file_t_max or DEFAULT_T_MAX
+    for name, value in (("dt", dt), ("t_max", t_max)):
+        if not (math.isfinite(value) and value > 0):
+            raise _error(f"{name} must be a finite number of seconds greater than 0, "
+                         f"got {value!r}")
+    steps = t_max / dt
+    if not steps <= MAX_STEPS:
+        raise _error(f"t_max {t_max:g} s at dt {dt:g} s needs {steps:.3g} steps; the limit is "
+                     f"{MAX_STEPS:,} steps (t_max / dt): raise dt or lower t_max")
+    return dt, t_max, math.ceil(steps - 1e-9)
+
+
+def _error(message: str) -> FuzzyDslError:
+    return FuzzyDslError([Diagnostic(Severity.ERROR, "sim-steps", message, None)])
 
 
 def simulate(
@@ -165,12 +183,11 @@ def simulate(
     The policy sees the whole batch at every step; commands for stopped robots are ignored.
     """
     items = _scenario_list(scenarios)
-    dt, t_max = _step_and_horizon(scenarios, dt, t_max)
-    if n_variants < 1 or dt <= 0 or t_max <= 0:
-        raise ValueError("n_variants, dt and t_max must be positive")
+    dt, t_max, n_steps = step_and_horizon(scenarios, dt, t_max)
+    if n_variants < 1:
+        raise ValueError("n_variants must be positive")
     n_scen = len(items)
     batch = n_variants * n_scen
-    n_steps = math.ceil(t_max / dt - 1e-9)
     lay = _layout(items, n_variants)
     # Row 0 of the geometry is the target: d_t and phi_t come out of the obstacle arrays.
     arrays, sensors = field_arrays(lay.field, lay.target), sensor_arrays(robot)

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from fuzzydsl import yaml_source
 from fuzzydsl.atomic import write_text_atomic
 from fuzzydsl.diagnostics import DiagnosticSink, FuzzyDslError, Span, did_you_mean
 
@@ -18,7 +18,8 @@ class GASettings(BaseModel):
     """Parameters of the real-coded GA; defaults follow the paper where it gives a value."""
 
     # strict: YAML `population: yes` or `seed: "3"` is a mistake, not something to coerce.
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+    # allow_inf_nan=False: `.inf` or `.nan` is a mistake too (crossover_alpha: .inf passes ge=0).
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
     population: int = Field(10, ge=2, description="individuals per generation (paper: 10)")
     generations: int = Field(40, ge=0, description="generations bred after the initial one")
@@ -60,39 +61,31 @@ def save_settings(path: str | os.PathLike[str], settings: GASettings) -> None:
 
 def load_settings(path: str | os.PathLike[str]) -> GASettings:
     """GA settings read from a YAML mapping; any problem is a FuzzyDslError with its position."""
-    file = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        sink = DiagnosticSink()
-        sink.error("T104", f"cannot read GA settings file {file}: {exc}", None)
-        raise FuzzyDslError(sink.sorted()) from None
-    return parse_settings(text, file)
+    return parse_settings(yaml_source.read_text(path, "T104", "GA settings file"), str(path))
 
 
 def parse_settings(text: str, file: str = "<settings>") -> GASettings:
     """GA settings from YAML text; `file` names the source in diagnostics."""
     sink = DiagnosticSink()
-    try:
-        root = yaml.compose(text)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        sink.error("T101", f"malformed YAML: {_yaml_problem(exc)}", _mark_span(exc, file, text))
-        raise FuzzyDslError(sink.sorted()) from None
+    data, root = yaml_source.parse(text, file, "T101")
     if data is None:
         return GASettings()
     if not isinstance(data, dict) or not isinstance(root, yaml.MappingNode):
         span = Span.from_marks(file, root.start_mark, root.end_mark) if root is not None else None
         sink.error("T102", "GA settings must be a mapping of names to values", span)
         raise FuzzyDslError(sink.sorted())
-    _check_duplicate_keys(root, file, sink)
-    sink.raise_if_errors()
+    # yaml.safe_load keeps the last of two equal keys silently; a user editing one would be lost.
+    sink.extend(yaml_source.duplicate_errors(
+        root, file, "T105",
+        lambda path, key: f"GA setting '{'.'.join(map(str, (*path, key)))}' given twice"))
     try:
-        return GASettings.model_validate(data)
+        settings = GASettings.model_validate(data)
     except ValidationError as exc:
         for err in exc.errors():
             _report_validation_error(err, root, file, sink)
         raise FuzzyDslError(sink.sorted()) from None
+    sink.raise_if_errors()
+    return settings
 
 
 def _report_validation_error(
@@ -102,7 +95,8 @@ def _report_validation_error(
     name = ".".join(str(p) for p in loc)
     if err.get("type") == "extra_forbidden":
         key = _find_key_node(root, loc)
-        hint = did_you_mean(str(loc[-1]), GASettings.model_fields) if loc else None
+        hint = (did_you_mean(str(loc[-1]), [k for k in GASettings.model_fields
+                                            if k != str(loc[-1])]) if loc else None)
         span = Span.from_marks(file, key.start_mark, key.end_mark) if key is not None else None
         sink.error("T103", f"unknown GA setting '{name}'", span, hint)
         return
@@ -113,17 +107,6 @@ def _report_validation_error(
     where = f"GA setting '{name}': " if name else "GA settings: "
     span = Span.from_marks(file, node.start_mark, node.end_mark) if node is not None else None
     sink.error("T103", where + message, span)
-
-
-def _check_duplicate_keys(root: yaml.MappingNode, file: str, sink: DiagnosticSink) -> None:
-    # yaml.safe_load keeps the last of two equal keys silently; a user editing one would be lost.
-    seen: set[str] = set()
-    for key, _ in root.value:
-        if isinstance(key, yaml.ScalarNode):
-            if key.value in seen:
-                sink.error("T105", f"GA setting '{key.value}' given twice",
-                           Span.from_marks(file, key.start_mark, key.end_mark))
-            seen.add(key.value)
 
 
 def _find_key_node(root: yaml.Node, loc: Sequence[str | int]) -> yaml.Node | None:
@@ -153,18 +136,3 @@ def _find_value_node(root: yaml.Node, loc: Sequence[str | int]) -> yaml.Node | N
         else:
             return None
     return node
-
-
-def _mark_span(exc: yaml.YAMLError, file: str, text: str) -> Span | None:
-    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-    if mark is None:
-        return None
-    return Span.point(file, mark.line + 1, mark.column + 1, min(mark.index, len(text)))
-
-
-def _yaml_problem(exc: yaml.YAMLError) -> str:
-    problem = getattr(exc, "problem", None)
-    context = getattr(exc, "context", None)
-    if problem and context:
-        return f"{problem} ({context})"
-    return str(problem or exc).splitlines()[0]
