@@ -508,3 +508,138 @@ def test_settings_must_be_a_mapping_and_readable(tmp_path: Path) -> None:
     with pytest.raises(FuzzyDslError) as err:
         load_settings(tmp_path / "missing.yaml")
     assert err.value.diagnostics[0].code == "T104"
+
+
+# -- tampered checkpoints: every field checked, each refusal names the field -------------
+
+
+def _saved_checkpoint(tmp_path: Path) -> tuple[Path, dict[str, object]]:
+    ckpt = tmp_path / "ga.json"
+    run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(generations=2), checkpoint=ckpt)
+    return ckpt, json.loads(ckpt.read_text())
+
+
+def _tampered(doc: dict[str, object], key: str, value: object) -> dict[str, object]:
+    return {**doc, key: value}
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("population", "NAN_CELL", "'population'[0][0] must be a finite number, got NaN"),
+        ("population", "FAR_CELL", "'population'[0][0] is 1000000000.0, outside the bounds "
+         "[-5.0, 5.0] of tunable slot 0"),
+        ("population", [[0.0] * 10] * 3, "'population' must be a 10 x 10 list of numbers"),
+        ("population", "abc", "'population' must be a 10 x 10 list of numbers"),
+        ("best", [float("nan")] * 10, "'best'[0] must be a finite number, got NaN"),
+        ("best", [True] * 10, "'best'[0] must be a finite number, got true"),
+        ("best", [9.0] * 10, "'best'[0] is 9.0, outside the bounds [-5.0, 5.0] of tunable "
+         "slot 0"),
+        ("best_cost", float("nan"), "'best_cost' must be a number, got NaN"),
+        ("evaluations", float("inf"), "'evaluations' must be a whole number of at least 0, "
+         "got Infinity"),
+        ("evaluations", -3, "'evaluations' must be a whole number of at least 0, got -3"),
+        ("generation", "2", "'generation' must be a whole number of at least 0, got \"2\""),
+        ("history", "abc", "'history' must list 3 generations (0 to 2)"),
+        ("history", ["ab", "cd", "ef"], "'history'[0] must be [0, best cost, mean cost]"),
+        ("settings", "population", "'settings' must be a mapping of GA settings"),
+        ("rng", {"bit_generator": "PCG64", "state": "x"},
+         "'rng' must be the state of numpy's PCG64 generator"),
+        ("lower", [float("inf")] * 10, "'lower'[0] must be a finite number, got Infinity"),
+    ],
+)
+def test_tampered_checkpoint_is_refused_naming_the_field(
+    tmp_path: Path, key: str, value: object, message: str
+) -> None:
+    ckpt, doc = _saved_checkpoint(tmp_path)
+    population = [list(row) for row in doc["population"]]  # type: ignore[attr-defined]
+    if value == "NAN_CELL":
+        population[0][0] = float("nan")
+        value = population
+    elif value == "FAR_CELL":
+        population[0][0] = 1e9
+        value = population
+    ckpt.write_text(json.dumps(_tampered(doc, key, value)))
+    with pytest.raises(FuzzyDslError) as err:
+        run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(generations=3), resume=ckpt)
+    [diag] = err.value.diagnostics
+    assert diag.code == "T201"
+    assert diag.message == f"GA checkpoint {ckpt} is damaged: {message}"
+
+
+def test_checkpoint_evaluations_1e400_is_refused(tmp_path: Path) -> None:
+    ckpt, _doc = _saved_checkpoint(tmp_path)
+    text = ckpt.read_text()
+    start = text.index('"evaluations": ')
+    end = text.index(",", start)
+    ckpt.write_text(text[:start] + '"evaluations": 1e400' + text[end:])
+    with pytest.raises(FuzzyDslError, match="'evaluations' must be a whole number"):
+        run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(generations=3), resume=ckpt)
+
+
+def test_deeply_nested_or_invalid_checkpoint_json_is_one_message(tmp_path: Path) -> None:
+    ckpt = tmp_path / "ga.json"
+    ckpt.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(FuzzyDslError) as err:
+        run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(), resume=ckpt)
+    assert err.value.diagnostics[0].message == (
+        f"cannot read GA checkpoint {ckpt}: JSON nested too deeply")
+    ckpt.write_text('{\n  "format": x\n}')
+    with pytest.raises(FuzzyDslError) as err:
+        run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(), resume=ckpt)
+    assert err.value.diagnostics[0].message == (
+        f"cannot read GA checkpoint {ckpt}: line 2 column 13: Expecting value")
+    ckpt.write_bytes(b'{"format": "\xff"}')
+    with pytest.raises(FuzzyDslError) as err:
+        run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(), resume=ckpt)
+    assert err.value.diagnostics[0].message == (
+        f"cannot read GA checkpoint {ckpt}: it is not UTF-8 text")
+
+
+def test_an_untampered_checkpoint_still_resumes_exactly(tmp_path: Path) -> None:
+    ckpt, doc = _saved_checkpoint(tmp_path)
+    ckpt.write_text(json.dumps(doc))  # rewritten by another JSON writer: same values
+    resumed = run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(generations=4), resume=ckpt)
+    straight = run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(generations=4))
+    assert resumed.best.tolist() == straight.best.tolist()
+    assert resumed.best_cost == straight.best_cost
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "column", "message"),
+    [
+        (b"population: 10\n\xff\n", 2, 1, "GA settings file is not valid UTF-8: byte 0xff "
+         "cannot be read as text"),
+        (b"a: " + b"[" * 50_000 + b"]" * 50_000 + b"\n", 1, 67,
+         "YAML nested more than 64 levels deep"),
+        (b"population: 10\nseed: \x00\n", 2, 7, "character U+0000 is not allowed in YAML"),
+        (b"mutation_scale: .inf\n", 1, 17, "GA setting 'mutation_scale': Input should be a "
+         "finite number"),
+        (b"crossover_alpha: .inf\n", 1, 18, "GA setting 'crossover_alpha': Input should be a "
+         "finite number"),
+    ],
+)
+def test_unreadable_settings_files_are_positioned(
+    tmp_path: Path, text: bytes, line: int, column: int, message: str
+) -> None:
+    path = tmp_path / "ga.yaml"
+    path.write_bytes(text)
+    with pytest.raises(FuzzyDslError) as err:
+        load_settings(path)
+    [diag] = err.value.diagnostics
+    assert diag.message == message
+    assert diag.span is not None and (diag.span.line, diag.span.column) == (line, column)
+
+
+def test_settings_misspelt_key_never_suggests_itself_and_1e_3_is_a_number() -> None:
+    with pytest.raises(FuzzyDslError) as err:
+        parse_settings("mutaton_scale: 1e-3\n", "ga.yaml")
+    assert err.value.diagnostics[0].hint == "did you mean 'mutation_scale'?"
+    assert parse_settings("mutation_scale: 1e-3\n").mutation_scale == 0.001
+
+
+def test_settings_duplicates_at_once_with_other_errors() -> None:
+    with pytest.raises(FuzzyDslError) as err:
+        parse_settings("seed: 1\nseed: 2\npopulation: yes\n", "ga.yaml")
+    assert [(d.code, d.span.line if d.span else 0) for d in err.value.diagnostics] == [
+        ("T105", 2), ("T103", 3)]

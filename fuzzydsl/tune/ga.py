@@ -355,31 +355,129 @@ def _checkpoint_text(
 def _load_checkpoint(
     path: Path, lo: np.ndarray, hi: np.ndarray, settings: GASettings, rng: np.random.Generator
 ) -> _State:
-    """The state saved in `path`, checked against the run; sets `rng` to the saved state."""
+    """The state saved in `path`, checked against the run; sets `rng` to the saved state.
+
+    Every field is checked for its type, shape, finiteness and bounds: a tampered checkpoint
+    is refused with the field's name rather than resumed into cells of 1e9 or a traceback.
+    """
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
-        raise _error("T201", f"cannot read GA checkpoint {path}: {exc}") from None
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise _error("T201", f"cannot read GA checkpoint {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError:
+        raise _error("T201", f"cannot read GA checkpoint {path}: it is not UTF-8 text") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise _error("T201", f"cannot read GA checkpoint {path}: line {exc.lineno} column "
+                     f"{exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise _error("T201", f"cannot read GA checkpoint {path}: JSON nested too deeply") from None
     if not isinstance(doc, dict) or doc.get("format") != CHECKPOINT_FORMAT:
         raise _error("T201", f"{path} is not a fuzzydsl GA checkpoint")
     if doc.get("version") != CHECKPOINT_VERSION:
         raise _error(
             "T201",
-            f"GA checkpoint {path} has version {doc.get('version')!r}, "
+            f"GA checkpoint {path} has version {_shown(doc.get('version'))}, "
             f"this fuzzydsl reads version {CHECKPOINT_VERSION}",
         )
     try:
-        saved_settings = GASettings.model_validate(doc["settings"])
-        saved_lo = np.array(doc["lower"], dtype=np.float64)
-        saved_hi = np.array(doc["upper"], dtype=np.float64)
+        saved_settings = _settings_field(doc)
+        saved_lo, saved_hi = _vector(doc, "lower"), _vector(doc, "upper")
         _check_same_run(path, saved_lo, saved_hi, saved_settings, lo, hi, settings)
-        state = _state_from_doc(doc, settings.population, lo.size)
-        rng.bit_generator.state = doc["rng"]
-    except FuzzyDslError:
-        raise
-    except (KeyError, TypeError, ValueError, ValidationError) as exc:
-        raise _error("T201", f"GA checkpoint {path} is damaged: {_short(exc)}") from None
+        state = _state_from_doc(doc, settings.population, lo, hi)
+        _set_rng(rng, doc.get("rng"))
+    except _Damaged as exc:
+        raise _error("T201", f"GA checkpoint {path} is damaged: {exc}") from None
     return state
+
+
+class _Damaged(Exception):
+    """One field of a checkpoint is missing or wrong; the message names it."""
+
+
+def _shown(value: Any) -> str:
+    """A value for a message, cut short: a tampered field may be a megabyte long."""
+    text = json.dumps(value)  # as the file spells it: NaN, Infinity, true
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _field(doc: dict[str, Any], key: str) -> Any:
+    if key not in doc:
+        raise _Damaged(f"'{key}' is missing")
+    return doc[key]
+
+
+def _whole(doc: dict[str, Any], key: str) -> int:
+    value = _field(doc, key)
+    if type(value) is not int or value < 0:  # bool is an int subclass: excluded on purpose
+        raise _Damaged(f"'{key}' must be a whole number of at least 0, got {_shown(value)}")
+    return value
+
+
+def _cost(value: Any, what: str, *, nan: bool = False) -> float:
+    """A cost: a number, infinite allowed (a failed run costs +inf), NaN only where asked."""
+    if type(value) not in (int, float) or (not nan and value != value):
+        raise _Damaged(f"{what} must be a number, got {_shown(value)}")
+    return float(value)
+
+
+def _numbers(doc: dict[str, Any], key: str, shape: tuple[int, ...], *, finite: bool) -> np.ndarray:
+    """A (nested) list of numbers of exactly `shape`."""
+    value = _field(doc, key)
+    wanted = " x ".join(map(str, shape))
+    rows = value if len(shape) == 2 else [value]
+    width = shape[-1]
+    if not isinstance(value, list) or (len(shape) == 2 and len(value) != shape[0]) or not all(
+        isinstance(row, list) and len(row) == width for row in rows
+    ):
+        raise _Damaged(f"'{key}' must be a {wanted} list of numbers")
+    for r, row in enumerate(rows):
+        for c, x in enumerate(row):
+            if type(x) not in (int, float) or x != x or (finite and not np.isfinite(x)):
+                where = f"[{r}][{c}]" if len(shape) == 2 else f"[{c}]"
+                kind = "finite number" if finite else "number"
+                raise _Damaged(f"'{key}'{where} must be a {kind}, got {_shown(x)}")
+    return np.array(value, dtype=np.float64)
+
+
+def _vector(doc: dict[str, Any], key: str) -> np.ndarray:
+    """A list of finite numbers of any length (the slot count is compared afterwards)."""
+    value = _field(doc, key)
+    return _numbers(doc, key, (len(value) if isinstance(value, list) else 0,), finite=True)
+
+
+def _within(key: str, x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> None:
+    outside = np.argwhere((x < lo) | (x > hi))
+    if outside.size:
+        *row, slot = (int(k) for k in outside[0])
+        where = f"[{row[0]}][{slot}]" if row else f"[{slot}]"
+        raise _Damaged(f"'{key}'{where} is {float(x[tuple(outside[0])])!r}, outside the "
+                       f"bounds [{float(lo[slot])!r}, {float(hi[slot])!r}] of tunable slot {slot}")
+
+
+def _settings_field(doc: dict[str, Any]) -> GASettings:
+    value = _field(doc, "settings")
+    if not isinstance(value, dict):
+        raise _Damaged("'settings' must be a mapping of GA settings")
+    try:
+        return GASettings.model_validate(value)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        name = ".".join(str(p) for p in err.get("loc", ()))
+        message = str(err.get("msg", "invalid")).removeprefix("Value error, ")
+        raise _Damaged(f"'settings'{f' {name}' if name else ''}: {message}") from None
+
+
+def _set_rng(rng: np.random.Generator, state: Any) -> None:
+    bit = rng.bit_generator
+    expected = type(bit).__name__
+    if not isinstance(state, dict) or state.get("bit_generator") != expected:
+        raise _Damaged(f"'rng' must be the state of numpy's {expected} generator")
+    try:
+        bit.state = state
+    except (TypeError, ValueError, KeyError, OverflowError):
+        raise _Damaged(f"'rng' must be the state of numpy's {expected} generator") from None
 
 
 def _check_same_run(
@@ -419,30 +517,40 @@ def _check_same_run(
         )
 
 
-def _state_from_doc(doc: dict[str, Any], population: int, slots: int) -> _State:
-    pop = np.array(doc["population"], dtype=np.float64)
-    costs = np.array(doc["costs"], dtype=np.float64)
-    best = np.array(doc["best"], dtype=np.float64)
-    generation = doc["generation"]
-    history = tuple(HistoryEntry(int(g), float(b), float(m)) for g, b, m in doc["history"])
-    if pop.shape != (population, slots) or costs.shape != (population,) or best.shape != (slots,):
-        raise ValueError("population, costs or best have the wrong shape")
-    if not isinstance(generation, int) or generation < 0 or len(history) != generation + 1:
-        raise ValueError("generation does not match the history")
+def _state_from_doc(
+    doc: dict[str, Any], population: int, lo: np.ndarray, hi: np.ndarray
+) -> _State:
+    slots = lo.size
+    pop = _numbers(doc, "population", (population, slots), finite=True)
+    _within("population", pop, lo, hi)
+    best = _numbers(doc, "best", (slots,), finite=True)
+    _within("best", best, lo, hi)
+    costs = _numbers(doc, "costs", (population,), finite=False)
+    best_cost = _cost(_field(doc, "best_cost"), "'best_cost'")
+    generation = _whole(doc, "generation")
+    evaluations = _whole(doc, "evaluations")
+    raw = _field(doc, "history")
+    if not isinstance(raw, list) or len(raw) != generation + 1:
+        raise _Damaged(f"'history' must list {generation + 1} generations (0 to {generation})")
+    history = []
+    for g, entry in enumerate(raw):
+        if not isinstance(entry, list) or len(entry) != 3 or type(entry[0]) is not int \
+                or entry[0] != g:
+            raise _Damaged(f"'history'[{g}] must be [{g}, best cost, mean cost]")
+        history.append(HistoryEntry(g, _cost(entry[1], f"'history'[{g}] best cost"),
+                                    # mean of +inf and -inf costs: NaN in a genuine run
+                                    _cost(entry[2], f"'history'[{g}] mean cost", nan=True)))
+    if history[-1].best_cost != best_cost:
+        raise _Damaged("'best_cost' differs from the last generation's best in 'history'")
     return _State(
         generation=generation,
         population=pop,
         costs=costs,
         best=best,
-        best_cost=float(doc["best_cost"]),
-        history=history,
-        evaluations=int(doc["evaluations"]),
+        best_cost=best_cost,
+        history=tuple(history),
+        evaluations=evaluations,
     )
-
-
-def _short(exc: BaseException) -> str:
-    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    return f"missing {text}" if isinstance(exc, KeyError) else text
 
 
 def _error(code: str, message: str, hint: str | None = None) -> FuzzyDslError:
