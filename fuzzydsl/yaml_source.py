@@ -9,6 +9,7 @@ silently, so an edit to the first would be lost). PyYAML's own texts, such as "p
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -43,15 +44,24 @@ class _BoundedLoader(yaml.SafeLoader):
         try:
             if self._depth > MAX_DEPTH:
                 raise _TooDeep(self.peek_event().start_mark)
-            return super().compose_node(parent, index)  # type: ignore[no-any-return]
+            return super().compose_node(parent, index)
         finally:
             self._depth -= 1
 
 
 # YAML 1.1 reads `1e-3` (no dot) as a string; in a file of numbers it means 0.001.
-_BoundedLoader.add_implicit_resolver(
-    "tag:yaml.org,2002:float", re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$"),
-    list("-+0123456789"))
+_EXPONENT = re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$")
+_BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT, list("-+0123456789"))
+
+_CLoader: Any = None
+if getattr(yaml, "CSafeLoader", None) is not None:  # libyaml: ~6x faster on big files
+
+    class _FastLoader(yaml.CSafeLoader):
+        pass
+
+    _FastLoader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT,
+                                      list("-+0123456789"))
+    _CLoader = _FastLoader
 
 
 def _fail(code: str, message: str, span: Span | None) -> FuzzyDslError:
@@ -68,7 +78,7 @@ def _point(file: str, text: str, index: int) -> Span:
     return Span.point(file, line, column, index)
 
 
-def read_text(path: str | Path, code: str, what: str) -> str:
+def read_text(path: str | os.PathLike[str], code: str, what: str) -> str:
     """The UTF-8 text of the `what` file at `path`; one positioned error when unreadable."""
     file = str(path)
     try:
@@ -85,7 +95,41 @@ def read_text(path: str | Path, code: str, what: str) -> str:
 
 
 def parse(text: str, file: str, code: str) -> tuple[Any, yaml.Node | None]:
-    """The plain data and the node tree (for positions) of YAML `text`, from one parse."""
+    """The plain data and the node tree (for positions) of YAML `text`, from one parse.
+
+    libyaml parses when it is installed; a file it refuses is parsed again by PyYAML's own
+    parser, whose messages and positions are the ones reported (and tested).
+    """
+    if _CLoader is not None:
+        try:
+            return _parse_fast(text, file, code)
+        except yaml.YAMLError:
+            pass
+    return _parse_checked(text, file, code)
+
+
+def _parse_fast(text: str, file: str, code: str) -> tuple[Any, yaml.Node | None]:
+    # libyaml's composer recurses in C: measure the depth from the event stream first.
+    depth = 0
+    for event in yaml.parse(text, Loader=_CLoader):
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_DEPTH:
+                mark = event.start_mark
+                span = (Span.point(file, mark.line + 1, mark.column + 1, mark.index)
+                        if mark is not None else Span.point(file))
+                raise _fail(code, f"YAML nested more than {MAX_DEPTH} levels deep", span)
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
+    loader = _CLoader(text)
+    try:
+        root = loader.get_single_node()
+        return (loader.construct_document(root) if root is not None else None), root
+    finally:
+        loader.dispose()
+
+
+def _parse_checked(text: str, file: str, code: str) -> tuple[Any, yaml.Node | None]:
     loader: _BoundedLoader | None = None
     try:
         loader = _BoundedLoader(text)  # the reader checks every character here

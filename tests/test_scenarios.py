@@ -170,3 +170,91 @@ def test_write_layouts_round_trips(tmp_path: Path) -> None:
     out = tmp_path / "layouts.yaml"
     layouts = write_layouts(out, 5, seed=3)
     assert load_scenarios(out).scenarios == tuple(layouts)
+
+
+# -- hardening: non-numbers, duplicate keys, unreadable text, geometry, step limit -------
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("scenarios:\n  - {name: a, target: [1, 2], heading: yes}\n",
+         [(2, 40, "scenarios.0.heading: expected a number, got the boolean 'yes'")]),
+        ("scenarios:\n  - {name: a, target: [.nan, 2]}\n",
+         [(2, 24, "scenarios.0.target.0: expected a finite number, got '.nan'")]),
+        ("scenarios:\n  - {name: a, target: [1, '2']}\n",
+         [(2, 27, "scenarios.0.target.1: expected a number, got '2'")]),
+        ("defaults:\n  t_max: .inf\nscenarios:\n  - {name: a, target: [1, 2]}\n",
+         [(2, 10, "defaults.t_max: expected a finite number, got '.inf'")]),
+        ("defaults:\n  dt: 1e-300\nscenarios:\n  - {name: a, target: [1, 2]}\n",
+         [(2, 7, "defaults: t_max 60 s at dt 1e-300 s needs 6e+301 steps; the limit is "
+          "1,000,000 steps (t_max / dt)")]),
+        ("scenarios:\n  - name: a\n    target: [1, 2]\n    target: [3, 4]\n",
+         [(4, 5, "scenarios.0.target: key 'target' given twice")]),
+        ("defaults: {dt: 0.01}\ndefaults: {dt: 0.02}\nscenarios:\n  - {name: a, target: [1, 2]}\n",
+         [(2, 1, "defaults: key 'defaults' given twice")]),
+        ("scenarios:\n  - {name: a, target: [100, 0], obstacles: [[100, 5]]}\n",
+         [(2, 23, "scenarios.0: the target (100, 0) lies inside obstacle 0 (centre (100, 5), "
+          "radius 15)")]),
+        ("scenarios:\n  - {name: a, target: [100, 0], obstacles: [[5, 5, 10]]}\n",
+         [(2, 45, "scenarios.0: the start (0, 0) lies inside obstacle 0 (centre (5, 5), "
+          "radius 10)")]),
+    ],
+)
+def test_bad_values_are_positioned_errors(
+    text: str, expected: list[tuple[int, int, str]]
+) -> None:
+    assert [(line, col, msg) for _, line, col, msg in _errors(text)] == expected
+
+
+def test_misspelt_keys_get_a_suggestion_that_is_never_the_key_itself() -> None:
+    text = ("defaults:\n  obstacle_radus: 5\nscenarios:\n  - name: a\n    target: [1, 2]\n"
+            "    obstacles: [{x: 1, y: 2, rr: 3}]\n    traget: [1, 2]\n")
+    with pytest.raises(FuzzyDslError) as info:
+        parse_scenarios(text, "bad.yaml")
+    got = [(d.message, d.hint) for d in info.value.diagnostics]
+    assert got == [
+        ("defaults.obstacle_radus: unknown key 'obstacle_radus'",
+         "did you mean 'obstacle_radius'?"),
+        ("scenarios.0.obstacles.0.rr: unknown key 'rr'", "did you mean 'r'?"),
+        ("scenarios.0.traget: unknown key 'traget'", "did you mean 'target'?"),
+    ]
+
+
+@pytest.mark.parametrize(
+    ("data", "line", "column", "message"),
+    [
+        (b"scenarios:\n  - {name: a, target: [1, 2]}\n  \xff\n", 3, 3,
+         "scenario file is not valid UTF-8: byte 0xff cannot be read as text"),
+        (b"scenarios: " + b"[" * 50_000 + b"]" * 50_000 + b"\n", 1, 75,
+         "YAML nested more than 64 levels deep"),
+        (b"scenarios:\n  - {name: a\x00, target: [1, 2]}\n", 2, 13,
+         "character U+0000 is not allowed in YAML"),
+    ],
+)
+def test_unreadable_text_is_one_positioned_error(
+    tmp_path: Path, data: bytes, line: int, column: int, message: str
+) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(data)
+    with pytest.raises(FuzzyDslError) as info:
+        load_scenarios(path)
+    [d] = info.value.diagnostics
+    assert d.span is not None and (d.span.line, d.span.column, d.message) == (line, column, message)
+
+
+def test_a_cyclic_alias_does_not_hang_the_duplicate_check() -> None:
+    with pytest.raises(FuzzyDslError):
+        parse_scenarios("scenarios: &a [*a]\n", "bad.yaml")
+
+
+def test_exponent_numbers_without_a_dot_are_numbers() -> None:
+    sset = parse_scenarios("defaults: {dt: 1e-2}\nscenarios:\n  - {name: a, target: [1e2, 0]}\n")
+    assert sset.defaults.dt == 0.01 and sset.scenarios[0].target == (100.0, 0.0)
+
+
+def test_many_scenarios_parse_and_duplicates_are_found_among_them() -> None:
+    rows = "".join(f"  - {{name: s{k}, target: [100, {k % 50}]}}\n" for k in range(3000))
+    assert len(parse_scenarios("scenarios:\n" + rows).scenarios) == 3000
+    with pytest.raises(FuzzyDslError, match=r"repeated: s7$"):
+        parse_scenarios("scenarios:\n" + rows + "  - {name: s7, target: [1, 2]}\n")
