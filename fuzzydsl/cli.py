@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Callable, Sequence
 from enum import IntEnum
 from pathlib import Path
 from typing import Any
 
-from . import api
+from . import __version__, api
 from .atomic import write_text_atomic
-from .diagnostics import Diagnostic, FuzzyDslError, SourceCache, render_all
+from .diagnostics import Diagnostic, FuzzyDslError, SourceCache, did_you_mean, render_all
 from .graph_compiler import InstanceStage
 
 
@@ -48,6 +49,21 @@ def load_or_exit(path: str) -> api.LoadedModel:
     model = api.load(path)
     print_diagnostics(model.warnings, model.sources)
     return model
+
+
+def json_text(value: Any) -> str:
+    """`value` as strict JSON: NaN and infinities become null (json.dumps would write `NaN`)."""
+    return json.dumps(_finite_or_null(value), indent=2, allow_nan=False)
+
+
+def _finite_or_null(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite_or_null(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite_or_null(v) for v in value]
+    return value
 
 
 # ---- compile -------------------------------------------------------------------------
@@ -185,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     _load_plugins()
     parser = argparse.ArgumentParser(
         prog="fuzzydsl", description="A language and compiler for fuzzy inference systems.")
+    parser.add_argument("--version", action="version", version=f"fuzzydsl {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (setup, _fn) in COMMANDS.items():
         doc = (_fn.__doc__ or "").strip().splitlines()
@@ -193,11 +210,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _unknown_command(words: Sequence[str]) -> str | None:
+    """The error for a first word that is no command, with a suggestion when one is close."""
+    first = next((w for w in words if not w.startswith("-")), None)
+    if first is None or first in COMMANDS or words.index(first) != 0:
+        return None
+    hint = did_you_mean(first, [c for c in COMMANDS if c != first])
+    listed = ", ".join(COMMANDS)
+    return (f"fuzzydsl: error: unknown command '{first}'"
+            + (f"; {hint}" if hint else f"; the commands are {listed}"))
+
+
+def _subparser(parser: argparse.ArgumentParser, name: str | None) -> argparse.ArgumentParser:
+    for action in parser._actions:  # argparse keeps no public map of its subparsers
+        if isinstance(action, argparse._SubParsersAction) and name in action.choices:
+            return action.choices[name]  # type: ignore[no-any-return]
+    return parser
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (also used by `python -m fuzzydsl`)."""
     parser = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    unknown = _unknown_command(words)
+    if unknown is not None:
+        print(unknown, file=sys.stderr)
+        return ExitCode.ERROR
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(words)
+        if extra:
+            # Said by the subcommand's parser, so the usage shown is that command's own.
+            _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # argparse exits 2 on bad options, 0 on --help
         return int(exc.code or 0)
     if not args.command:

@@ -13,6 +13,7 @@ from pathlib import Path
 from . import api, ir
 from .atomic import write_text_atomic
 from .cli import ExitCode, command, load_or_exit, print_diagnostics
+from .cli_args import fraction
 from .diagnostics import DiagnosticSink, FuzzyDslError, render_all
 from .diff import RENDERERS, diff_models
 from .parser import decode_source
@@ -176,7 +177,7 @@ def _explain_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--system", help="the system to explain (default: the model's main one)")
     p.add_argument("--controller", help="explain this controller alone")
     p.add_argument("--node", help="in a system, explain only this node (e.g. left, sensor[3])")
-    p.add_argument("--min-strength", type=float, default=None, metavar="W",
+    p.add_argument("--min-strength", type=fraction(), default=None, metavar="W",
                    help="show rules firing at least this strongly (default 0.001)")
     p.add_argument("--all", action="store_true", help="show every rule, even those not firing")
     p.add_argument("--json", action="store_true", help="print the explanation as JSON")

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
 
 from . import api
-from .cli import ExitCode, command, load_or_exit
+from .cli import ExitCode, command, json_text, load_or_exit
 from .cli_args import seconds
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .progress import Progress
@@ -145,8 +144,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                          backend=args.backend, record=bool(args.plot))
     rows = result_rows(scenarios, res)
     if args.json:
-        print(json.dumps({"model": model.path, "dt": res.dt, "t_max": res.t_max,
-                          "scenarios": rows}, indent=2))
+        print(json_text({"model": model.path, "dt": res.dt, "t_max": res.t_max,
+                         "scenarios": rows}))
     else:
         print(format_table(rows))
     if args.plot:

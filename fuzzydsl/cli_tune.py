@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -17,7 +16,7 @@ from pydantic import ValidationError
 
 from . import api
 from .atomic import write_text_atomic
-from .cli import ExitCode, command, load_or_exit
+from .cli import ExitCode, command, json_text, load_or_exit
 from .cli_args import count, fraction, seconds
 from .cli_sim import require_main, scenarios_for
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
@@ -306,7 +305,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         print("no model written: give -o FILE.fz or --in-place", file=sys.stderr)
     if args.report:
         if args.report.endswith(".json"):
-            write_text_atomic(args.report, json.dumps({**meta, "scenarios": rows}, indent=2))
+            write_text_atomic(args.report, json_text({**meta, "scenarios": rows}))
         else:
             write_text_atomic(args.report, report_markdown(rows, meta))
         print(f"wrote {args.report}", file=sys.stderr)

@@ -1,0 +1,166 @@
+"""Bad option values, unknown commands and models with nothing to run: exit 2, one clear line.
+
+Table-driven over every numeric option of every command: each value is refused at parse
+time (before any model is loaded or any GA generation spent) with the option's expectation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from fuzzydsl import __version__
+from fuzzydsl.cli import build_parser, json_text, main
+from fuzzydsl.loader import display_path
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+MODEL = str(MODELS / "target_flc.fz")
+
+BAD = ("0", "-1", "nan", "inf", "1e309", "fast")
+SECONDS = "expected a finite number of seconds greater than 0, got '{}'"
+FRACTION = "expected a number in [0, 1], got '{}'"
+FRACTION_NO_ZERO = "expected a number in (0, 1], got '{}'"
+
+
+def whole(minimum: int) -> str:
+    return f"expected a whole number of at least {minimum}, got '{{}}'"
+
+
+# (command, option, expectation, values it accepts among BAD)
+OPTIONS = [
+    ("run", "--dt", SECONDS, ()),
+    ("run", "--t-max", SECONDS, ()),
+    ("tune", "--dt", SECONDS, ()),
+    ("tune", "--t-max", SECONDS, ()),
+    ("tune", "--generations", whole(0), ("0",)),
+    ("tune", "--population", whole(2), ()),
+    ("tune", "--seed", whole(0), ("0",)),
+    ("tune", "--tournament-size", whole(1), ()),
+    ("tune", "--elite", whole(0), ("0",)),
+    ("tune", "--crossover-rate", FRACTION, ("0",)),
+    ("tune", "--mutation-rate", FRACTION, ("0",)),
+    ("tune", "--mutation-scale", FRACTION_NO_ZERO, ()),
+    ("explain", "--min-strength", FRACTION, ("0",)),
+]
+
+CASES = [
+    pytest.param(cmd, opt, value, expect.format(value), id=f"{cmd}{opt}={value}")
+    for cmd, opt, expect, accepted in OPTIONS
+    for value in BAD
+    if value not in accepted
+]
+
+
+def _fails(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
+    assert main(list(argv)) == 2
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err and captured.out == ""
+    return captured.err
+
+
+@pytest.mark.parametrize(("command", "option", "value", "message"), CASES)
+def test_bad_option_values_exit_2_naming_the_expectation(
+    capsys: pytest.CaptureFixture[str], command: str, option: str, value: str, message: str
+) -> None:
+    err = _fails(capsys, command, MODEL, f"{option}={value}")
+    assert err.splitlines()[-1] == f"fuzzydsl {command}: error: argument {option}: {message}"
+    assert err.startswith(f"usage: fuzzydsl {command} ")  # the command's own usage
+
+
+@pytest.mark.parametrize(
+    ("command", "option", "value"),
+    [(cmd, opt, value) for cmd, opt, _, accepted in OPTIONS for value in accepted],
+)
+def test_boundary_values_that_are_allowed_parse(command: str, option: str, value: str) -> None:
+    args = build_parser().parse_args([command, MODEL, option, value])
+    assert getattr(args, option[2:].replace("-", "_")) == 0
+
+
+def test_good_values_parse_to_numbers() -> None:
+    args = build_parser().parse_args(
+        ["tune", MODEL, "--dt", "0.01", "--t-max", "1e2", "--population", "12",
+         "--mutation-scale", "1", "--crossover-rate", "0.5"])
+    assert (args.dt, args.t_max, args.population, args.mutation_scale, args.crossover_rate) == (
+        0.01, 100.0, 12, 1.0, 0.5)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", MODEL, "--dt", "1e-6"],
+         "fuzzydsl: error: t_max 60 s at dt 1e-06 s needs 6e+07 steps; the limit is "
+         "1,000,000 steps (t_max / dt): raise dt or lower t_max"),
+        (["run", MODEL, "--t-max", "1e9"],
+         "fuzzydsl: error: t_max 1e+09 s at dt 0.005 s needs 2e+11 steps; the limit is "
+         "1,000,000 steps (t_max / dt): raise dt or lower t_max"),
+        (["tune", MODEL, "--population", "3", "--tournament-size", "5"],
+         "fuzzydsl: error: invalid GA settings: tournament_size (5) exceeds population (3)"),
+        (["tune", MODEL, "--population", "3", "--elite", "3"],
+         "fuzzydsl: error: invalid GA settings: elite (3) must be smaller than population (3)"),
+    ],
+)
+def test_values_wrong_together_are_one_line(
+    capsys: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    assert _fails(capsys, *argv).splitlines() == [message]
+
+
+@pytest.mark.parametrize("model", ["rules/velocity.fz", "variants/table4_fixed.fz"])
+@pytest.mark.parametrize("command", ["run", "tune"])
+def test_a_file_with_nothing_to_run(
+    capsys: pytest.CaptureFixture[str], model: str, command: str
+) -> None:
+    path = str(MODELS / model)
+    assert _fails(capsys, command, path).splitlines() == [
+        f"fuzzydsl: error: {display_path(Path(path))} defines no controller or system to run",
+        "  hint: run the model that imports this file, or add a controller or system to it",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("word", "message"),
+    [
+        ("compil", "fuzzydsl: error: unknown command 'compil'; did you mean 'compile'?"),
+        ("rn", "fuzzydsl: error: unknown command 'rn'; did you mean 'run'?"),
+        ("contoller", "fuzzydsl: error: unknown command 'contoller'; the commands are compile, "
+         "run, tune, fmt, diff, git-diff, explain, plot, export, import, graph"),
+    ],
+)
+def test_unknown_commands_get_a_suggestion(
+    capsys: pytest.CaptureFixture[str], word: str, message: str
+) -> None:
+    assert _fails(capsys, word, MODEL).splitlines() == [message]
+
+
+def test_unrecognized_arguments_show_the_commands_own_usage(
+    capsys: pytest.CaptureFixture[str]
+) -> None:
+    err = _fails(capsys, "explain", MODEL, "--input", "service", "3")
+    assert err.startswith("usage: fuzzydsl explain ")
+    assert err.splitlines()[-1] == "fuzzydsl explain: error: unrecognized arguments: 3"
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"fuzzydsl {__version__}\n"
+
+
+def test_json_output_never_holds_nan_or_infinity() -> None:
+    text = json_text({"J": math.nan, "rows": [math.inf, 1.5, (-math.inf,)], "n": 3})
+    assert json.loads(text) == {"J": None, "rows": [None, 1.5, [None]], "n": 3}
+    assert "NaN" not in text and "Infinity" not in text
+
+
+def test_every_tune_option_has_help_and_its_default() -> None:
+    parser = build_parser()
+    tune = next(a for a in parser._actions if hasattr(a, "choices") and a.choices
+                and "tune" in a.choices).choices["tune"]
+    for action in tune._actions:
+        assert action.help, action.dest
+    helps = {a.dest: a.help for a in tune._actions}
+    assert helps["population"] == ("individuals per generation (paper: 10) (default: 10, or "
+                                   "the --settings file's)")
+    assert helps["mutation_scale"].endswith("(default: 0.1, or the --settings file's)")
