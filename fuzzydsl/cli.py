@@ -224,7 +224,7 @@ def _unknown_command(words: Sequence[str]) -> str | None:
 def _subparser(parser: argparse.ArgumentParser, name: str | None) -> argparse.ArgumentParser:
     for action in parser._actions:  # argparse keeps no public map of its subparsers
         if isinstance(action, argparse._SubParsersAction) and name in action.choices:
-            return action.choices[name]  # type: ignore[no-any-return]
+            return action.choices[name]
     return parser
 
 

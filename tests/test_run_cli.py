@@ -65,3 +65,62 @@ def test_a_model_that_cannot_drive_the_robot(tmp_path: Path,
     assert main(["run", str(m), "--scenarios", str(MODELS / "scenarios" / "free_space.yaml")]
                 ) == 2
     assert "cannot drive the robot" in capsys.readouterr().err
+
+
+# -- model variants run as their sources do (bundled scenarios searched up the tree) -----
+
+VARIANT = MODELS / "variants" / "table4_fixed"
+
+
+def test_copies_in_subfolders_find_the_bundled_scenarios() -> None:
+    from fuzzydsl.cli_sim import default_scenarios
+
+    paper = MODELS / "scenarios" / "paper.yaml"
+    for model in ("khepera_hierarchy.fz", "variants/tuned/khepera_hierarchy.fz",
+                  "variants/table4_fixed/khepera_hierarchy.fz"):
+        assert default_scenarios(str(MODELS / model)) == paper
+
+
+def test_scenario_search_stops_at_the_project_root(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    from fuzzydsl.cli_sim import default_scenarios
+
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "paper.yaml").write_text("scenarios: []\n")
+    project = tmp_path / "project"
+    (project / "a" / "b").mkdir(parents=True)
+    (project / "pyproject.toml").write_text("")
+    model = project / "a" / "b" / "m.fz"
+    model.write_bytes((MODELS / "target_flc.fz").read_bytes())
+    (model.parent / "rules").mkdir()
+    (model.parent / "rules" / "velocity.fz").write_bytes(
+        (MODELS / "rules" / "velocity.fz").read_bytes())
+    assert default_scenarios(str(model)) is None  # tmp_path/scenarios lies above the root
+    assert main(["run", str(model)]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"fuzzydsl: error: no --scenarios given and no bundled scenarios/paper.yaml in "
+        f"'{project / 'a' / 'b'}' or a parent folder up to '{project}'"]
+    (project / "scenarios").mkdir()
+    (project / "scenarios" / "paper.yaml").write_text("scenarios:\n  - {name: a, target: [1, 0]}\n")
+    assert default_scenarios(str(model)) == project / "scenarios" / "paper.yaml"
+
+
+def test_the_table_iv_variant_is_the_hierarchy_with_only_the_corrected_table() -> None:
+    # Imports stay inside the root file's folder, so the variant is a copy: kept honest here.
+    copies = sorted(p.relative_to(VARIANT) for p in VARIANT.rglob("*.fz"))
+    assert [str(p) for p in copies] == [
+        "khepera_hierarchy.fz", "rules/collision.fz", "rules/indices.fz", "rules/obstacle.fz",
+        "rules/velocity.fz", "target_flc.fz"]
+    for rel in copies:
+        source = (MODELS / "variants" / "table4_fixed.fz" if str(rel) == "rules/indices.fz"
+                  else MODELS / rel)
+        assert (VARIANT / rel).read_bytes() == source.read_bytes(), rel
+
+
+def test_the_table_iv_and_tuned_variants_run(capsys: pytest.CaptureFixture[str]) -> None:
+    names = ["ix-1", "ix-2", "ix-3", "x-1", "x-2", "x-3", "x-4"]
+    for model in (VARIANT / "khepera_hierarchy.fz",
+                  MODELS / "variants" / "tuned" / "khepera_hierarchy.fz"):
+        rows = _run_json(capsys, str(model), "--backend", "numpy")
+        assert [r["name"] for r in rows] == names
+        assert all(r["reached"] and not r["collided"] for r in rows)
