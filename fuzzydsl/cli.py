@@ -15,6 +15,7 @@ from . import __version__, api
 from .atomic import write_text_atomic
 from .diagnostics import Diagnostic, FuzzyDslError, SourceCache, did_you_mean, render_all
 from .graph_compiler import InstanceStage
+from .wording import plural
 
 
 class ExitCode(IntEnum):
@@ -119,15 +120,16 @@ def summary(compiled: api.CompiledModel) -> dict[str, Any]:
 
 def _print_summary(s: dict[str, Any]) -> None:
     print(f"model {s['model']}  (main: {s['main']})")
-    print(f"controllers: {len(s['controllers'])}, {s['rules']} rules")
+    print(f"controllers: {len(s['controllers'])}, {plural(s['rules'], 'rule')}")
     for c in s["controllers"]:
         print(f"  {c['name']:<14} {c['kind']:<7} ({', '.join(c['inputs'])}) -> "
-              f"({', '.join(c['outputs'])})  {c['rules']} rules")
+              f"({', '.join(c['outputs'])})  {plural(c['rules'], 'rule')}")
     for g in s["systems"]:
-        print(f"system {g['name']}: {g['controllers']} controller instances, {g['rules']} rules")
+        print(f"system {g['name']}: {plural(g['controllers'], 'controller instance')}, "
+              f"{plural(g['rules'], 'rule')}")
         for i in g["instances"]:
             count = f" x{i['count']}" if i["count"] > 1 else ""
-            print(f"  {i['name']:<14} {i['controller']}{count}  {i['rules']} rules")
+            print(f"  {i['name']:<14} {i['controller']}{count}  {plural(i['rules'], 'rule')}")
     print(f"tunable slots: {s['tunable_slots']}")
     kinds: dict[str, int] = {}
     for slot in s["slots"]:

@@ -30,6 +30,7 @@ from .tune.fitness import penalised_cost
 from .tune.ga import GAResult, GenerationStats, run_ga
 from .tune.settings import GASettings, load_settings
 from .tune.splice import plan_outputs, tuned_texts, write_tuned, written_value
+from .wording import plural
 
 F64 = NDArray[np.float64]
 
@@ -165,8 +166,8 @@ def _fmt(v: float | None, digits: int = 2) -> str:
 def report_markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
     """The report as a Markdown table (Tables IX and X, with the paper's values beside)."""
     lines = [f"# Tuning report: {meta['model']}", "",
-             f"seed {meta['seed']}, {meta['generations']} generations x population "
-             f"{meta['population']}, {meta['slots']} slots, best cost "
+             f"seed {meta['seed']}, {plural(meta['generations'], 'generation')} x population "
+             f"{meta['population']}, {plural(meta['slots'], 'slot')}, best cost "
              f"{meta['best_fitness']:.2f}, {meta['seconds']:.1f} s"
              + (" (interrupted)" if meta.get("interrupted") else ""), "",
              "| scenario | depart | target | obstacles | heading (rad) | J before | J after "
@@ -261,9 +262,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     j_bound = robot.max_wheel_speed * res_probe_t_max * len(scenarios.scenarios) * 1.01
     problem = TuneProblem(compiled, scenarios, slots.values, indices, args.dt, args.t_max,
                           args.backend, j_bound)
-    print(f"tuning {len(indices)} of {len(slots)} slots of {model.path} on "
-          f"{len(scenarios.scenarios)} scenarios: population {settings.population}, "
-          f"{settings.generations} generations, seed {settings.seed}", file=sys.stderr)
+    print(f"tuning {len(indices)} of {plural(len(slots), 'slot')} of {model.path} on "
+          f"{plural(len(scenarios.scenarios), 'scenario')}: population {settings.population}, "
+          f"{plural(settings.generations, 'generation')}, seed {settings.seed}", file=sys.stderr)
     before = problem.simulate(problem.full(slots.values[indices][None, :]), record=True)
     started = time.monotonic()
     with Progress(settings.generations, "gen") as bar:
@@ -297,7 +298,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
             "history": [{"generation": h.generation, "best": h.best_cost, "mean": h.mean_cost}
                         for h in result.history]}
     print(report_text(rows))
-    print(f"best cost {result.best_cost:.2f} after {result.generations_done} generations "
+    print(f"best cost {result.best_cost:.2f} after "
+          f"{plural(result.generations_done, 'generation')} "
           f"({seconds:.1f} s){' - interrupted' if result.interrupted else ''}")
     for p in written:
         print(f"wrote {display_path(p)}", file=sys.stderr)

@@ -203,5 +203,6 @@ def render_all(diags: Sequence[Diagnostic], sources: SourceCache | None = None) 
     shown = ordered[:MAX_REPORTED]
     text = "\n".join(render(d, sources) for d in shown)
     if len(ordered) > MAX_REPORTED:
-        text += f"\nfuzzydsl: note: {len(ordered) - MAX_REPORTED} more diagnostics not shown"
+        more = len(ordered) - MAX_REPORTED
+        text += f"\nfuzzydsl: note: {more} more diagnostic{'' if more == 1 else 's'} not shown"
     return text

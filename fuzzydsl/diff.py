@@ -17,6 +17,7 @@ from typing import Literal, TypeVar
 from . import ir
 from .diagnostics import Span
 from .fmt import align_grid
+from .wording import plural
 
 Kind = Literal["add", "remove", "change"]
 NO_CHANGE = "no semantic change"
@@ -329,7 +330,7 @@ def _const_set(name: str, a: ir.ConstSet | None, b: ir.ConstSet | None) -> list[
 def _table(name: str, a: ir.Table | None, b: ir.Table | None
            ) -> tuple[list[Change], TableGrid | None]:
     def summary(t: ir.Table) -> str:
-        return f"table {name}({', '.join(t.axes)}): {len(t.cells)} cells"
+        return f"table {name}({', '.join(t.axes)}): {_count(len(t.cells), 'cell')}"
 
     whole = _added_removed("table", name, a, b, summary)
     if whole is not None:
@@ -560,7 +561,7 @@ def _change_line(c: Change) -> str:
 
 
 def _count(n: int, what: str) -> str:
-    return f"{n} {what}{'' if n == 1 else 's'}"
+    return plural(n, what)
 
 
 def render_text(d: ModelDiff) -> str:

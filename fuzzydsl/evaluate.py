@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from .membership import SHAPES
 from .plan import ControllerPlan, ProductGrid
+from .wording import plural
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -360,7 +361,7 @@ def evaluate_plan(plan: ControllerPlan, x: F64, slots: F64 | None = None, *,
         x = x[None, :]
     n = x.shape[0]
     if x.ndim != 2 or x.shape[1] != len(plan.inputs):
-        raise ValueError(f"controller '{plan.name}' takes {len(plan.inputs)} inputs "
+        raise ValueError(f"controller '{plan.name}' takes {plural(len(plan.inputs), 'input')} "
                          f"({', '.join(plan.inputs)}), got {x.shape[-1]}")
     s = None if slots is None else np.asarray(slots, dtype=np.float64)
     group = slot_group

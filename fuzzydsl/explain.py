@@ -19,6 +19,7 @@ from . import ir
 from .evaluate import clamp_inputs, evaluate_plan, firing, memberships
 from .graph_compiler import Env, GraphPlan, InstanceStage
 from .plan import ControllerPlan
+from .wording import plural
 
 F64 = NDArray[np.float64]
 DEFAULT_MIN_STRENGTH = 1e-3
@@ -104,7 +105,7 @@ def explain_controller(plan: ControllerPlan, values: Sequence[float], node: str 
     """Memberships, rules fired at `min_strength` or more (strongest first), and outputs."""
     x = np.asarray(values, dtype=np.float64).reshape(1, -1)
     if x.shape[1] != len(plan.inputs):
-        raise ExplainError(f"controller '{plan.name}' takes {len(plan.inputs)} inputs "
+        raise ExplainError(f"controller '{plan.name}' takes {plural(len(plan.inputs), 'input')} "
                            f"({', '.join(plan.inputs)}), got {x.shape[1]}")
     used = clamp_inputs(plan, x)
     mu = memberships(plan, used, plan.term_params)[0]
@@ -266,7 +267,7 @@ def system_inputs(graph: GraphPlan, system: ir.System, model: ir.Model,
         for index, vals in (values or {}).items():
             if index is None:
                 if len(vals) != spec.width:
-                    raise ExplainError(f"input '{spec.name}' takes {spec.width} values "
+                    raise ExplainError(f"input '{spec.name}' takes {plural(spec.width, 'value')} "
                                        f"({spec.lo}..{spec.hi}); got {len(vals)}")
                 row[:] = vals
             elif not spec.lo <= index <= spec.hi:
@@ -311,7 +312,7 @@ def render_controller(r: ControllerReport) -> list[str]:
         lines.append(f"    {x.strength:.4f}  {x.source.ljust(width)}  -> {then}"
                      + (f"  ({x.at})" if x.at else ""))
     if r.rules_hidden:
-        lines.append(f"    ... {r.rules_hidden} weaker rules not shown")
+        lines.append(f"    ... {plural(r.rules_hidden, 'weaker rule')} not shown")
     outs = ", ".join(f"{k} = {_g(v)}" for k, v in r.outputs.items())
     lines.append(f"  outputs: {outs}")
     return lines

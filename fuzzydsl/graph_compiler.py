@@ -22,6 +22,7 @@ from .evaluate import evaluate_plan
 from .graph import resolve_system
 from .plan import ControllerPlan
 from .slots import SlotTable
+from .wording import plural
 
 F64 = NDArray[np.float64]
 
@@ -106,7 +107,7 @@ class GraphPlan:
             else:
                 a = a if a.ndim >= 2 else a.reshape(1, -1)  # np.atleast_2d, without its cost
                 if a.shape[-1] != spec.width:
-                    raise ValueError(f"input '{spec.name}' has {spec.width} columns "
+                    raise ValueError(f"input '{spec.name}' has {plural(spec.width, 'column')} "
                                      f"({spec.lo}..{spec.hi}); got {a.shape[-1]}")
             arrays[spec.name] = a
             n = max(n, a.shape[0])

@@ -16,6 +16,7 @@ from lark import Token, Tree
 from . import ir
 from .diagnostics import DiagnosticSink, Span
 from .membership import PARTITIONS, SHAPES, partition_params
+from .wording import plural
 
 KNOWN_UNITS = {
     "mm", "cm", "m", "rad", "deg", "s", "ms", "mm/s", "cm/s", "m/s", "rad/s", "deg/s",
@@ -454,8 +455,8 @@ class Lowerer:
             seen_rows.add(row)
             values = items[1:]
             if len(values) != n_cols:
-                self.sink.error("table-shape", f"row '{row}' has {len(values)} cells; the "
-                                f"header has {n_cols} columns", self.span(line))
+                self.sink.error("table-shape", f"row '{row}' has {plural(len(values), 'cell')}; "
+                                f"the header has {plural(n_cols, 'column')}", self.span(line))
                 ok = False
                 continue
             if len(cells) + n_cols > MAX_GRID_CELLS:
@@ -488,8 +489,8 @@ class Lowerer:
             return None
         items = self._grid_items(body[0])[1:]
         if len(items) != len(col_labels):
-            self.sink.error("table-shape", f"the row has {len(items)} cells; the header has "
-                            f"{len(col_labels)} columns", self.span(body[0]))
+            self.sink.error("table-shape", f"the row has {plural(len(items), 'cell')}; the "
+                            f"header has {plural(len(col_labels), 'column')}", self.span(body[0]))
             return None
         cells = [self._cell(c, (lab,)) for c, lab in zip(items, col_labels, strict=True)]
         return ir.Table(name=name, axes=[axis], layout=(axis,), labels={axis: col_labels},

@@ -18,6 +18,7 @@ import numpy as np
 from . import ir
 from .atomic import write_bytes_atomic
 from .membership import evaluate as membership
+from .wording import plural
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -116,8 +117,8 @@ def surface_grid(compiled: CompiledModel, controller: str, output: str | None = 
     c = compiled.controllers[controller]
     plan = c.plan
     if len(plan.inputs) != 2:
-        raise PlotError(f"controller '{controller}' has {len(plan.inputs)} inputs; a control "
-                        "surface needs exactly 2")
+        raise PlotError(f"controller '{controller}' has {plural(len(plan.inputs), 'input')}; "
+                        "a control surface needs exactly 2")
     out = output or plan.outputs[0]
     if out not in plan.outputs:
         raise PlotError(f"controller '{controller}' has no output '{out}' "

@@ -24,6 +24,7 @@ from pydantic import (
 
 from fuzzydsl import yaml_source
 from fuzzydsl.diagnostics import DiagnosticSink, FuzzyDslError, Span, did_you_mean
+from fuzzydsl.wording import plural
 
 DEFAULT_OBSTACLE_RADIUS = 15.0
 
@@ -76,7 +77,7 @@ class Obstacle(_Strict):
             if len(value) not in (2, 3):
                 raise ValueError(
                     "an obstacle written as a list must be [x, y] or [x, y, r], "
-                    f"got {len(value)} items"
+                    f"got {plural(len(value), 'item')}"
                 )
             return dict(zip(("x", "y", "r"), value, strict=False))
         return value

@@ -164,3 +164,11 @@ def test_every_tune_option_has_help_and_its_default() -> None:
     assert helps["population"] == ("individuals per generation (paper: 10) (default: 10, or "
                                    "the --settings file's)")
     assert helps["mutation_scale"].endswith("(default: 0.1, or the --settings file's)")
+
+
+@pytest.mark.parametrize(("n", "text"), [(0, "0 rules"), (1, "1 rule"), (2, "2 rules")])
+def test_counted_nouns_agree_with_their_number(n: int, text: str) -> None:
+    from fuzzydsl.wording import plural
+
+    assert plural(n, "rule") == text
+    assert plural(n, "weaker rule").endswith("rule" if n == 1 else "rules")

@@ -30,7 +30,7 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
     "table_header_axes": ("table-header", 3, 3, "header names a, c, but table 't' is "
                           "declared over (a, b)"),
     "cell_label": ("cell", 9, 16, "'SLWO' is not one of the constants of 'speed'"),
-    "table_shape_row": ("table-shape", 4, 3, "row 'HI' has 1 cells; the header has 2"),
+    "table_shape_row": ("table-shape", 4, 3, "row 'HI' has 1 cell; the header has 2"),
     "table_shape_subcolumns": ("table-shape", 3, 15, "5 sub-column labels do not split "
                                "evenly under 2 column groups"),
     "membership_sigma": ("membership", 2, 3, "sigma must be > 0 (got 0)"),

@@ -14,6 +14,7 @@ from ..ir import (
     Table,
     TableUse,
 )
+from ..wording import plural
 
 
 def resolve_bindings(table: Table, use: TableUse) -> list[str]:
@@ -116,7 +117,7 @@ def _check_table_use(model: Model, ctrl: Controller, use: TableUse,
         return
     bindings = resolve_bindings(table, use)
     if len(bindings) != len(table.axes):
-        sink.error("arity", f"table '{table.name}' has {len(table.axes)} inputs "
+        sink.error("arity", f"table '{table.name}' has {plural(len(table.axes), 'input')} "
                    f"({', '.join(table.axes)}); {len(bindings)} given", use.span)
         return
     for axis, port_name in zip(table.axes, bindings, strict=True):

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..batch import check_input_names
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
+from ..wording import plural
 from .cache import load_source
 from .codegen import controller_module, graph_module
 
@@ -110,7 +111,7 @@ class ControllerKernel:
         if xa.ndim == 1:
             xa = xa[None, :]
         if xa.ndim != 2 or xa.shape[1] != len(p.inputs):
-            raise ValueError(f"controller '{p.name}' takes {len(p.inputs)} inputs "
+            raise ValueError(f"controller '{p.name}' takes {plural(len(p.inputs), 'input')} "
                              f"({', '.join(p.inputs)}), got shape {xa.shape}")
         xa = np.ascontiguousarray(xa)
         rows, member = slot_rows(slots, xa.shape[0], own_slot_row(p))
@@ -149,7 +150,7 @@ def _graph_inputs(graph: GraphPlan, values: Mapping[str, ArrayLike]) -> tuple[li
         else:
             a = np.atleast_2d(a)
             if a.shape[-1] != spec.width:
-                raise ValueError(f"input '{spec.name}' has {spec.width} columns "
+                raise ValueError(f"input '{spec.name}' has {plural(spec.width, 'column')} "
                                  f"({spec.lo}..{spec.hi}); got {a.shape[-1]}")
         arrays.append(a)
     n = max(a.shape[0] for a in arrays)

@@ -43,6 +43,7 @@ from pydantic import ValidationError
 from fuzzydsl.atomic import write_text_atomic
 from fuzzydsl.diagnostics import DiagnosticSink, FuzzyDslError
 from fuzzydsl.tune.settings import GASettings
+from fuzzydsl.wording import plural
 
 CHECKPOINT_FORMAT = "fuzzydsl-ga-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -499,7 +500,7 @@ def _check_same_run(
     differ = np.flatnonzero((saved_lo != lo) | (saved_hi != hi))
     if differ.size:
         i = int(differ[0])
-        more = f" (and {differ.size - 1} more slots)" if differ.size > 1 else ""
+        more = f" (and {plural(differ.size - 1, 'more slot')})" if differ.size > 1 else ""
         raise _error(
             "T202",
             f"GA checkpoint {path} has bounds [{saved_lo[i]}, {saved_hi[i]}] for tunable "
@@ -531,7 +532,8 @@ def _state_from_doc(
     evaluations = _whole(doc, "evaluations")
     raw = _field(doc, "history")
     if not isinstance(raw, list) or len(raw) != generation + 1:
-        raise _Damaged(f"'history' must list {generation + 1} generations (0 to {generation})")
+        raise _Damaged(f"'history' must list {plural(generation + 1, 'generation')} "
+                       f"(0 to {generation})")
     history = []
     for g, entry in enumerate(raw):
         if not isinstance(entry, list) or len(entry) != 3 or type(entry[0]) is not int \
