@@ -110,10 +110,15 @@ class Lowerer:
                 raise NotConstant("division by zero", self.span(node))
             return self.const_value(kids[0]) / den
         if kind == "pow":
+            base, exponent = self.const_value(kids[0]), self.const_value(kids[1])
             try:
-                value = self.const_value(kids[0]) ** self.const_value(kids[1])
-            except (OverflowError, ZeroDivisionError) as exc:
-                raise NotConstant(f"cannot compute the power: {exc}", self.span(node)) from exc
+                value = base ** exponent
+            except OverflowError:  # Python's text is "(34, 'Numerical result out of range')"
+                raise NotConstant(f"{base:g} ^ {exponent:g} is too large for a number "
+                                  "(above 1.8e308)", self.span(node)) from None
+            except ZeroDivisionError:
+                raise NotConstant("0 cannot be raised to a negative power",
+                                  self.span(node)) from None
             if isinstance(value, complex):
                 raise NotConstant("the power is not a real number", self.span(node))
             return value

@@ -172,3 +172,18 @@ def test_counted_nouns_agree_with_their_number(n: int, text: str) -> None:
 
     assert plural(n, "rule") == text
     assert plural(n, "weaker rule").endswith("rule" if n == 1 else "rules")
+
+
+@pytest.mark.parametrize(
+    ("expr", "message"),
+    [("10 ^ 400", "10 ^ 400 is too large for a number (above 1.8e308)"),
+     ("0 ^ -1", "0 cannot be raised to a negative power")],
+)
+def test_a_constant_power_that_fails_is_our_own_words(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+    expr: str, message: str
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("p.fz").write_text(f"input x [0, {expr}]\n")
+    err = _fails(capsys, "compile", "p.fz")
+    assert err.splitlines()[0] == f"p.fz:1:13: error: {message}"
