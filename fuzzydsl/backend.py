@@ -1,4 +1,4 @@
-"""Backend selection: NumPy always; numba when installed (`pip install .[fast]`).
+"""Backend selection: NumPy always; numba when installed (`pip install '.[fast]'`).
 
 The `*_for` functions give one callable per backend with the NumPy evaluator's signature,
 so a caller picks the backend once and never branches again.
@@ -34,17 +34,33 @@ def require_numba() -> None:
     if not numba_available():
         raise FuzzyDslError([Diagnostic(
             Severity.ERROR, "backend", "the numba backend needs numba: "
-            "pip install 'fuzzydsl[fast]' (or use --backend numpy)", None)])
+            "pip install '.[fast]' in the fuzzydsl source folder (or use --backend numpy)",
+            None)])
 
 
-def choose(backend: str) -> str:
-    """Resolve 'auto' to 'numba' when installed, else 'numpy'; check explicit choices."""
+# Robot-steps (robots x time steps) from which `auto` simulates with numba. Measured on the
+# paper hierarchy (2 shared cores): NumPy costs ~15-25 us per robot-step, numba ~1 us once
+# compiled, and compiling the closed loop of a model costs 10-20 s the first time (then it
+# loads from the cache in ~3 s). So `run` on the 7 paper scenarios (84,000 robot-steps: NumPy
+# 1.3-2.9 s against numba 24 s cold, 5.7 s warm) stays on NumPy, and `tune` with the default
+# GA (34 million robot-steps: NumPy ~15 min, numba ~1 min) uses numba. Break-even with a cold
+# compile is near 800,000 robot-steps; 500,000 leans towards numba, which is never slower warm.
+AUTO_NUMBA_WORK = 500_000
+
+
+def choose(backend: str, work: int | None = None) -> str:
+    """Resolve 'auto' and check explicit choices.
+
+    'auto' is numba when it is installed and the work (robot-steps of a simulation; None when
+    the caller cannot tell) reaches AUTO_NUMBA_WORK, else NumPy.
+    """
     if backend not in BACKENDS:
         raise FuzzyDslError([Diagnostic(
             Severity.ERROR, "backend", f"unknown backend '{backend}': choose one of "
             f"{', '.join(BACKENDS)}", None)])
     if backend == "auto":
-        return "numba" if numba_available() else "numpy"
+        pays = work is None or work >= AUTO_NUMBA_WORK
+        return "numba" if pays and numba_available() else "numpy"
     if backend == "numba":
         require_numba()
     return backend
@@ -86,5 +102,5 @@ def closed_loop_for(backend: str) -> Callable[..., SimResult]:
     return run_scenarios
 
 
-__all__ = ["BACKENDS", "choose", "closed_loop_for", "controller_evaluator_for",
+__all__ = ["AUTO_NUMBA_WORK", "BACKENDS", "choose", "closed_loop_for", "controller_evaluator_for",
            "numba_available", "require_numba", "system_evaluator_for"]

@@ -78,7 +78,7 @@ def _compile_options(p: argparse.ArgumentParser) -> None:
                    "FILE); with --backend numba, the numba kernels of the main evaluator")
     p.add_argument("--force", action="store_true", help="overwrite an existing --emit file")
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="numpy",
-                   help="the evaluator backend (numba needs `pip install .[fast]`)")
+                   help="the evaluator backend (numba needs `pip install '.[fast]'`)")
 
 
 def summary(compiled: api.CompiledModel) -> dict[str, Any]:

@@ -13,7 +13,7 @@ from .cli_args import seconds
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .progress import Progress
 from .scenarios import ScenarioSet, load_scenarios
-from .sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult
+from .sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult, step_and_horizon
 
 BUNDLED_SCENARIOS = Path("scenarios") / "paper.yaml"
 # A folder holding one of these is a project root: the search for bundled scenarios stops there.
@@ -112,7 +112,25 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-max", type=seconds, help="timeout per robot in seconds (default: the "
                    f"scenario file's, else {DEFAULT_T_MAX:g})")
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="auto",
-                   help="evaluator backend; auto: numba when installed (pip install .[fast])")
+                   help="evaluator backend; auto: numba when installed (pip install '.[fast]') "
+                   "and the simulation is long enough to repay compiling it")
+
+
+def resolve_backend(backend: str, scenarios: ScenarioSet, dt: float | None,
+                    t_max: float | None, runs: int = 1) -> str:
+    """The backend a simulation of `runs` batches of the scenarios uses, saying when it compiles.
+
+    `auto` takes numba only when the robot-steps reach backend.AUTO_NUMBA_WORK: compiling
+    the closed loop costs more than NumPy spends on a single `run` of the paper scenarios.
+    """
+    from .backend import choose
+
+    _dt, _t_max, steps = step_and_horizon(scenarios, dt, t_max)
+    chosen = choose(backend, runs * len(scenarios.scenarios) * steps)
+    if chosen == "numba" and sys.stderr.isatty():  # beside the progress bar, which is TTY-only
+        print("numba: compiling the model's kernels (10-20 s on its first run, cached after; "
+              "--backend numpy skips this)", file=sys.stderr)
+    return chosen
 
 
 def simulate_model(compiled: api.CompiledModel, scenarios: ScenarioSet, *,
@@ -140,8 +158,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     compiled = api.compile(model)
     require_main(compiled)
     scenarios, _source = scenarios_for(args.model, args.scenarios)
+    backend = resolve_backend(args.backend, scenarios, args.dt, args.t_max)
     res = simulate_model(compiled, scenarios, dt=args.dt, t_max=args.t_max,
-                         backend=args.backend, record=bool(args.plot))
+                         backend=backend, record=bool(args.plot))
     rows = result_rows(scenarios, res)
     if args.json:
         print(json_text({"model": model.path, "dt": res.dt, "t_max": res.t_max,

@@ -18,7 +18,7 @@ from . import api
 from .atomic import write_text_atomic
 from .cli import ExitCode, command, json_text, load_or_exit
 from .cli_args import count, fraction, seconds
-from .cli_sim import require_main, scenarios_for
+from .cli_sim import require_main, resolve_backend, scenarios_for
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .loader import display_path
 from .progress import Progress
@@ -68,7 +68,8 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-max", type=seconds, help="timeout per robot in seconds (default: the "
                    f"scenario file's, else {DEFAULT_T_MAX:g})")
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="auto",
-                   help="evaluator backend; auto: numba when installed (pip install .[fast])")
+                   help="evaluator backend; auto: numba when installed (pip install '.[fast]') "
+                   "and the GA is long enough to repay compiling it")
 
 
 def settings_from(args: argparse.Namespace) -> GASettings:
@@ -260,8 +261,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     robot = robot_for(interface_of(compiled), KHEPERA_II)
     res_probe_t_max = args.t_max or scenarios.defaults.t_max or 60.0
     j_bound = robot.max_wheel_speed * res_probe_t_max * len(scenarios.scenarios) * 1.01
+    backend = resolve_backend(args.backend, scenarios, args.dt, args.t_max,
+                              runs=settings.population * (settings.generations + 1))
     problem = TuneProblem(compiled, scenarios, slots.values, indices, args.dt, args.t_max,
-                          args.backend, j_bound)
+                          backend, j_bound)
     print(f"tuning {len(indices)} of {plural(len(slots), 'slot')} of {model.path} on "
           f"{plural(len(scenarios.scenarios), 'scenario')}: population {settings.population}, "
           f"{plural(settings.generations, 'generation')}, seed {settings.seed}", file=sys.stderr)

@@ -187,3 +187,27 @@ def test_a_constant_power_that_fails_is_our_own_words(
     Path("p.fz").write_text(f"input x [0, {expr}]\n")
     err = _fails(capsys, "compile", "p.fz")
     assert err.splitlines()[0] == f"p.fz:1:13: error: {message}"
+
+
+def test_auto_takes_numba_only_when_the_work_repays_compiling(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sys
+
+    from fuzzydsl.backend import AUTO_NUMBA_WORK, choose, numba_available
+    from fuzzydsl.cli_sim import resolve_backend
+    from fuzzydsl.scenarios import load_scenarios
+
+    big = "numba" if numba_available() else "numpy"
+    assert choose("auto", AUTO_NUMBA_WORK - 1) == "numpy"
+    assert choose("auto", AUTO_NUMBA_WORK) == big
+    assert choose("auto") == big  # callers that cannot tell the work keep the old rule
+    assert choose("numpy", 10**9) == "numpy"
+    paper = load_scenarios(MODELS / "scenarios" / "paper.yaml")
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)  # the note goes with the bar
+    assert resolve_backend("auto", paper, None, None) == "numpy"  # 7 x 12,000 robot-steps
+    assert capsys.readouterr().err == ""
+    assert resolve_backend("auto", paper, None, None, runs=10 * 41) == big  # the default GA
+    note = ("numba: compiling the model's kernels (10-20 s on its first run, cached after; "
+            "--backend numpy skips this)\n")
+    assert capsys.readouterr().err == (note if big == "numba" else "")
