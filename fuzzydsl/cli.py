@@ -218,7 +218,7 @@ def _unknown_command(words: Sequence[str]) -> str | None:
     if first is None or first in COMMANDS or words.index(first) != 0:
         return None
     hint = did_you_mean(first, [c for c in COMMANDS if c != first])
-    listed = ", ".join(COMMANDS)
+    listed = ", ".join(sorted(COMMANDS))
     return (f"fuzzydsl: error: unknown command '{first}'"
             + (f"; {hint}" if hint else f"; the commands are {listed}"))
 
