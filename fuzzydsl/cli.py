@@ -9,7 +9,7 @@ import sys
 from collections.abc import Callable, Sequence
 from enum import IntEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from . import __version__, api
 from .atomic import write_text_atomic
@@ -199,9 +199,20 @@ def _load_plugins() -> None:
                 raise
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors on one line: the command, the problem, where help is.
+
+    (argparse prints the whole usage first, which for `tune` is ten lines above the one that
+    matters.) Subcommand parsers are made of the same class.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(ExitCode.ERROR, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     _load_plugins()
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="fuzzydsl", description="A language and compiler for fuzzy inference systems.")
     parser.add_argument("--version", action="version", version=f"fuzzydsl {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -241,7 +252,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args, extra = parser.parse_known_args(words)
         if extra:
-            # Said by the subcommand's parser, so the usage shown is that command's own.
+            # Said by the subcommand's parser, so the help pointed to is that command's own.
             _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # argparse exits 2 on bad options, 0 on --help
         return int(exc.code or 0)

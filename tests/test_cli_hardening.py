@@ -66,8 +66,8 @@ def test_bad_option_values_exit_2_naming_the_expectation(
     capsys: pytest.CaptureFixture[str], command: str, option: str, value: str, message: str
 ) -> None:
     err = _fails(capsys, command, MODEL, f"{option}={value}")
-    assert err.splitlines()[-1] == f"fuzzydsl {command}: error: argument {option}: {message}"
-    assert err.startswith(f"usage: fuzzydsl {command} ")  # the command's own usage
+    assert err.splitlines() == [f"fuzzydsl {command}: error: argument {option}: {message} "
+                                f"(see 'fuzzydsl {command} --help')"]
 
 
 @pytest.mark.parametrize(
@@ -135,12 +135,21 @@ def test_unknown_commands_get_a_suggestion(
     assert _fails(capsys, word, MODEL).splitlines() == [message]
 
 
-def test_unrecognized_arguments_show_the_commands_own_usage(
+def test_unrecognized_arguments_point_at_the_commands_own_help(
     capsys: pytest.CaptureFixture[str]
 ) -> None:
     err = _fails(capsys, "explain", MODEL, "--input", "service", "3")
-    assert err.startswith("usage: fuzzydsl explain ")
-    assert err.splitlines()[-1] == "fuzzydsl explain: error: unrecognized arguments: 3"
+    assert err.splitlines() == [
+        "fuzzydsl explain: error: unrecognized arguments: 3 (see 'fuzzydsl explain --help')"]
+
+
+def test_option_errors_are_one_line_for_every_command(capsys: pytest.CaptureFixture[str]) -> None:
+    assert _fails(capsys, "run").splitlines() == [
+        "fuzzydsl run: error: the following arguments are required: model "
+        "(see 'fuzzydsl run --help')"]
+    assert _fails(capsys, "tune", MODEL, "--init", "best").splitlines() == [
+        "fuzzydsl tune: error: argument --init: invalid choice: 'best' (choose from 'random', "
+        "'current') (see 'fuzzydsl tune --help')"]
 
 
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:
