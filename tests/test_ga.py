@@ -643,3 +643,46 @@ def test_settings_duplicates_at_once_with_other_errors() -> None:
         parse_settings("seed: 1\nseed: 2\npopulation: yes\n", "ga.yaml")
     assert [(d.code, d.span.line if d.span else 0) for d in err.value.diagnostics] == [
         ("T105", 2), ("T103", 3)]
+
+
+_CHECKPOINT_TEXT: list[str] = []
+
+
+def _checkpoint_text() -> str:
+    if not _CHECKPOINT_TEXT:
+        with tempfile.TemporaryDirectory() as tmp:
+            ckpt = Path(tmp) / "ga.json"
+            run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(generations=1),
+                   checkpoint=ckpt)
+            _CHECKPOINT_TEXT.append(ckpt.read_text())
+    return _CHECKPOINT_TEXT[0]
+
+
+@settings(deadline=None, max_examples=120)
+@given(st.floats(0, 1), st.integers(0, 6),
+       st.text(alphabet='[]{}:,."-0123456789eE NaInfitybrl\\', max_size=6))
+def test_mutated_checkpoints_resume_or_give_one_message(
+    where: float, cut: int, insert: str
+) -> None:
+    text = _checkpoint_text()
+    at = int(where * (len(text) - 1))
+    with tempfile.TemporaryDirectory() as tmp:
+        ckpt = Path(tmp) / "ga.json"
+        ckpt.write_text(text[:at] + insert + text[at + cut:])
+        try:
+            result = run_ga(shifted_sphere(CENTRE), *bounds(10), GASettings(generations=2),
+                            resume=ckpt)
+        except FuzzyDslError as exc:
+            assert exc.diagnostics[0].code in ("T201", "T202", "T203")
+            return
+    lo, hi = bounds(10)
+    assert np.all((result.best >= lo) & (result.best <= hi))
+
+
+@settings(deadline=None, max_examples=150)
+@given(st.text(max_size=60))
+def test_any_settings_text_loads_or_gives_located_errors(text: str) -> None:
+    try:
+        parse_settings(text, "ga.yaml")
+    except FuzzyDslError as exc:
+        assert exc.diagnostics

@@ -258,3 +258,24 @@ def test_many_scenarios_parse_and_duplicates_are_found_among_them() -> None:
     assert len(parse_scenarios("scenarios:\n" + rows).scenarios) == 3000
     with pytest.raises(FuzzyDslError, match=r"repeated: s7$"):
         parse_scenarios("scenarios:\n" + rows + "  - {name: s7, target: [1, 2]}\n")
+
+
+PAPER_TEXT = (SCENARIOS / "paper.yaml").read_text(encoding="utf-8")
+
+
+@settings(deadline=None, max_examples=150)
+@given(st.integers(0, len(PAPER_TEXT) - 1), st.integers(0, 8),
+       st.text(alphabet="[]{}:-,.#&*!|>'\"\n\t \x00\ufeffyesnoNaninf0123456789e", max_size=6))
+def test_mutated_scenario_files_load_or_give_positioned_errors(
+    at: int, cut: int, insert: str
+) -> None:
+    text = PAPER_TEXT[:at] + insert + PAPER_TEXT[at + cut:]
+    try:
+        sset = parse_scenarios(text, "m.yaml")
+    except FuzzyDslError as exc:
+        assert exc.diagnostics
+        assert all(d.span is not None and d.span.file == "m.yaml" for d in exc.diagnostics)
+        return
+    for s in sset.scenarios:  # whatever loads holds only finite numbers
+        assert all(math.isfinite(v) for v in (*s.start, *s.target, s.heading))
+        assert all(math.isfinite(o.x) and math.isfinite(o.y) for o in s.obstacles)
