@@ -23,6 +23,10 @@ from fuzzydsl.diagnostics import Diagnostic, DiagnosticSink, FuzzyDslError, Seve
 # the recursion limit of PyYAML's composer and constructor.
 MAX_DEPTH = 64
 
+# Aliases share nodes: `&a [x, x, ...]` nested ten deep expands to 10^10 values for pydantic
+# to validate (a "billion laughs"). Files whose expanded tree exceeds this are refused.
+MAX_EXPANDED_NODES = 1_000_000
+
 KeyPath = tuple[str | int, ...]
 
 
@@ -62,6 +66,33 @@ if getattr(yaml, "CSafeLoader", None) is not None:  # libyaml: ~6x faster on big
     _FastLoader.add_implicit_resolver("tag:yaml.org,2002:float", _EXPONENT,
                                       list("-+0123456789"))
     _CLoader = _FastLoader
+
+
+def _check_expansion(root: yaml.Node, file: str, code: str) -> None:
+    """Refuse documents whose aliases expand past MAX_EXPANDED_NODES or refer to themselves."""
+    sizes: dict[int, int] = {}
+    open_nodes: set[int] = set()
+
+    def size(node: yaml.Node) -> int:  # recursion is bounded by MAX_DEPTH
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in open_nodes:
+            raise _fail(code, "a YAML alias refers to a collection that contains it",
+                        Span.from_marks(file, node.start_mark, node.end_mark))
+        open_nodes.add(key)
+        total = 1
+        if isinstance(node, yaml.MappingNode):
+            total += sum(size(k) + size(v) for k, v in node.value)
+        elif isinstance(node, yaml.SequenceNode):
+            total += sum(size(item) for item in node.value)
+        open_nodes.discard(key)
+        sizes[key] = min(total, MAX_EXPANDED_NODES + 1)
+        return sizes[key]
+
+    if size(root) > MAX_EXPANDED_NODES:
+        raise _fail(code, f"YAML aliases expand to more than {MAX_EXPANDED_NODES:,} values",
+                    Span.from_marks(file, root.start_mark, root.end_mark))
 
 
 def _fail(code: str, message: str, span: Span | None) -> FuzzyDslError:
@@ -124,7 +155,10 @@ def _parse_fast(text: str, file: str, code: str) -> tuple[Any, yaml.Node | None]
     loader = _CLoader(text)
     try:
         root = loader.get_single_node()
-        return (loader.construct_document(root) if root is not None else None), root
+        if root is None:
+            return None, None
+        _check_expansion(root, file, code)
+        return loader.construct_document(root), root
     finally:
         loader.dispose()
 
@@ -134,6 +168,8 @@ def _parse_checked(text: str, file: str, code: str) -> tuple[Any, yaml.Node | No
     try:
         loader = _BoundedLoader(text)  # the reader checks every character here
         root = loader.get_single_node()
+        if root is not None:
+            _check_expansion(root, file, code)
         data = loader.construct_document(root) if root is not None else None
     except _TooDeep as exc:
         raise _fail(code, f"YAML nested more than {MAX_DEPTH} levels deep",

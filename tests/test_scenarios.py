@@ -279,3 +279,14 @@ def test_mutated_scenario_files_load_or_give_positioned_errors(
     for s in sset.scenarios:  # whatever loads holds only finite numbers
         assert all(math.isfinite(v) for v in (*s.start, *s.target, s.heading))
         assert all(math.isfinite(o.x) and math.isfinite(o.y) for o in s.obstacles)
+
+
+def test_alias_bombs_and_self_references_are_refused() -> None:
+    lines = ["a0: &a0 [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]"]
+    lines += [f"a{k}: &a{k} [{', '.join([f'*a{k - 1}'] * 10)}]" for k in range(1, 9)]
+    bomb = "\n".join(lines) + "\nscenarios: *a8\n"
+    assert _errors(bomb) == [
+        ("scenario-yaml", 1, 1, "YAML aliases expand to more than 1,000,000 values")]
+    [(code, line, _, message)] = _errors("scenarios: &a [*a]\n")
+    assert (code, line, message) == (
+        "scenario-yaml", 1, "a YAML alias refers to a collection that contains it")
