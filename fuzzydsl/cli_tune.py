@@ -47,15 +47,16 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--slots", nargs="+", metavar="PATTERN",
                    help="tune only slots whose names match these globs (e.g. 'VR[*')")
     p.add_argument("--settings", help="GA settings from a YAML file (options below win)")
-    for flag, parse in (("--generations", count(0)), ("--population", count(2)),
-                        ("--seed", count(0)), ("--crossover-rate", fraction()),
-                        ("--mutation-rate", fraction()),
-                        ("--mutation-scale", fraction(zero=False)),
-                        ("--tournament-size", count(1)), ("--elite", count(0))):
+    # Defaults stay None here so that a --settings file's values are not overridden; the help
+    # shows the GASettings default and its description.
+    for flag, parse, metavar in (
+            ("--generations", count(0), "N"), ("--population", count(2), "N"),
+            ("--seed", count(0), "N"), ("--crossover-rate", fraction(), "X"),
+            ("--mutation-rate", fraction(), "X"), ("--mutation-scale", fraction(zero=False), "X"),
+            ("--tournament-size", count(1), "N"), ("--elite", count(0), "N")):
         field = GASettings.model_fields[flag[2:].replace("-", "_")]
-        p.add_argument(flag, type=parse, metavar="N" if parse.__name__.startswith("count")
-                       else "X", help=f"{field.description} (default: {field.default}, or "
-                       "the --settings file's)")
+        p.add_argument(flag, type=parse, metavar=metavar, help=f"{field.description} "
+                       f"(default: {field.default}, or the --settings file's)")
     p.add_argument("--init", choices=["random", "current"],
                    help="generation 0: all random, or seeded with the model's own values "
                    "(default: current)")
