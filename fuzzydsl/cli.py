@@ -4,16 +4,18 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Callable, Sequence
 from enum import IntEnum
-from typing import Any
+from typing import Any, NoReturn
 
-from . import api
+from . import __version__, api
 from .atomic import write_text_atomic
-from .diagnostics import Diagnostic, FuzzyDslError, SourceCache, render_all
+from .diagnostics import Diagnostic, FuzzyDslError, SourceCache, did_you_mean, render_all
 from .graph_compiler import InstanceStage
 from .outputs import Wanted, model_reads, plan_outputs
+from .wording import plural
 
 
 class ExitCode(IntEnum):
@@ -50,6 +52,21 @@ def load_or_exit(path: str) -> api.LoadedModel:
     return model
 
 
+def json_text(value: Any) -> str:
+    """`value` as strict JSON: NaN and infinities become null (json.dumps would write `NaN`)."""
+    return json.dumps(_finite_or_null(value), indent=2, allow_nan=False)
+
+
+def _finite_or_null(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite_or_null(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite_or_null(v) for v in value]
+    return value
+
+
 # ---- compile -------------------------------------------------------------------------
 
 
@@ -61,7 +78,7 @@ def _compile_options(p: argparse.ArgumentParser) -> None:
                    "FILE); with --backend numba, the numba kernels of the main evaluator")
     p.add_argument("--force", action="store_true", help="overwrite an existing --emit file")
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="numpy",
-                   help="the evaluator backend (numba needs `pip install .[fast]`)")
+                   help="the evaluator backend (numba needs `pip install '.[fast]'`)")
 
 
 def summary(compiled: api.CompiledModel) -> dict[str, Any]:
@@ -103,15 +120,16 @@ def summary(compiled: api.CompiledModel) -> dict[str, Any]:
 
 def _print_summary(s: dict[str, Any]) -> None:
     print(f"model {s['model']}  (main: {s['main']})")
-    print(f"controllers: {len(s['controllers'])}, {s['rules']} rules")
+    print(f"controllers: {len(s['controllers'])}, {plural(s['rules'], 'rule')}")
     for c in s["controllers"]:
         print(f"  {c['name']:<14} {c['kind']:<7} ({', '.join(c['inputs'])}) -> "
-              f"({', '.join(c['outputs'])})  {c['rules']} rules")
+              f"({', '.join(c['outputs'])})  {plural(c['rules'], 'rule')}")
     for g in s["systems"]:
-        print(f"system {g['name']}: {g['controllers']} controller instances, {g['rules']} rules")
+        print(f"system {g['name']}: {plural(g['controllers'], 'controller instance')}, "
+              f"{plural(g['rules'], 'rule')}")
         for i in g["instances"]:
             count = f" x{i['count']}" if i["count"] > 1 else ""
-            print(f"  {i['name']:<14} {i['controller']}{count}  {i['rules']} rules")
+            print(f"  {i['name']:<14} {i['controller']}{count}  {plural(i['rules'], 'rule')}")
     print(f"tunable slots: {s['tunable_slots']}")
     kinds: dict[str, int] = {}
     for slot in s["slots"]:
@@ -179,10 +197,22 @@ def _load_plugins() -> None:
                 raise
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors on one line: the command, the problem, where help is.
+
+    (argparse prints the whole usage first, which for `tune` is ten lines above the one that
+    matters.) Subcommand parsers are made of the same class.
+    """
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(ExitCode.ERROR, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     _load_plugins()
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="fuzzydsl", description="A language and compiler for fuzzy inference systems.")
+    parser.add_argument("--version", action="version", version=f"fuzzydsl {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (setup, _fn) in COMMANDS.items():
         doc = (_fn.__doc__ or "").strip().splitlines()
@@ -191,11 +221,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _unknown_command(words: Sequence[str]) -> str | None:
+    """The error for a first word that is no command, with a suggestion when one is close."""
+    first = next((w for w in words if not w.startswith("-")), None)
+    if first is None or first in COMMANDS or words.index(first) != 0:
+        return None
+    hint = did_you_mean(first, [c for c in COMMANDS if c != first])
+    listed = ", ".join(sorted(COMMANDS))
+    return (f"fuzzydsl: error: unknown command '{first}'"
+            + (f"; {hint}" if hint else f"; the commands are {listed}"))
+
+
+def _subparser(parser: argparse.ArgumentParser, name: str | None) -> argparse.ArgumentParser:
+    for action in parser._actions:  # argparse keeps no public map of its subparsers
+        if isinstance(action, argparse._SubParsersAction) and name in action.choices:
+            return action.choices[name]
+    return parser
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (also used by `python -m fuzzydsl`)."""
     parser = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    unknown = _unknown_command(words)
+    if unknown is not None:
+        print(unknown, file=sys.stderr)
+        return ExitCode.ERROR
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(words)
+        if extra:
+            # Said by the subcommand's parser, so the help pointed to is that command's own.
+            _subparser(parser, args.command).error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # argparse exits 2 on bad options, 0 on --help
         return int(exc.code or 0)
     if not args.command:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -14,11 +13,13 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import ValidationError
 
 from . import api
 from .atomic import write_text_atomic
-from .cli import ExitCode, command, load_or_exit
-from .cli_sim import scenarios_for
+from .cli import ExitCode, command, json_text, load_or_exit
+from .cli_args import count, fraction, seconds
+from .cli_sim import require_main, resolve_backend, scenarios_for
 from .cli_tune_data import add_options as add_data_options
 from .cli_tune_data import misplaced_options, tune_on_data
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
@@ -26,13 +27,14 @@ from .loader import display_path
 from .outputs import PathLike, Wanted, model_reads, plan_outputs
 from .progress import Progress
 from .scenarios import ScenarioSet
-from .sim.closed_loop import SimResult
+from .sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult
 from .sim.model_policy import interface_of, robot_for
 from .sim.robot import KHEPERA_II
 from .tune.fitness import penalised_cost
 from .tune.ga import GAResult, GenerationStats, run_ga
 from .tune.settings import GASettings, load_settings
 from .tune.splice import output_paths, same_file, tuned_texts, write_tuned, written_value
+from .wording import plural
 
 F64 = NDArray[np.float64]
 
@@ -40,7 +42,7 @@ F64 = NDArray[np.float64]
 def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", help="the .fz model file")
     p.add_argument("--scenarios", help="YAML scenarios to tune on (default: the bundled "
-                   "paper scenarios beside the model)")
+                   "paper scenarios, found as for `run`)")
     p.add_argument("-o", "--output", help="write the tuned model here (imported files with "
                    "tuned slots are written beside it, keeping their relative paths)")
     p.add_argument("--in-place", action="store_true", help="write the tuned values into the "
@@ -49,14 +51,16 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--slots", nargs="+", metavar="PATTERN",
                    help="tune only slots whose names match these globs (e.g. 'VR[*')")
     p.add_argument("--settings", help="GA settings from a YAML file (options below win)")
-    p.add_argument("--generations", type=int)
-    p.add_argument("--population", type=int)
-    p.add_argument("--seed", type=int)
-    p.add_argument("--crossover-rate", type=float)
-    p.add_argument("--mutation-rate", type=float)
-    p.add_argument("--mutation-scale", type=float)
-    p.add_argument("--tournament-size", type=int)
-    p.add_argument("--elite", type=int)
+    # Defaults stay None here so that a --settings file's values are not overridden; the help
+    # shows the GASettings default and its description.
+    for flag, parse, metavar in (
+            ("--generations", count(0), "N"), ("--population", count(2), "N"),
+            ("--seed", count(0), "N"), ("--crossover-rate", fraction(), "X"),
+            ("--mutation-rate", fraction(), "X"), ("--mutation-scale", fraction(zero=False), "X"),
+            ("--tournament-size", count(1), "N"), ("--elite", count(0), "N")):
+        field = GASettings.model_fields[flag[2:].replace("-", "_")]
+        p.add_argument(flag, type=parse, metavar=metavar, help=f"{field.description} "
+                       f"(default: {field.default}, or the --settings file's)")
     p.add_argument("--method", choices=["ga", "cmaes"], default="ga",
                    help="the search: the paper's GA (default) or CMA-ES (pip install "
                    "'.[cmaes]'); both take --population, --generations and --seed")
@@ -67,10 +71,13 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", help="continue from a checkpoint")
     p.add_argument("--report", help="save the report as .md or .json")
     p.add_argument("--plot", help="draw convergence (FILE) and trajectories (FILE-paths.EXT)")
-    p.add_argument("--dt", type=float)
-    p.add_argument("--t-max", type=float)
+    p.add_argument("--dt", type=seconds, help="integration step in seconds (default: the "
+                   f"scenario file's, else {DEFAULT_DT:g})")
+    p.add_argument("--t-max", type=seconds, help="timeout per robot in seconds (default: the "
+                   f"scenario file's, else {DEFAULT_T_MAX:g})")
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="auto",
-                   help="evaluator backend; auto: numba when installed (pip install .[fast])")
+                   help="evaluator backend; auto: numba when installed (pip install '.[fast]') "
+                   "and the GA is long enough to repay compiling it")
     add_data_options(p)
 
 
@@ -99,9 +106,17 @@ def settings_from(args: argparse.Namespace) -> GASettings:
         return base
     try:
         return GASettings.model_validate({**base.model_dump(), **update})
-    except ValueError as exc:
+    except ValidationError as exc:
+        # Our own words, one line per problem: never pydantic's dump with its errors URL.
         raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-settings",
-                                        f"invalid GA settings: {exc}", None)]) from exc
+                                        f"invalid GA settings: {_setting_problem(err)}", None)
+                             for err in exc.errors()]) from None
+
+
+def _setting_problem(err: Any) -> str:
+    message = str(err.get("msg", "invalid value")).removeprefix("Value error, ")
+    loc = err.get("loc", ())
+    return f"--{str(loc[-1]).replace('_', '-')}: {message}" if loc else message
 
 
 @dataclass
@@ -171,8 +186,8 @@ def _fmt(v: float | None, digits: int = 2) -> str:
 def report_markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
     """The report as a Markdown table (Tables IX and X, with the paper's values beside)."""
     lines = [f"# Tuning report: {meta['model']}", "",
-             f"seed {meta['seed']}, {meta['generations']} generations x population "
-             f"{meta['population']}, {meta['slots']} slots, best cost "
+             f"seed {meta['seed']}, {plural(meta['generations'], 'generation')} x population "
+             f"{meta['population']}, {plural(meta['slots'], 'slot')}, best cost "
              f"{meta['best_fitness']:.2f}, {meta['seconds']:.1f} s"
              + (" (interrupted)" if meta.get("interrupted") else ""), "",
              "| scenario | depart | target | obstacles | heading (rad) | J before | J after "
@@ -327,17 +342,20 @@ def cmd_tune(args: argparse.Namespace) -> int:
             data_files[args.validate] = "the --validate file"
         targets = planned_outputs(args, model, indices, data_files)
         return tune_on_data(args, model, compiled, indices, targets, settings, search)
+    require_main(compiled)
     scenarios, scenarios_file = scenarios_for(args.model, args.scenarios)
     # Every output is checked before minutes go into the GA.
     targets = planned_outputs(args, model, indices, {scenarios_file: "the scenario file"})
     robot = robot_for(interface_of(compiled), KHEPERA_II)
     res_probe_t_max = args.t_max or scenarios.defaults.t_max or 60.0
     j_bound = robot.max_wheel_speed * res_probe_t_max * len(scenarios.scenarios) * 1.01
+    backend = resolve_backend(args.backend, scenarios, args.dt, args.t_max,
+                              runs=settings.population * (settings.generations + 1))
     problem = TuneProblem(compiled, scenarios, slots.values, indices, args.dt, args.t_max,
-                          args.backend, j_bound)
-    print(f"tuning {len(indices)} of {len(slots)} slots of {model.path} on "
-          f"{len(scenarios.scenarios)} scenarios: population {settings.population}, "
-          f"{settings.generations} generations, seed {settings.seed}", file=sys.stderr)
+                          backend, j_bound)
+    print(f"tuning {len(indices)} of {plural(len(slots), 'slot')} of {model.path} on "
+          f"{plural(len(scenarios.scenarios), 'scenario')}: population {settings.population}, "
+          f"{plural(settings.generations, 'generation')}, seed {settings.seed}", file=sys.stderr)
     # Trajectories only for the picture: the report needs J and the outcome flags alone.
     drawn = bool(args.plot)
     before = problem.simulate(problem.full(slots.values[indices][None, :]), record=drawn)
@@ -371,7 +389,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
             "history": [{"generation": h.generation, "best": h.best_cost, "mean": h.mean_cost}
                         for h in result.history]}
     print(report_text(rows))
-    print(f"best cost {result.best_cost:.2f} after {result.generations_done} generations "
+    print(f"best cost {result.best_cost:.2f} after "
+          f"{plural(result.generations_done, 'generation')} "
           f"({seconds:.1f} s){' - interrupted' if result.interrupted else ''}")
     for p in written:
         print(f"wrote {display_path(p)}", file=sys.stderr)
@@ -379,7 +398,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         print("no model written: give -o FILE.fz or --in-place", file=sys.stderr)
     if args.report:
         if args.report.endswith(".json"):
-            write_text_atomic(args.report, json.dumps({**meta, "scenarios": rows}, indent=2))
+            write_text_atomic(args.report, json_text({**meta, "scenarios": rows}))
         else:
             write_text_atomic(args.report, report_markdown(rows, meta))
         print(f"wrote {args.report}", file=sys.stderr)

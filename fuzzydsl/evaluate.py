@@ -18,6 +18,7 @@ from . import nan_policy
 from .mamdani import mamdani_outputs
 from .operators import SUGENO_METHODS, Defuzzifier, SNorm, TNorm
 from .plan import ControllerPlan, ProductGrid
+from .wording import plural
 
 F64 = NDArray[np.float64]
 B = NDArray[np.bool_]
@@ -392,7 +393,7 @@ def evaluate_plan(plan: ControllerPlan, x: F64, slots: F64 | None = None, *,
         x = x[None, :]
     n = x.shape[0]
     if x.ndim != 2 or x.shape[1] != len(plan.inputs):
-        raise ValueError(f"controller '{plan.name}' takes {len(plan.inputs)} inputs "
+        raise ValueError(f"controller '{plan.name}' takes {plural(len(plan.inputs), 'input')} "
                          f"({', '.join(plan.inputs)}), got {x.shape[-1]}")
     s = None if slots is None else np.asarray(slots, dtype=np.float64)
     group = slot_group

@@ -21,6 +21,7 @@ from .fz_print import SHORT
 from .graph_compiler import Env, GraphPlan, InstanceStage
 from .mamdani import aggregate, term_degrees
 from .plan import ControllerPlan
+from .wording import plural
 
 F64 = NDArray[np.float64]
 DEFAULT_MIN_STRENGTH = 1e-3
@@ -171,7 +172,7 @@ def explain_controller(plan: ControllerPlan, values: Sequence[float], node: str 
     a Mamdani controller's aggregated output sets; `texts` gives rule-block rules' text."""
     x = np.asarray(values, dtype=np.float64).reshape(1, -1)
     if x.shape[1] != len(plan.inputs):
-        raise ExplainError(f"controller '{plan.name}' takes {len(plan.inputs)} inputs "
+        raise ExplainError(f"controller '{plan.name}' takes {plural(len(plan.inputs), 'input')} "
                            f"({', '.join(plan.inputs)}), got {x.shape[1]}")
     nan = nan_policy.check(plan, x)  # raises under the `error` policy
     used = clamp_inputs(plan, x)
@@ -338,7 +339,7 @@ def system_inputs(graph: GraphPlan, system: ir.System, model: ir.Model,
         for index, vals in (values or {}).items():
             if index is None:
                 if len(vals) != spec.width:
-                    raise ExplainError(f"input '{spec.name}' takes {spec.width} values "
+                    raise ExplainError(f"input '{spec.name}' takes {plural(spec.width, 'value')} "
                                        f"({spec.lo}..{spec.hi}); got {len(vals)}")
                 row[:] = vals
             elif not spec.lo <= index <= spec.hi:
@@ -390,7 +391,7 @@ def render_controller(r: ControllerReport) -> list[str]:
             continue
         lines.append(f"    {x.strength:.4f}  {x.source.ljust(width)}  -> {then}{where}")
     if r.rules_hidden:
-        lines.append(f"    ... {r.rules_hidden} weaker rules not shown")
+        lines.append(f"    ... {plural(r.rules_hidden, 'weaker rule')} not shown")
     for o in r.output_sets:
         lines.extend(render_output_set(o))
     outs = ", ".join(f"{k} = {_g(v)}" for k, v in r.outputs.items())

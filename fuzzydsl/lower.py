@@ -18,6 +18,7 @@ from . import ir
 from .diagnostics import DiagnosticSink, Span
 from .membership import PARTITIONS, SHAPES, partition_params
 from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
+from .wording import plural
 
 KNOWN_UNITS = {
     "mm", "cm", "m", "rad", "deg", "s", "ms", "mm/s", "cm/s", "m/s", "rad/s", "deg/s", "%",
@@ -126,10 +127,15 @@ class Lowerer:
                 raise NotConstant("division by zero", self.span(node))
             return self.const_value(kids[0]) / den
         if kind == "pow":
+            base, exponent = self.const_value(kids[0]), self.const_value(kids[1])
             try:
-                value = self.const_value(kids[0]) ** self.const_value(kids[1])
-            except (OverflowError, ZeroDivisionError) as exc:
-                raise NotConstant(f"cannot compute the power: {exc}", self.span(node)) from exc
+                value = base ** exponent
+            except OverflowError:  # Python's text is "(34, 'Numerical result out of range')"
+                raise NotConstant(f"{base:g} ^ {exponent:g} is too large for a number "
+                                  "(above 1.8e308)", self.span(node)) from None
+            except ZeroDivisionError:
+                raise NotConstant("0 cannot be raised to a negative power",
+                                  self.span(node)) from None
             if isinstance(value, complex):
                 raise NotConstant("the power is not a real number", self.span(node))
             return value
@@ -514,8 +520,8 @@ class Lowerer:
             seen_rows.add(row)
             values = items[1:]
             if len(values) != n_cols:
-                self.sink.error("table-shape", f"row '{row}' has {len(values)} cells; the "
-                                f"header has {n_cols} columns", self.span(line))
+                self.sink.error("table-shape", f"row '{row}' has {plural(len(values), 'cell')}; "
+                                f"the header has {plural(n_cols, 'column')}", self.span(line))
                 ok = False
                 continue
             if len(cells) + n_cols > MAX_GRID_CELLS:
@@ -549,8 +555,8 @@ class Lowerer:
             return None
         items = self._grid_items(body[0])[1:]
         if len(items) != len(col_labels):
-            self.sink.error("table-shape", f"the row has {len(items)} cells; the header has "
-                            f"{len(col_labels)} columns", self.span(body[0]))
+            self.sink.error("table-shape", f"the row has {plural(len(items), 'cell')}; the "
+                            f"header has {plural(len(col_labels), 'column')}", self.span(body[0]))
             return None
         cells = [self._cell(c, (lab,)) for c, lab in zip(items, col_labels, strict=True)]
         return ir.Table(name=name, axes=[axis], layout=(axis,), labels={axis: col_labels},

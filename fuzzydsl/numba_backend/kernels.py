@@ -20,6 +20,7 @@ from .. import nan_policy
 from ..batch import check_input_names
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
+from ..wording import plural
 from .cache import load_source
 from .codegen import NAN_SIGNAL, controller_module, graph_module
 
@@ -111,7 +112,7 @@ class ControllerKernel:
         if xa.ndim == 1:
             xa = xa[None, :]
         if xa.ndim != 2 or xa.shape[1] != len(p.inputs):
-            raise ValueError(f"controller '{p.name}' takes {len(p.inputs)} inputs "
+            raise ValueError(f"controller '{p.name}' takes {plural(len(p.inputs), 'input')} "
                              f"({', '.join(p.inputs)}), got shape {xa.shape}")
         xa = np.ascontiguousarray(xa)
         nan_policy.check(p, xa)  # raises under `error`; the kernel does default and ignore
@@ -151,7 +152,7 @@ def _graph_inputs(graph: GraphPlan, values: Mapping[str, ArrayLike]) -> tuple[li
         else:
             a = np.atleast_2d(a)
             if a.shape[-1] != spec.width:
-                raise ValueError(f"input '{spec.name}' has {spec.width} columns "
+                raise ValueError(f"input '{spec.name}' has {plural(spec.width, 'column')} "
                                  f"({spec.lo}..{spec.hi}); got {a.shape[-1]}")
         arrays.append(a)
     n = max(a.shape[0] for a in arrays)
