@@ -13,8 +13,8 @@ from .cli_args import seconds
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .outputs import Wanted, model_reads, plan_outputs
 from .progress import Progress
-from .scenarios import ScenarioSet, load_scenarios
-from .sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult, step_and_horizon
+from .scenarios import DEFAULT_DT, DEFAULT_T_MAX, ScenarioSet, load_scenarios
+from .sim.closed_loop import SimResult, step_and_horizon
 
 BUNDLED_SCENARIOS = Path("scenarios") / "paper.yaml"
 # A folder holding one of these is a project root: the search for bundled scenarios stops there.

@@ -26,8 +26,8 @@ from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .loader import display_path
 from .outputs import PathLike, Wanted, model_reads, plan_outputs
 from .progress import Progress
-from .scenarios import ScenarioSet
-from .sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, SimResult
+from .scenarios import DEFAULT_DT, DEFAULT_T_MAX, ScenarioSet
+from .sim.closed_loop import SimResult
 from .sim.model_policy import interface_of, robot_for
 from .sim.robot import KHEPERA_II
 from .tune.fitness import penalised_cost
@@ -329,6 +329,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         return ExitCode.ERROR
     model = load_or_exit(args.model)
     compiled = api.compile(model)
+    if not args.data:  # a data fit names its controller itself (--controller)
+        require_main(compiled)
     settings = settings_from(args)
     slots = model.slots
     indices = slots.select(args.slots)
@@ -342,7 +344,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
             data_files[args.validate] = "the --validate file"
         targets = planned_outputs(args, model, indices, data_files)
         return tune_on_data(args, model, compiled, indices, targets, settings, search)
-    require_main(compiled)
     scenarios, scenarios_file = scenarios_for(args.model, args.scenarios)
     # Every output is checked before minutes go into the GA.
     targets = planned_outputs(args, model, indices, {scenarios_file: "the scenario file"})

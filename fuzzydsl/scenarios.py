@@ -26,6 +26,14 @@ from fuzzydsl import yaml_source
 from fuzzydsl.diagnostics import DiagnosticSink, FuzzyDslError, Span, did_you_mean
 from fuzzydsl.wording import plural
 
+# The simulator's time step and horizon when neither an option nor the file gives them.
+# dt = 0.005 s: halving it moves J by < 0.1 % on the paper scenarios (docs/simulation.md).
+DEFAULT_DT = 0.005
+DEFAULT_T_MAX = 60.0
+# A declared bound on ceil(t_max / dt): the paper's runs take 12,000 steps; a million keeps
+# `--dt 1e-12` from running for ever (docs/simulation.md). About 100 s of NumPy at 7 robots.
+MAX_STEPS = 1_000_000
+
 DEFAULT_OBSTACLE_RADIUS = 15.0
 
 # A coordinate, radius or time: a finite int or float. Strict, so that YAML's `yes` (a
@@ -262,8 +270,6 @@ def _geometry_errors(sset: ScenarioSet, root: yaml.Node, file: str, sink: Diagno
 
 def _step_errors(sset: ScenarioSet, root: yaml.Node, file: str, sink: DiagnosticSink) -> None:
     """The file's own dt and t_max must fit the simulator's step limit."""
-    from fuzzydsl.sim.closed_loop import DEFAULT_DT, DEFAULT_T_MAX, MAX_STEPS
-
     d = sset.defaults
     if d.dt is None and d.t_max is None:
         return

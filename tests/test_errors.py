@@ -85,7 +85,7 @@ KINDS: dict[str, tuple[str, int, int, str]] = {
                               "line 4 starts a new declaration inside its block"),
     "syntax_unclosed_eof": ("syntax", 8, 9, "the file ends inside its block"),
     "syntax_keyword_typo": ("syntax", 6, 11, "unexpected 'k'"),
-    "table_short_row_used": ("table-shape", 9, 3, "row 'HI' has 1 cells"),
+    "table_short_row_used": ("table-shape", 9, 3, "row 'HI' has 1 cell;"),
     "shape_partition_typo": ("shape", 2, 9, "unknown membership shape 'tri_partiton'"),
     "table_axis_port_typo": ("undefined", 17, 3, "table axis 'service' is matched by name"),
     "undefined_long_name": ("undefined", 7, 14, "'NNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNNN..."

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity
-from fuzzydsl.scenarios import Scenario, ScenarioSet
+from fuzzydsl.scenarios import DEFAULT_DT, DEFAULT_T_MAX, MAX_STEPS, Scenario, ScenarioSet
 from fuzzydsl.sim.kinematics import FloatArray, arc_step_and_advance, saturate
 from fuzzydsl.sim.robot import KHEPERA_II, RobotSpec
 from fuzzydsl.sim.scenario_arrays import scenario_arrays
@@ -22,17 +22,11 @@ from fuzzydsl.sim.sensing import (
     sensor_arrays,
 )
 
-# dt = 0.005 s: halving it moves J by < 0.1 % on the paper scenarios (docs/simulation.md).
-DEFAULT_DT = 0.005
-DEFAULT_T_MAX = 60.0
 # Recorded poses per robot at most: every k-th step, k = ceil(steps / RECORD_POINTS), and the
 # last. 60 s at dt = 0.005 s keeps every 5th step (40 a second, 25 ms apart: under a pixel at
 # the plots' scale), and 1000 timed-out robots take 58 MB instead of 3 GB (issue 12).
 RECORD_POINTS = 2400
 
-# A declared bound on ceil(t_max / dt): the paper's runs take 12,000 steps; a million keeps
-# `--dt 1e-12` from running for ever (docs/simulation.md). About 100 s of NumPy at 7 robots.
-MAX_STEPS = 1_000_000
 
 
 @dataclass(frozen=True)
