@@ -115,3 +115,55 @@ def test_cli_reference_is_current() -> None:
 
     assert (ROOT / "docs" / "cli.md").read_text() == reference(), (
         "docs/cli.md is out of date: run `python -m fuzzydsl.cli_reference > docs/cli.md`")
+
+
+# ---- the README's quick start: one line each, its own venv, the test line is what CI runs ----
+
+VENV = "python3 -m venv .venv && . .venv/bin/activate && "
+
+
+def _quick_start() -> list[str]:
+    """The README's ```sh blocks, each one command on one line."""
+    blocks = [body for lang, _info, body in FENCE.findall((ROOT / "README.md").read_text())
+              if lang == "sh"]
+    lines = [[line for line in body.splitlines() if line.strip()] for body in blocks]
+    assert all(len(block) == 1 for block in lines), f"a quick-start block is not one line: {lines}"
+    return [block[0] for block in lines]
+
+
+def _ci_commands() -> list[str]:
+    """The command lines of .ci/run, without comments, blank lines and the shebang."""
+    text = (ROOT / ".ci" / "run").read_text()
+    return [line for line in text.splitlines() if line.strip() and not line.startswith("#")]
+
+
+def test_quick_start_commands_make_their_own_venv() -> None:
+    """Each line works where the system Python refuses pip outside a venv (PEP 668)."""
+    commands = _quick_start()
+    assert len(commands) == 2, commands
+    for cmd in commands:
+        assert cmd.startswith(VENV + "pip install "), cmd
+    assert commands[0].endswith(" && fuzzydsl run models/khepera_hierarchy.fz --plot out.png")
+    assert commands[1].endswith(" && python -m pytest")
+
+
+def test_ci_runs_the_readme_test_command() -> None:
+    """.ci/run builds the peer environment, then runs the README's test line verbatim, last."""
+    ci = _ci_commands()
+    assert ci[-1] == _quick_start()[1], f".ci/run ends with {ci[-1]!r}"
+    assert "bash .ci/peer-env.sh --with-cli" in ci[:-1]
+    assert "export FUZZYDSL_REQUIRE_PEER=1" in " ".join(ci[:-1])
+
+
+def test_quick_start_run_command(tmp_path: Path) -> None:
+    """The first line's `fuzzydsl run ...`, after its install steps, works and draws the paths."""
+    command = _quick_start()[0].split(" && ")[-1]
+    shutil.copytree(ROOT / "models", tmp_path / "models")
+    argv = shlex.split(command)
+    assert argv[0] == "fuzzydsl"
+    proc = subprocess.run([sys.executable, "-m", "fuzzydsl", *argv[1:]], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=900, check=False,
+                          env={**os.environ, "NO_COLOR": "1"})
+    assert proc.returncode == 0, proc.stderr
+    assert "7/7 reached their target without collision" in proc.stdout
+    assert (tmp_path / "out.png").read_bytes().startswith(b"\x89PNG")
