@@ -1,17 +1,62 @@
-"""Shared helpers: the fixture folders, a loader of golden pairs, and a CLI runner."""
+"""Shared helpers: the fixture folders, a loader of golden pairs, a CLI runner, and the
+hypothesis profiles.
+
+Hypothesis profiles (pick one with `--hypothesis-profile NAME`):
+- `ci`, chosen when the environment has `CI=true`: derandomized, a fixed example count, no
+  example database, so whether a submission passes never depends on luck or on what an
+  earlier run found; a failure prints its reproduction blob.
+- `dev`, the default elsewhere: random exploration, the failures it finds kept in
+  `.hypothesis/` and replayed first next time.
+- `campaign`, for bench/fuzz_campaign.py --properties: random, with CAMPAIGN_FACTOR times
+  each test's own example count (at least 2000 examples).
+No profile has a deadline or the too-slow health check: the machines are shared, and a
+timing in a test is a matter of luck (speed goes in bench/).
+"""
 
 from __future__ import annotations
 
 import io
+import os
 from collections.abc import Sequence
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
 from pathlib import Path
 
+import pytest
+from hypothesis import HealthCheck, settings
+
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 VALID = FIXTURES / "valid"
 INVALID = FIXTURES / "invalid"
 ROOT = FIXTURES.parents[1]
+
+CI_EXAMPLES = 100
+CAMPAIGN_EXAMPLES = 2000
+CAMPAIGN_FACTOR = 50
+_UNTIMED = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
+settings.register_profile("ci", derandomize=True, max_examples=CI_EXAMPLES, database=None,
+                          print_blob=True, **_UNTIMED)
+settings.register_profile("dev", derandomize=False, **_UNTIMED)
+settings.register_profile("campaign", max_examples=CAMPAIGN_EXAMPLES, derandomize=False,
+                          print_blob=True, **_UNTIMED)
+settings.load_profile("ci" if os.environ.get("CI", "").lower() in ("true", "1") else "dev")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Under the campaign profile, scale the example counts that tests fix with @settings."""
+    if settings.get_current_profile_name() != "campaign":
+        return
+    for item in items:
+        test = getattr(item, "obj", None)
+        # hypothesis keeps a test's settings on this attribute (set by @given and @settings).
+        own = getattr(test, "_hypothesis_internal_use_settings", None)
+        if own is None or getattr(test, "_fuzzydsl_campaign_scaled", False):
+            continue
+        count = max(CAMPAIGN_EXAMPLES, own.max_examples * CAMPAIGN_FACTOR)
+        test._hypothesis_internal_use_settings = settings(  # type: ignore[union-attr]
+            own, max_examples=count, database=settings.default.database,
+            derandomize=False, **_UNTIMED)
+        test._fuzzydsl_campaign_scaled = True  # type: ignore[union-attr]
 
 
 def fixture_pairs(folder: Path, expected_suffix: str) -> list[tuple[Path, Path]]:
