@@ -10,13 +10,25 @@ for Sugeno outputs. Operators use fuzzydsl's names (`min`, `product`, `max`, `pr
 
 from __future__ import annotations
 
+import bisect
 import math
+import re
 from dataclasses import dataclass, field
 
 from ..diagnostics import Diagnostic, FuzzyDslError, Severity, Span
 from ..ir import Condition
 
 SUGENO_TERM_KINDS = ("constant", "linear")
+
+# The largest Mamdani resolution an imported file may ask for: the same limit as the .fz
+# language's `resolution` (issue 12, A4), so that every import compiles.
+MAX_RESOLUTION = 1_000_000
+# Parenthesised rule conditions nest at most this deep (the readers recurse per level).
+MAX_NESTING = 100
+# Lines end at \n, \r\n or \r and at nothing else (the rule of the .fz language and of the
+# Language Server Protocol): str.splitlines also breaks at \x0b, \x0c, \x1c-\x1e, \x85 and
+# \u2028, which would make a span name a line the printer does not show.
+LINE_BREAK = re.compile(r"\r\n|\r|\n")
 
 
 @dataclass(frozen=True)
@@ -101,6 +113,21 @@ def leaves(cond: Condition) -> list[Condition]:
     return [leaf for a in cond.args for leaf in leaves(a)]
 
 
+def resolution_of(value: float, span: Span | None) -> int:
+    """A Mamdani resolution read as a number: a whole number in [2, MAX_RESOLUTION]."""
+    if not (math.isfinite(value) and value == int(value) and 2 <= value <= MAX_RESOLUTION):
+        raise FormatError(f"the resolution is a whole number from 2 to {MAX_RESOLUTION}, got "
+                          f"{number(value)}", span)
+    return int(value)
+
+
+def finite(value: float, span: Span | None, what: str = "a number") -> float:
+    """`value` if finite; else a FormatError at `span` (fuzzydsl models hold finite numbers)."""
+    if not math.isfinite(value):
+        raise FormatError(f"{what} must be finite, got {number(value)}", span)
+    return value
+
+
 def number(value: float) -> str:
     """Shortest text that reads back as exactly `value` (Python's repr), integers bare."""
     if not math.isfinite(value):
@@ -116,10 +143,15 @@ class SourceText:
     def __init__(self, file: str, text: str) -> None:
         self.file = file
         self.text = text
-        self.lines = text.splitlines()
-        self._starts = [0]
-        for line in text.splitlines(keepends=True):
-            self._starts.append(self._starts[-1] + len(line))
+        self.lines = LINE_BREAK.split(text)
+        if self.lines and not self.lines[-1] and len(self.lines) > 1:
+            self.lines.pop()  # a final line break ends the last line, it starts none
+        self._starts = [0, *(m.end() for m in LINE_BREAK.finditer(text))]
+
+    def position(self, offset: int) -> tuple[int, int]:
+        """The 1-based line and 0-based column of a character offset into the text."""
+        line = bisect.bisect_right(self._starts, offset)
+        return line, offset - self._starts[line - 1]
 
     def span(self, line: int, start: int = 0, end: int | None = None) -> Span:
         """The span of columns [start, end) (0-based) of 1-based `line`."""

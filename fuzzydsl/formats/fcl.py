@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass, field
 
 from ..diagnostics import Span
-from .engine import Engine, FormatError, Rule, SourceText, Term, Variable, number
+from .engine import Engine, FormatError, Rule, SourceText, Term, Variable, finite, number
 from .fll import Tokens, condition_text, parse_rule_tokens, rule_text
 
 METHODS = {"centroid": "COG", "bisector": "COA", "mom": "MM", "som": "LM", "lom": "RM",
@@ -109,25 +109,31 @@ def write_fcl(engine: Engine) -> str:
 
 # ---- reading -----------------------------------------------------------------------------
 
-_TOKEN = re.compile(r"\(\*.*?\*\)|//[^\n]*|:=|\.\.|[():;,|]|[^\s():;,|]+", re.S)
+_TOKEN = re.compile(r"\(\*.*?\*\)|//[^\r\n]*|:=|\.\.|[():;,|]|[^\s():;,|]+", re.S)
 
 
-def _tokens(src: SourceText) -> list[tuple[str, Span]]:
-    out = []
+# A token: its text, 1-based line and 0-based start and end columns. Spans (pydantic
+# objects, slow to build) are made only for the tokens the reader takes.
+_Tok = tuple[str, int, int, int]
+
+
+def _tokens(src: SourceText) -> list[_Tok]:
+    out: list[_Tok] = []
     for m in _TOKEN.finditer(src.text):
         text = m.group()
         if text.startswith("(*") or text.startswith("//"):
             continue
-        line = src.text.count("\n", 0, m.start()) + 1
-        col = m.start() - (src.text.rfind("\n", 0, m.start()) + 1)
+        # A token never spans a line break (comments are skipped above), so its start's
+        # line and column place it whole.
+        line, col = src.position(m.start())
         # tokens such as 0..10 written without spaces
         if ".." in text and text != "..":
             left, _, right = text.partition("..")
-            out += [(left, src.span(line, col, col + len(left))),
-                    ("..", src.span(line, col + len(left), col + len(left) + 2)),
-                    (right, src.span(line, col + len(left) + 2, col + len(text)))]
+            mid = col + len(left)
+            out += [(left, line, col, mid), ("..", line, mid, mid + 2),
+                    (right, line, mid + 2, col + len(text))]
             continue
-        out.append((text, src.span(line, col, col + len(text))))
+        out.append((text, line, col, col + len(text)))
     return out
 
 
@@ -153,15 +159,19 @@ class _Reader:
     def peek(self) -> str | None:
         return self.toks[self.i][0].upper() if self.i < len(self.toks) else None
 
+    def spanned(self, tok: _Tok) -> tuple[str, Span]:
+        text, line, start, end = tok
+        return text, self.src.span(line, start, end)
+
     def span(self) -> Span:
-        return self.toks[self.i][1] if self.i < len(self.toks) else self.last
+        return self.spanned(self.toks[self.i])[1] if self.i < len(self.toks) else self.last
 
     def take(self, what: str) -> tuple[str, Span]:
         if self.i >= len(self.toks):
             raise FormatError(f"expected {what}, found the end of the file", self.last)
         tok = self.toks[self.i]
         self.i += 1
-        return tok
+        return self.spanned(tok)
 
     def expect(self, word: str) -> Span:
         tok, span = self.take(f"'{word}'")
@@ -169,18 +179,22 @@ class _Reader:
             raise FormatError(f"expected '{word}', found '{tok}'", span)
         return span
 
-    def number(self) -> float:
+    def number(self, allow_nan: bool = False) -> float:
+        """A finite number (NaN too where `allow_nan`: DEFAULT's "no value")."""
         sign = 1.0
         tok, span = self.take("a number")
         if tok in ("-", "+"):
             sign = -1.0 if tok == "-" else 1.0
             tok, span = self.take("a number")
         try:
-            return sign * float(tok)
+            value = sign * float(tok)
         except ValueError:
             raise FormatError(f"expected a number, found '{tok}'", span) from None
+        if allow_nan and math.isnan(value):
+            return value
+        return finite(value, span)
 
-    def until(self, word: str) -> list[tuple[str, Span]]:
+    def until(self, word: str) -> list[_Tok]:
         """Tokens up to (not including) `word`, which is consumed."""
         start = self.i
         while self.peek() not in (word, None):
@@ -188,6 +202,14 @@ class _Reader:
         items = self.toks[start:self.i]
         self.expect(word)
         return items
+
+
+def _rule_tokens(r: _Reader, items: list[_Tok], end: Span) -> Tokens:
+    """A rule's tokens for the rule parser shared with FLL."""
+    def span_of(k: int) -> Span:
+        return r.spanned(items[k])[1]
+
+    return Tokens([tok[0] for tok in items], span_of, end)
 
 
 def _range(r: _Reader) -> tuple[float, float, Span]:
@@ -308,7 +330,7 @@ def read_fcl(text: str, file: str) -> Engine:
                     info.range = (lo, hi)
                 elif key == "DEFAULT":
                     r.expect(":=")
-                    info.default = r.number()
+                    info.default = r.number(allow_nan=True)
                     if r.peek() == "|":
                         raise FormatError("DEFAULT ... | NC (keep the last value) has no "
                                           "fuzzydsl counterpart", r.span())
@@ -342,8 +364,8 @@ def read_fcl(text: str, file: str) -> Engine:
                 elif key == "RULE":
                     r.until(":")
                     items = r.until(";")
-                    end = items[-1][1] if items else kspan
-                    rules.append(parse_rule_tokens(Tokens(items, end), case=False))
+                    end = r.spanned(items[-1])[1] if items else kspan
+                    rules.append(parse_rule_tokens(_rule_tokens(r, items, end), case=False))
                 else:
                     raise FormatError(f"unexpected '{key}' in RULEBLOCK", kspan)
             r.expect("END_RULEBLOCK")

@@ -13,7 +13,17 @@ import re
 
 from ..diagnostics import Span
 from ..ir import Condition
-from .engine import Conclusion, Engine, FormatError, Rule, SourceText, Term, Variable, number
+from .engine import (
+    Conclusion,
+    Engine,
+    FormatError,
+    Rule,
+    SourceText,
+    Term,
+    Variable,
+    finite,
+    number,
+)
 
 AND_METHODS = {"min": "min", "product": "prod"}
 OR_METHODS = {"max": "max", "probor": "probor"}
@@ -202,6 +212,8 @@ def _term(entry: _Entry, n_inputs: int) -> Term:
                           entry.span, f"fuzzydsl reads: {', '.join(arity)}")
     if len(p) != arity[kind]:
         raise FormatError(f"{kind} takes {arity[kind]} parameters, got {len(p)}", entry.span)
+    for value in p:
+        finite(value, entry.span, f"a parameter of term '{name}'")
     if kind == "gaussmf":
         return Term(name, "gauss_sd", (p[1], p[0]), entry.span)  # gaussmf is [sigma mean]
     shape = {v: k for k, v in FIS_KINDS.items()}[kind]

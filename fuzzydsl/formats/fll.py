@@ -16,6 +16,7 @@ from collections.abc import Callable
 from ..diagnostics import Span
 from ..ir import Condition
 from .engine import (
+    MAX_NESTING,
     Conclusion,
     Engine,
     FormatError,
@@ -23,7 +24,9 @@ from .engine import (
     SourceText,
     Term,
     Variable,
+    finite,
     number,
+    resolution_of,
 )
 
 T_NORMS = {"min": "Minimum", "product": "AlgebraicProduct"}
@@ -194,40 +197,49 @@ DEFAULT_RESOLUTION = 1000  # pyfuzzylite 8's resolution for a bare `Centroid`
 
 
 class Tokens:
-    """Tokens with their spans, consumed left to right by the value and rule parsers."""
+    """Tokens consumed left to right by the value and rule parsers.
 
-    def __init__(self, items: list[tuple[str, Span]], end: Span) -> None:
-        self.items = items
+    A token's span (a pydantic object, slow to build) is made only when the parser asks
+    for it, so that a line of 10^5 tokens costs little more than its text.
+    """
+
+    def __init__(self, texts: list[str], span_of: Callable[[int], Span], end: Span) -> None:
+        self.texts = texts
+        self.span_of = span_of
         self.end = end
         self.i = 0
 
     @staticmethod
     def of_line(src: SourceText, line: int, text: str, offset: int) -> Tokens:
         """The tokens of `text`, found at column `offset` of `line`."""
-        items = [(m.group(), src.span(line, offset + m.start(), offset + m.end()))
+        found = [(m.group(), offset + m.start(), offset + m.end())
                  for m in _TOKEN.finditer(text)]
-        return Tokens(items, src.span(line, offset + len(text), offset + len(text) + 1))
+        return Tokens([f[0] for f in found], lambda k: src.span(line, found[k][1], found[k][2]),
+                      src.span(line, offset + len(text), offset + len(text) + 1))
 
     def peek(self) -> str | None:
-        return self.items[self.i][0] if self.i < len(self.items) else None
+        return self.texts[self.i] if self.i < len(self.texts) else None
 
     def span(self) -> Span:
-        return self.items[self.i][1] if self.i < len(self.items) else self.end
+        return self.span_of(self.i) if self.i < len(self.texts) else self.end
 
     def take(self, what: str) -> tuple[str, Span]:
-        if self.i >= len(self.items):
+        if self.i >= len(self.texts):
             raise FormatError(f"expected {what}, found the end of the line", self.end)
-        tok, span = self.items[self.i]
         self.i += 1
-        return tok, span
+        return self.texts[self.i - 1], self.span_of(self.i - 1)
 
 
-def parse_number(text: str, span: Span) -> float:
-    """A float, or a FormatError at `span`."""
+def parse_number(text: str, span: Span, allow_nan: bool = False,
+                 allow_inf: bool = False) -> float:
+    """A finite float (NaN, infinities too where allowed), or a FormatError at `span`."""
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise FormatError(f"expected a number, found '{text}'", span) from None
+    if (allow_nan and math.isnan(value)) or (allow_inf and math.isinf(value)):
+        return value
+    return finite(value, span)
 
 
 HEDGES = frozenset({"very", "somewhat", "extremely", "seldom", "any"})
@@ -236,10 +248,17 @@ HEDGES = frozenset({"very", "somewhat", "extremely", "seldom", "any"})
 def parse_condition(tok: Tokens, norm: Callable[[str], str], stop: str) -> Condition:
     """`p (and|or p)*` with and binding tighter, parentheses, `VAR is [not] TERM`."""
 
+    depth = 0
+
     def atom() -> Condition:
+        nonlocal depth
         if tok.peek() == "(":
-            tok.take("'('")
+            _, open_span = tok.take("'('")
+            depth += 1
+            if depth > MAX_NESTING:
+                raise FormatError(f"parentheses nest deeper than {MAX_NESTING}", open_span)
             inner = chain("or")
+            depth -= 1
             t, span = tok.take("')'")
             if t != ")":
                 raise FormatError(f"expected ')', found '{t}'", span)
@@ -314,14 +333,14 @@ def parse_rule_tokens(tok: Tokens, case: bool) -> Rule:
             continue
         if norm(word) == "with":
             w, w_span = tok.take("a weight")
-            weight = parse_number(w, w_span)
+            weight = parse_number(w, w_span, allow_nan=True, allow_inf=True)  # checked below
             if not 0.0 <= weight <= 1.0:
                 raise FormatError(f"a rule weight lies in [0, 1], got {w}", w_span)
             if tok.peek() is not None:
                 raise FormatError(f"unexpected '{tok.peek()}' after the weight", tok.span())
             break
         raise FormatError(f"expected 'and' or 'with', found '{word}'", word_span)
-    first_span = tok.items[0][1] if tok.items else tok.end
+    first_span = tok.span_of(0) if tok.texts else tok.end
     return Rule(cond, tuple(conclusions), weight, first_span.to(tok.end))
 
 
@@ -391,7 +410,9 @@ def _range(src: SourceText, section: _Section) -> tuple[float, float]:
     tok = Tokens.of_line(src, line, value, col)
     lo_t, lo_s = tok.take("the range's lower end")
     hi_t, hi_s = tok.take("the range's upper end")
-    lo, hi = parse_number(lo_t, lo_s), parse_number(hi_t, hi_s)
+    # Checked together below, with the range's own message.
+    lo = parse_number(lo_t, lo_s, allow_nan=True, allow_inf=True)
+    hi = parse_number(hi_t, hi_s, allow_nan=True, allow_inf=True)
     if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
         raise FormatError(f"fuzzydsl needs a finite range with lower < upper, got {value}",
                           span)
@@ -481,9 +502,8 @@ def read_fll(text: str, file: str) -> Engine:
                                   "or Linear terms (Tsukamoto is not read)", span)
             kinds[s.name] = "sugeno"
         else:
-            resolution = DEFAULT_RESOLUTION if extra is None else int(parse_number(extra, span))
-            if resolution < 2:
-                raise FormatError("a resolution of at least 2 is needed", span)
+            resolution = (DEFAULT_RESOLUTION if extra is None else
+                          resolution_of(parse_number(extra, span, True, True), span))
             if any(t.shape in ("constant", "linear") for t in terms):
                 raise FormatError(f"output '{s.name}': Constant or Linear terms need a "
                                   "weighted defuzzifier", span)
@@ -492,7 +512,9 @@ def read_fll(text: str, file: str) -> Engine:
         agg = s.one("aggregation")
         aggregations[s.name] = (agg[0] if agg else "none") or "none"
         default_got = s.one("default")
-        default = parse_number(default_got[0], default_got[3]) if default_got else math.nan
+        # NaN is fuzzylite's "no value" (the importer then picks the range's middle).
+        default = (parse_number(default_got[0], default_got[3], allow_nan=True)
+                   if default_got else math.nan)
         for t in terms:
             if t.shape == "linear" and len(t.params) not in (len(inputs), len(inputs) + 1):
                 raise FormatError(f"a Linear term takes one coefficient per input variable "
