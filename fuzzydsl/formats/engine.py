@@ -163,6 +163,59 @@ class SourceText:
                     end_column=end + 1, start=base + start, end=base + end)
 
 
+# A .fz name (fz.lark's NAME): what every imported variable and term name must be.
+FZ_NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+
+
+def checked(engine: Engine) -> Engine:
+    """`engine`, after the checks the .fz model written from it would otherwise fail.
+
+    An import writes a .fz model and loads it; an error found only then would point into
+    that model, which is never written. So names, ranges and term parameters are checked
+    here, with spans in the imported file.
+    """
+    from ..membership import SHAPES
+
+    seen: set[str] = set()
+    for var in (*engine.inputs, *engine.outputs):
+        _check_name(var.name, var.span, "variable")
+        if var.name in seen:
+            raise FormatError(f"variable '{var.name}' is declared twice", var.span)
+        seen.add(var.name)
+        if not (math.isfinite(var.lo) and math.isfinite(var.hi) and var.lo < var.hi):
+            raise FormatError(f"the range of '{var.name}' needs finite lower < upper, got "
+                              f"[{number(var.lo)}, {number(var.hi)}]", var.span)
+        if math.isinf(var.default):
+            raise FormatError(f"the default of '{var.name}' must be finite, got "
+                              f"{number(var.default)}", var.span)
+        terms: set[str] = set()
+        for term in var.terms:
+            _check_name(term.name, term.span or var.span, "term")
+            if term.name in terms:
+                raise FormatError(f"term '{term.name}' of '{var.name}' is declared twice",
+                                  term.span or var.span)
+            terms.add(term.name)
+            for value in term.params:
+                finite(value, term.span or var.span, f"a parameter of term '{term.name}'")
+            problems = SHAPES[term.shape].validate(term.params) if term.shape in SHAPES else []
+            if problems:
+                raise FormatError(f"term '{term.name}': invalid {term.shape} parameters: "
+                                  f"{problems[0]}", term.span or var.span)
+    concluded = {c.output for rule in engine.rules for c in rule.conclusions}
+    for var in engine.outputs:
+        if var.name not in concluded:
+            raise FormatError(f"no rule concludes output '{var.name}'", var.span,
+                              "a fuzzydsl controller has rules for every output")
+    return engine
+
+
+def _check_name(name: str, span: Span | None, what: str) -> None:
+    if not FZ_NAME.fullmatch(name):
+        shown = name if len(name) <= 40 else name[:40] + "..."
+        raise FormatError(f"{what} name {shown!r} is not a fuzzydsl name", span,
+                          "names are letters, digits and _, not starting with a digit")
+
+
 FZ_KEYWORDS = frozenset({
     "import", "consts", "input", "output", "resolution", "tunable", "table", "bounds", "copy",
     "controller", "kind", "and", "or", "implication", "aggregation", "defuzzify", "default",

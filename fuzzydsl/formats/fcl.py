@@ -13,7 +13,17 @@ import re
 from dataclasses import dataclass, field
 
 from ..diagnostics import Span
-from .engine import Engine, FormatError, Rule, SourceText, Term, Variable, finite, number
+from .engine import (
+    Engine,
+    FormatError,
+    Rule,
+    SourceText,
+    Term,
+    Variable,
+    checked,
+    finite,
+    number,
+)
 from .fll import Tokens, condition_text, parse_rule_tokens, rule_text
 
 METHODS = {"centroid": "COG", "bisector": "COA", "mom": "MM", "som": "LM", "lom": "RM",
@@ -371,7 +381,7 @@ def read_fcl(text: str, file: str) -> Engine:
             r.expect("END_RULEBLOCK")
         else:
             raise FormatError(f"unexpected '{word}'", span)
-    return _engine(name, declared, fuzzify, defuzz, rules, ops, src)
+    return checked(_engine(name, declared, fuzzify, defuzz, rules, ops, src))
 
 
 def _op(ops: dict[str, tuple[str, Span]], key: str, table: dict[str, str], default: str) -> str:

@@ -21,6 +21,7 @@ from .engine import (
     SourceText,
     Term,
     Variable,
+    checked,
     finite,
     number,
 )
@@ -330,7 +331,7 @@ def read_fis(text: str, file: str) -> Engine:
     if kind == "sugeno" and agg != "sum":
         raise FormatError("a sugeno system aggregates by sum (each rule weighted)",
                           sys_entries["AggMethod"].span)
-    return Engine(
+    return checked(Engine(
         name=_string(sys_entries["Name"]) if "Name" in sys_entries else "",
         kind=kind, inputs=tuple(inputs), outputs=tuple(outputs), rules=tuple(rules),
         and_op=_method(sys_entries, "AndMethod", AND_METHODS, "min"),
@@ -339,4 +340,4 @@ def read_fis(text: str, file: str) -> Engine:
         aggregation=agg, defuzzifier=defuzz,
         notes=(f"Mamdani outputs sampled at {IMPORT_RESOLUTION} points (FIS stores no "
                "resolution; fuzzylite reads it so).",) if kind == "mamdani" else (),
-    )
+    ))

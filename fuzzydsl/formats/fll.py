@@ -24,6 +24,7 @@ from .engine import (
     SourceText,
     Term,
     Variable,
+    checked,
     finite,
     number,
     resolution_of,
@@ -562,10 +563,10 @@ def read_fll(text: str, file: str) -> Engine:
     else:
         aggregation = "sum"
         _check_sugeno_grouping(aggregations, rules, sections)
-    return Engine(name=name, kind=kind, inputs=tuple(inputs), outputs=tuple(outputs),
+    return checked(Engine(name=name, kind=kind, inputs=tuple(inputs), outputs=tuple(outputs),
                   rules=tuple(rules), and_op=and_op, or_op=or_op, implication=implication,
                   aggregation=aggregation, defuzzifier=next(iter(defuzzifiers.values())),
-                  description=description)
+                  description=description))
 
 
 def _output_section(sections: list[_Section], name: str) -> _Section:
