@@ -10,7 +10,9 @@ this cheap; bench/fuzz_campaign.py runs 10^5, and what it finds is pinned below.
 
 from __future__ import annotations
 
+import re
 import traceback
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -181,23 +183,55 @@ def test_interchange_positions_count_lines_at_lf_crlf_cr_only(
     assert run.stderr.startswith(f"{src}:{expected}:"), run.stderr
 
 
-# Found by the campaign in files other branches own; each is a one-line error there.
+@OTHER_BRANCH  # the printer's line rule (diagnostics.SourceCache) is fixed with the .fz lexer
+@pytest.mark.parametrize("kind", ["fll", "fis", "fcl"])
+def test_interchange_errors_quote_their_line_after_a_form_feed(work: Path, kind: str) -> None:
+    fixture = Path(__file__).parent / "fixtures" / "formats" / f"hand_mamdani.{kind}"
+    lines = fixture.read_text(encoding="utf-8").split("\n")
+    lines[-2] = "???"
+    lines.insert(1, COMMENT[kind] + "\x0c" + COMMENT[kind])
+    path = work / "work" / f"form-feed.{kind}"
+    path.write_bytes("\n".join(lines).encode())
+    outcome = run_target(kind, path, timeout=TIMEOUT)
+    assert outcome.status == 2
+    assert wrong_caret_lines(outcome.stderr, work) == []
+
+
+# Found by the campaign in files other branches own; each must become a one-line error (or
+# a correctly placed one) there. `edit` makes the file from the kind's first seed.
+def _checkpoint(pattern: bytes, repl: bytes) -> Callable[[bytes], bytes]:
+    return lambda seed: re.sub(pattern, repl, seed, count=1)
+
+
+NEEDS_LINE_RULE = pytest.mark.xfail(
+    strict=False, reason="needs lines at \\n, \\r\\n, \\r only in the printer and the YAML "
+    "readers (other branches); passes here only while the printer splits lines otherwise")
 OTHERS = [
-    pytest.param("scenario", b"defaults:\n  t_max: 30\nscenarios:\n- name: a\xff\n",
+    pytest.param("scenario", lambda _: b"defaults:\n  t_max: 30\nscenarios:\n- name: a\xff\n",
                  marks=OTHER_BRANCH, id="scenario-invalid-utf8"),
-    pytest.param("scenario", b"scenarios: " + b"[" * 50_000 + b"\n", marks=OTHER_BRANCH,
-                 id="scenario-deep-nesting"),
-    pytest.param("settings", b"population: 10\xc3\n", id="settings-invalid-utf8"),
-    pytest.param("settings", b"population: " + b"[" * 50_000 + b"\n", marks=OTHER_BRANCH,
-                 id="settings-deep-nesting"),
-    pytest.param("checkpoint", b"[" * 50_000, marks=OTHER_BRANCH, id="checkpoint-deep-json"),
+    pytest.param("scenario", lambda _: b"scenarios: " + b"[" * 50_000 + b"\n",
+                 marks=OTHER_BRANCH, id="scenario-deep-nesting"),
+    pytest.param("scenario", lambda _: b"# a note\xc2\x85 after NEL\nscenarios: [\n",
+                 marks=NEEDS_LINE_RULE, id="scenario-nel-line"),
+    pytest.param("settings", lambda _: b"population: 10\xc3\n", id="settings-invalid-utf8"),
+    pytest.param("settings", lambda _: b"population: " + b"[" * 50_000 + b"\n",
+                 marks=OTHER_BRANCH, id="settings-deep-nesting"),
+    pytest.param("settings", lambda _: b"# a note\xc2\x85 after NEL\npopulation: [\n",
+                 marks=NEEDS_LINE_RULE, id="settings-nel-line"),
+    pytest.param("checkpoint", lambda _: b"[" * 50_000, marks=OTHER_BRANCH,
+                 id="checkpoint-deep-json"),
+    pytest.param("checkpoint", _checkpoint(rb'"evaluations": \d+', b'"evaluations": 1e400'),
+                 marks=OTHER_BRANCH, id="checkpoint-evaluations-1e400"),
+    pytest.param("checkpoint", _checkpoint(rb'"lower": \[[^,\]]+', b'"lower": [' + b"1" * 400),
+                 marks=OTHER_BRANCH, id="checkpoint-400-digit-bound"),
 ]
 
 
-@pytest.mark.parametrize(("kind", "data"), OTHERS)
-def test_regressions_of_other_readers(work: Path, kind: str, data: bytes) -> None:
+@pytest.mark.parametrize(("kind", "edit"), OTHERS)
+def test_regressions_of_other_readers(work: Path, kind: str,
+                                      edit: Callable[[bytes], bytes]) -> None:
     base = seeds(kind)[0]
-    path = write_mutant(work, base, data, f"regression-{kind}")
+    path = write_mutant(work, base, edit(base.data), f"regression-{kind}")
     _assert_clean(run_target(kind, path, timeout=TIMEOUT), work)
 
 
