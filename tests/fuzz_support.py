@@ -322,8 +322,9 @@ class WrongLine:
     message: str
     shown: str
     actual: str
-    # "printer": what it shows is line N as str.splitlines counts (the printer's rule is
-    # wrong); "position": the reported line number itself is wrong.
+    # "printer": what it shows is (a window of) line N as str.splitlines counts, the
+    # printer's rule (the position may count lines so too); "position": the line number
+    # is wrong under either rule.
     cause: str
 
 
@@ -350,7 +351,8 @@ def wrong_caret_lines(stderr: str, base: Path | None = None) -> list[WrongLine]:
             continue  # shown as a window around the caret
         quoted = shown[i + 1][4:]
         if quoted != actual:
-            cause = "printer" if quoted == _line(text.splitlines(), number) else "position"
+            # `in`: the printer shows a window of a long line
+            cause = "printer" if quoted in _line(text.splitlines(), number) else "position"
             wrong.append(WrongLine(head, quoted, actual, cause))
     return wrong
 

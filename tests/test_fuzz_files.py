@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from conftest import run_cli
+from conftest import ROOT, run_cli
 from fuzz_support import (
     KINDS,
     OPS,
@@ -218,6 +218,9 @@ OTHERS = [
                  marks=OTHER_BRANCH, id="settings-deep-nesting"),
     pytest.param("settings", lambda _: b"# a note\xc2\x85 after NEL\npopulation: [\n",
                  marks=NEEDS_LINE_RULE, id="settings-nel-line"),
+    pytest.param("fz", lambda _: (ROOT / "tests" / "fixtures" / "valid" / "system.fz")
+                 .read_bytes().replace(b"s[2].danger", b"s[1e400].danger"),
+                 marks=OTHER_BRANCH, id="fz-system-index-1e400"),
     pytest.param("checkpoint", lambda _: b"[" * 50_000, marks=OTHER_BRANCH,
                  id="checkpoint-deep-json"),
     pytest.param("checkpoint", _checkpoint(rb'"evaluations": \d+', b'"evaluations": 1e400'),
@@ -230,7 +233,7 @@ OTHERS = [
 @pytest.mark.parametrize(("kind", "edit"), OTHERS)
 def test_regressions_of_other_readers(work: Path, kind: str,
                                       edit: Callable[[bytes], bytes]) -> None:
-    base = seeds(kind)[0]
+    base = next(s for s in seeds(kind) if kind != "fz" or s.name.endswith("valid/system.fz"))
     path = write_mutant(work, base, edit(base.data), f"regression-{kind}")
     _assert_clean(run_target(kind, path, timeout=TIMEOUT), work)
 
