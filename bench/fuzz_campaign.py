@@ -19,6 +19,7 @@ input it hung on). Per kind the report counts:
     accepted   read without complaint
     traceback  an exception escaped (type and place listed, reproducer saved)
     hang       no answer within --timeout seconds (reproducer saved)
+    warned     a Python warning (NumPy's RuntimeWarning...) would reach stderr
     wrong line a positioned message quotes a source line other than the line it names
                (lines end at \\n, \\r\\n, \\r): "printer" when the quoted line is line N as
                str.splitlines counts, "position" when the line number itself is wrong
@@ -117,6 +118,11 @@ def worker(kind: str, start: int, stop: int, seed: int, timeout: float, out: Pat
                     else outcome.stderr)
             record["saved"] = saver.save(kind, f"traceback-{name}", index, data,
                                          f"{text}\nseed: {base.name}, edits: {ops}")
+        if outcome.warnings:
+            record["warning"] = outcome.warnings[0]
+            record["saved_warning"] = saver.save(kind, "warning", index, data,
+                                                 "\n".join(outcome.warnings)
+                                                 + f"\nseed: {base.name}, edits: {ops}")
         wrong = fs.wrong_caret_lines(outcome.stderr, work)
         if wrong:
             record["wrong"] = wrong[0].cause
@@ -194,6 +200,11 @@ def _tally(record: dict[str, Any], tally: collections.Counter[str],
         entry = findings.setdefault(what, {"count": 0, "example": None})
         entry["count"] += 1
         entry["example"] = entry["example"] or record.get("saved")
+    if "warning" in record:
+        tally["warned"] += 1
+        entry = findings.setdefault(f"warning {record['warning']}", {"count": 0, "example": None})
+        entry["count"] += 1
+        entry["example"] = entry["example"] or record.get("saved_warning")
     if "wrong" in record:
         key = f"wrong line ({record['wrong']})"
         entry = findings.setdefault(key, {"count": 0, "example": None})
@@ -203,13 +214,13 @@ def _tally(record: dict[str, Any], tally: collections.Counter[str],
 
 def report(results: dict[str, dict[str, Any]], seconds: float) -> str:
     head = (f"{'kind':<11} {'mutants':>8} {'error':>8} {'accepted':>8} {'traceback':>9} "
-            f"{'hang':>5} {'wrong line (printer/position)':>30}")
+            f"{'hang':>5} {'warned':>6} {'wrong line (printer/position)':>30}")
     lines = [head, "-" * len(head)]
     for kind, r in results.items():
         v, w = r["verdicts"], r["wrong_lines"]
         lines.append(f"{kind:<11} {r['count']:>8} {v.get('error', 0):>8} "
                      f"{v.get('accepted', 0):>8} {v.get('traceback', 0):>9} "
-                     f"{v.get('hang', 0):>5} "
+                     f"{v.get('hang', 0):>5} {v.get('warned', 0):>6} "
                      f"{w.get('printer', 0):>21}/{w.get('position', 0):<8}")
     lines.append(f"{sum(r['count'] for r in results.values())} mutants in {seconds:.0f} s")
     for kind, r in results.items():
@@ -275,6 +286,7 @@ def main(argv: list[str] | None = None) -> int:
          "kinds": results}, indent=2) + "\n")
     print(report(results, seconds))
     bad = sum(r["verdicts"].get("traceback", 0) + r["verdicts"].get("hang", 0)
+              + r["verdicts"].get("warned", 0)
               + sum(r["wrong_lines"].values()) for r in results.values())
     return 1 if bad else 0
 

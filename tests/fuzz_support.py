@@ -16,11 +16,13 @@ it names, with lines ending at \\n, \\r\\n or \\r and at nothing else.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import io
 import random
 import re
 import shutil
 import signal
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from functools import cache
@@ -224,6 +226,9 @@ class Outcome:
     status: int | None
     stderr: str
     exception: BaseException | None = None
+    # Python warnings raised while reading (printed on stderr by the CLI, e.g. NumPy's
+    # RuntimeWarning): not a traceback, but not a clean message either.
+    warnings: tuple[str, ...] = ()
 
 
 class Hang(BaseException):
@@ -279,10 +284,19 @@ def _resume(path: Path) -> None:
 
 def run_target(kind: str, path: Path, timeout: float = 0) -> Outcome:
     """Read the file `path` of `kind` the way the CLI does; never raises except Hang."""
+    err = io.StringIO()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        outcome = _run(kind, path, timeout, err)
+    shown = tuple(sorted({f"{w.category.__name__}: {w.message} ({Path(w.filename).name}:"
+                          f"{w.lineno})" for w in caught}))
+    return dataclasses.replace(outcome, warnings=shown)
+
+
+def _run(kind: str, path: Path, timeout: float, err: io.StringIO) -> Outcome:
     from fuzzydsl.scenarios import load_scenarios
     from fuzzydsl.tune.settings import load_settings
 
-    err = io.StringIO()
     try:
         with watchdog(timeout):
             if kind == "fz":
@@ -350,6 +364,8 @@ def wrong_caret_lines(stderr: str, base: Path | None = None) -> list[WrongLine]:
         if len(actual) > MAX_SHOWN_LINE:
             continue  # shown as a window around the caret
         quoted = shown[i + 1][4:]
+        if number == 1:
+            quoted = quoted.removeprefix("\ufeff")  # shown as read, invisible on screen
         if quoted != actual:
             # `in`: the printer shows a window of a long line
             cause = "printer" if quoted in _line(text.splitlines(), number) else "position"

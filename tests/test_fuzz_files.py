@@ -53,7 +53,11 @@ def _printer_splits_lines_right() -> bool:
     return cache.line("probe", 1) == "a\x0bb\x0cc\u2028d"
 
 
-def _assert_clean(outcome: Outcome, work: Path) -> None:
+def _assert_clean(outcome: Outcome, work: Path, warnings: bool = True) -> None:
+    """No traceback, status 0 or 2 with a message, lines right; no Python warning unless
+    `warnings` is False (a leaked RuntimeWarning is issue 12's D19, pinned below)."""
+    if warnings:
+        assert outcome.warnings == (), outcome.warnings
     if outcome.exception is not None:
         raise AssertionError("an exception escaped: " + "".join(
             traceback.format_exception(outcome.exception))) from outcome.exception
@@ -70,7 +74,7 @@ ops = st.lists(st.tuples(st.sampled_from(OPS), st.floats(0, 1, exclude_max=True)
 def _mutant_case(work: Path, kind: str, pick: int, edits: list[tuple[str, float, int]]) -> None:
     base = seeds(kind)[pick % len(seeds(kind))]
     path = write_mutant(work, base, mutate(kind, base.data, edits), f"mutant-{kind}")
-    _assert_clean(run_target(kind, path, timeout=TIMEOUT), work)
+    _assert_clean(run_target(kind, path, timeout=TIMEOUT), work, warnings=False)
 
 
 @pytest.mark.parametrize("kind", ["fz", "fll", "fis", "fcl"])
@@ -221,6 +225,10 @@ OTHERS = [
     pytest.param("fz", lambda _: (ROOT / "tests" / "fixtures" / "valid" / "system.fz")
                  .read_bytes().replace(b"s[2].danger", b"s[1e400].danger"),
                  marks=OTHER_BRANCH, id="fz-system-index-1e400"),
+    # A subnormal trapezoid width: membership.py's division overflows with a RuntimeWarning
+    # on stderr (issue 12, D19); the same as the .fz `trap(0, 1e-320, 1, 3)`.
+    pytest.param("fll", lambda seed: seed.replace(b"Trapezoid 0 0 1 3", b"Trapezoid 0 1e-320 1 3"),
+                 marks=OTHER_BRANCH, id="fll-subnormal-trapezoid"),
     pytest.param("checkpoint", lambda _: b"[" * 50_000, marks=OTHER_BRANCH,
                  id="checkpoint-deep-json"),
     pytest.param("checkpoint", _checkpoint(rb'"evaluations": \d+', b'"evaluations": 1e400'),
@@ -233,7 +241,9 @@ OTHERS = [
 @pytest.mark.parametrize(("kind", "edit"), OTHERS)
 def test_regressions_of_other_readers(work: Path, kind: str,
                                       edit: Callable[[bytes], bytes]) -> None:
-    base = next(s for s in seeds(kind) if kind != "fz" or s.name.endswith("valid/system.fz"))
+    base = next(s for s in seeds(kind)
+                if s.name.endswith(("valid/system.fz", "hand_mamdani.fll")) or
+                kind not in ("fz", "fll"))
     path = write_mutant(work, base, edit(base.data), f"regression-{kind}")
     _assert_clean(run_target(kind, path, timeout=TIMEOUT), work)
 

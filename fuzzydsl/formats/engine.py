@@ -142,6 +142,8 @@ class SourceText:
 
     def __init__(self, file: str, text: str) -> None:
         self.file = file
+        # A byte-order mark is no part of the first line (and has no width on screen).
+        text = text.removeprefix("\ufeff")
         self.text = text
         self.lines = LINE_BREAK.split(text)
         if self.lines and not self.lines[-1] and len(self.lines) > 1:
