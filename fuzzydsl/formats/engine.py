@@ -10,14 +10,27 @@ for Sugeno outputs. Operators use fuzzydsl's names (`min`, `product`, `max`, `pr
 
 from __future__ import annotations
 
+import bisect
 import math
+import re
 from dataclasses import dataclass, field
 
 from ..diagnostics import Diagnostic, FuzzyDslError, Severity, Span
 from ..fz_print import exact_number
 from ..ir import Condition
 
+# The largest Mamdani resolution an imported file may ask for is the .fz language's own
+# (issue 12, A4), so that every import compiles.
+from ..lower import MAX_RESOLUTION
+
 SUGENO_TERM_KINDS = ("constant", "linear")
+
+# Parenthesised rule conditions nest at most this deep (the readers recurse per level).
+MAX_NESTING = 100
+# Lines end at \n, \r\n or \r and at nothing else (the rule of the .fz language and of the
+# Language Server Protocol): str.splitlines also breaks at \x0b, \x0c, \x1c-\x1e, \x85 and
+# \u2028, which would make a span name a line the printer does not show.
+LINE_BREAK = re.compile(r"\r\n|\r|\n")
 
 
 @dataclass(frozen=True)
@@ -106,16 +119,38 @@ def leaves(cond: Condition) -> list[Condition]:
 number = exact_number
 
 
+def resolution_of(value: float, span: Span | None) -> int:
+    """A Mamdani resolution read as a number: a whole number in [2, MAX_RESOLUTION]."""
+    if not (math.isfinite(value) and value == int(value) and 2 <= value <= MAX_RESOLUTION):
+        raise FormatError(f"the resolution is a whole number from 2 to {MAX_RESOLUTION}, got "
+                          f"{number(value)}", span)
+    return int(value)
+
+
+def finite(value: float, span: Span | None, what: str = "a number") -> float:
+    """`value` if finite; else a FormatError at `span` (fuzzydsl models hold finite numbers)."""
+    if not math.isfinite(value):
+        raise FormatError(f"{what} must be finite, got {number(value)}", span)
+    return value
+
+
 class SourceText:
     """An imported file's text, to build spans from (line, column) positions."""
 
     def __init__(self, file: str, text: str) -> None:
         self.file = file
+        # A byte-order mark is no part of the first line (and has no width on screen).
+        text = text.removeprefix("\ufeff")
         self.text = text
-        self.lines = text.splitlines()
-        self._starts = [0]
-        for line in text.splitlines(keepends=True):
-            self._starts.append(self._starts[-1] + len(line))
+        self.lines = LINE_BREAK.split(text)
+        if self.lines and not self.lines[-1] and len(self.lines) > 1:
+            self.lines.pop()  # a final line break ends the last line, it starts none
+        self._starts = [0, *(m.end() for m in LINE_BREAK.finditer(text))]
+
+    def position(self, offset: int) -> tuple[int, int]:
+        """The 1-based line and 0-based column of a character offset into the text."""
+        line = bisect.bisect_right(self._starts, offset)
+        return line, offset - self._starts[line - 1]
 
     def span(self, line: int, start: int = 0, end: int | None = None) -> Span:
         """The span of columns [start, end) (0-based) of 1-based `line`."""
@@ -125,6 +160,59 @@ class SourceText:
         base = self._starts[min(line - 1, len(self._starts) - 1)]
         return Span(file=self.file, line=line, column=start + 1, end_line=line,
                     end_column=end + 1, start=base + start, end=base + end)
+
+
+# A .fz name (fz.lark's NAME): what every imported variable and term name must be.
+FZ_NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+
+
+def checked(engine: Engine) -> Engine:
+    """`engine`, after the checks the .fz model written from it would otherwise fail.
+
+    An import writes a .fz model and loads it; an error found only then would point into
+    that model, which is never written. So names, ranges and term parameters are checked
+    here, with spans in the imported file.
+    """
+    from ..membership import SHAPES
+
+    seen: set[str] = set()
+    for var in (*engine.inputs, *engine.outputs):
+        _check_name(var.name, var.span, "variable")
+        if var.name in seen:
+            raise FormatError(f"variable '{var.name}' is declared twice", var.span)
+        seen.add(var.name)
+        if not (math.isfinite(var.lo) and math.isfinite(var.hi) and var.lo < var.hi):
+            raise FormatError(f"the range of '{var.name}' needs finite lower < upper, got "
+                              f"[{number(var.lo)}, {number(var.hi)}]", var.span)
+        if math.isinf(var.default):
+            raise FormatError(f"the default of '{var.name}' must be finite, got "
+                              f"{number(var.default)}", var.span)
+        terms: set[str] = set()
+        for term in var.terms:
+            _check_name(term.name, term.span or var.span, "term")
+            if term.name in terms:
+                raise FormatError(f"term '{term.name}' of '{var.name}' is declared twice",
+                                  term.span or var.span)
+            terms.add(term.name)
+            for value in term.params:
+                finite(value, term.span or var.span, f"a parameter of term '{term.name}'")
+            problems = SHAPES[term.shape].validate(term.params) if term.shape in SHAPES else []
+            if problems:
+                raise FormatError(f"term '{term.name}': invalid {term.shape} parameters: "
+                                  f"{problems[0]}", term.span or var.span)
+    concluded = {c.output for rule in engine.rules for c in rule.conclusions}
+    for var in engine.outputs:
+        if var.name not in concluded:
+            raise FormatError(f"no rule concludes output '{var.name}'", var.span,
+                              "a fuzzydsl controller has rules for every output")
+    return engine
+
+
+def _check_name(name: str, span: Span | None, what: str) -> None:
+    if not FZ_NAME.fullmatch(name):
+        shown = name if len(name) <= 40 else name[:40] + "..."
+        raise FormatError(f"{what} name {shown!r} is not a fuzzydsl name", span,
+                          "names are letters, digits and _, not starting with a digit")
 
 
 FZ_KEYWORDS = frozenset({

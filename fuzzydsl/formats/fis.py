@@ -13,7 +13,18 @@ import re
 
 from ..diagnostics import Span
 from ..ir import Condition
-from .engine import Conclusion, Engine, FormatError, Rule, SourceText, Term, Variable, number
+from .engine import (
+    Conclusion,
+    Engine,
+    FormatError,
+    Rule,
+    SourceText,
+    Term,
+    Variable,
+    checked,
+    finite,
+    number,
+)
 
 AND_METHODS = {"min": "min", "product": "prod"}
 OR_METHODS = {"max": "max", "probor": "probor"}
@@ -202,6 +213,8 @@ def _term(entry: _Entry, n_inputs: int) -> Term:
                           entry.span, f"fuzzydsl reads: {', '.join(arity)}")
     if len(p) != arity[kind]:
         raise FormatError(f"{kind} takes {arity[kind]} parameters, got {len(p)}", entry.span)
+    for value in p:
+        finite(value, entry.span, f"a parameter of term '{name}'")
     if kind == "gaussmf":
         return Term(name, "gauss_sd", (p[1], p[0]), entry.span)  # gaussmf is [sigma mean]
     shape = {v: k for k, v in FIS_KINDS.items()}[kind]
@@ -318,7 +331,7 @@ def read_fis(text: str, file: str) -> Engine:
     if kind == "sugeno" and agg != "sum":
         raise FormatError("a sugeno system aggregates by sum (each rule weighted)",
                           sys_entries["AggMethod"].span)
-    return Engine(
+    return checked(Engine(
         name=_string(sys_entries["Name"]) if "Name" in sys_entries else "",
         kind=kind, inputs=tuple(inputs), outputs=tuple(outputs), rules=tuple(rules),
         and_op=_method(sys_entries, "AndMethod", AND_METHODS, "min"),
@@ -327,4 +340,4 @@ def read_fis(text: str, file: str) -> Engine:
         aggregation=agg, defuzzifier=defuzz,
         notes=(f"Mamdani outputs sampled at {IMPORT_RESOLUTION} points (FIS stores no "
                "resolution; fuzzylite reads it so).",) if kind == "mamdani" else (),
-    )
+    ))
