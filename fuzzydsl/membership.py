@@ -24,7 +24,8 @@ Array = NDArray[np.float64]
 
 def _safe_div(num: Array, den: Array) -> Array:
     """num/den where den != 0, else +inf*sign (callers clip to [0, 1])."""
-    with np.errstate(divide="ignore", invalid="ignore"):
+    # A subnormal den (a trapezoid edge 1e-320 wide) overflows to inf: the clip makes it 1.
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         return np.where(den != 0, num / np.where(den != 0, den, 1.0), np.inf)
 
 

@@ -322,11 +322,17 @@ def _run(kind: str, path: Path, timeout: float, err: io.StringIO) -> Outcome:
 
 HEAD = re.compile(r"^(?P<file>.+?):(?P<line>\d+):(?P<col>\d+): (?:error|warning|note): ")
 LINE_END = re.compile(r"\r\n|\r|\n")
+YAML_LINE_END = re.compile("\r\n|[\r\n\x85\u2028\u2029]")
 
 
-def source_lines(text: str) -> list[str]:
-    """Lines as the language server protocol counts them: ends at \\n, \\r\\n or \\r only."""
-    return LINE_END.split(text)
+def source_lines(text: str, file: str = "") -> list[str]:
+    """Lines as the language server protocol counts them: ends at \\n, \\r\\n or \\r only;
+    a YAML file's as YAML does (NEL, LS and PS too: its parser's line numbers count them)."""
+    return (YAML_LINE_END if file.endswith((".yaml", ".yml")) else LINE_END).split(text)
+
+
+# The printer shows these as a space, so that the caret under them still lines up.
+UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029]")
 
 
 @dataclass(frozen=True)
@@ -360,7 +366,7 @@ def wrong_caret_lines(stderr: str, base: Path | None = None) -> list[WrongLine]:
         except OSError:
             continue
         number = int(m["line"])
-        actual = _line(source_lines(text), number)
+        actual = UNPRINTABLE.sub(" ", _line(source_lines(text, file.name), number))
         if len(actual) > MAX_SHOWN_LINE:
             continue  # shown as a window around the caret
         quoted = shown[i + 1][4:]

@@ -38,7 +38,6 @@ from fuzzydsl.formats.engine import MAX_RESOLUTION
 # Each example takes a few ms to a few tens of ms: 15 per kind keep the file at seconds.
 FEW = settings(max_examples=15, suppress_health_check=[HealthCheck.function_scoped_fixture])
 TIMEOUT = 60.0  # a hang fails the test instead of stalling the suite
-OTHER_BRANCH = pytest.mark.xfail(strict=False, reason="fixed in another branch")
 
 
 @pytest.fixture(scope="module")
@@ -87,9 +86,7 @@ def test_mutants_load_or_fail_cleanly(work: Path, kind: str, pick: int,
 
 # The scenario, settings and checkpoint readers are hardened in another branch (issue 12,
 # A6): until it is merged these fail, and a failure is not shrunk (seconds per kind).
-# After the merge, drop the xfail mark: the test then guards them like the others.
 @pytest.mark.parametrize("kind", ["scenario", "settings", "checkpoint"])
-@OTHER_BRANCH
 @settings(FEW, phases=[Phase.explicit, Phase.reuse, Phase.generate])
 @given(pick=st.integers(0, 1 << 16), edits=ops)
 def test_tune_and_scenario_mutants_load_or_fail_cleanly(
@@ -187,7 +184,6 @@ def test_interchange_positions_count_lines_at_lf_crlf_cr_only(
     assert run.stderr.startswith(f"{src}:{expected}:"), run.stderr
 
 
-@OTHER_BRANCH  # the printer's line rule (diagnostics.SourceCache) is fixed with the .fz lexer
 @pytest.mark.parametrize("kind", ["fll", "fis", "fcl"])
 def test_interchange_errors_quote_their_line_after_a_form_feed(work: Path, kind: str) -> None:
     fixture = Path(__file__).parent / "fixtures" / "formats" / f"hand_mamdani.{kind}"
@@ -201,40 +197,37 @@ def test_interchange_errors_quote_their_line_after_a_form_feed(work: Path, kind:
     assert wrong_caret_lines(outcome.stderr, work) == []
 
 
-# Found by the campaign in files other branches own; each must become a one-line error (or
-# a correctly placed one) there. `edit` makes the file from the kind's first seed.
+# Found by the campaign in files other readers own; each is a one-line error (or a correctly
+# placed one) now. `edit` makes the file from the kind's first seed.
 def _checkpoint(pattern: bytes, repl: bytes) -> Callable[[bytes], bytes]:
     return lambda seed: re.sub(pattern, repl, seed, count=1)
 
 
-NEEDS_LINE_RULE = pytest.mark.xfail(
-    strict=False, reason="needs lines at \\n, \\r\\n, \\r only in the printer and the YAML "
-    "readers (other branches); passes here only while the printer splits lines otherwise")
 OTHERS = [
     pytest.param("scenario", lambda _: b"defaults:\n  t_max: 30\nscenarios:\n- name: a\xff\n",
-                 marks=OTHER_BRANCH, id="scenario-invalid-utf8"),
+                 id="scenario-invalid-utf8"),
     pytest.param("scenario", lambda _: b"scenarios: " + b"[" * 50_000 + b"\n",
-                 marks=OTHER_BRANCH, id="scenario-deep-nesting"),
+                 id="scenario-deep-nesting"),
     pytest.param("scenario", lambda _: b"# a note\xc2\x85 after NEL\nscenarios: [\n",
-                 marks=NEEDS_LINE_RULE, id="scenario-nel-line"),
+                 id="scenario-nel-line"),
     pytest.param("settings", lambda _: b"population: 10\xc3\n", id="settings-invalid-utf8"),
     pytest.param("settings", lambda _: b"population: " + b"[" * 50_000 + b"\n",
-                 marks=OTHER_BRANCH, id="settings-deep-nesting"),
+                 id="settings-deep-nesting"),
     pytest.param("settings", lambda _: b"# a note\xc2\x85 after NEL\npopulation: [\n",
-                 marks=NEEDS_LINE_RULE, id="settings-nel-line"),
+                 id="settings-nel-line"),
     pytest.param("fz", lambda _: (ROOT / "tests" / "fixtures" / "valid" / "system.fz")
                  .read_bytes().replace(b"s[2].danger", b"s[1e400].danger"),
-                 marks=OTHER_BRANCH, id="fz-system-index-1e400"),
-    # A subnormal trapezoid width: membership.py's division overflows with a RuntimeWarning
+                 id="fz-system-index-1e400"),
+    # A subnormal trapezoid width: membership.py's division overflowed with a RuntimeWarning
     # on stderr (issue 12, D19); the same as the .fz `trap(0, 1e-320, 1, 3)`.
     pytest.param("fll", lambda seed: seed.replace(b"Trapezoid 0 0 1 3", b"Trapezoid 0 1e-320 1 3"),
-                 marks=OTHER_BRANCH, id="fll-subnormal-trapezoid"),
-    pytest.param("checkpoint", lambda _: b"[" * 50_000, marks=OTHER_BRANCH,
+                 id="fll-subnormal-trapezoid"),
+    pytest.param("checkpoint", lambda _: b"[" * 50_000,
                  id="checkpoint-deep-json"),
     pytest.param("checkpoint", _checkpoint(rb'"evaluations": \d+', b'"evaluations": 1e400'),
-                 marks=OTHER_BRANCH, id="checkpoint-evaluations-1e400"),
+                 id="checkpoint-evaluations-1e400"),
     pytest.param("checkpoint", _checkpoint(rb'"lower": \[[^,\]]+', b'"lower": [' + b"1" * 400),
-                 marks=OTHER_BRANCH, id="checkpoint-400-digit-bound"),
+                 id="checkpoint-400-digit-bound"),
 ]
 
 

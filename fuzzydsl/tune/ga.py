@@ -29,6 +29,7 @@ generator's state) resumes to exactly the result of an uninterrupted run.
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -435,11 +436,19 @@ def _numbers(doc: dict[str, Any], key: str, shape: tuple[int, ...], *, finite: b
         raise _Damaged(f"'{key}' must be a {wanted} list of numbers")
     for r, row in enumerate(rows):
         for c, x in enumerate(row):
-            if type(x) not in (int, float) or x != x or (finite and not np.isfinite(x)):
+            if type(x) not in (int, float) or x != x or (finite and not _finite(x)):
                 where = f"[{r}][{c}]" if len(shape) == 2 else f"[{c}]"
                 kind = "finite number" if finite else "number"
                 raise _Damaged(f"'{key}'{where} must be a {kind}, got {_shown(x)}")
     return np.array(value, dtype=np.float64)
+
+
+def _finite(x: float) -> bool:
+    """Finite as a float: JSON's 400-digit integer is no number a slot can hold."""
+    try:
+        return math.isfinite(float(x))
+    except OverflowError:
+        return False
 
 
 def _vector(doc: dict[str, Any], key: str) -> np.ndarray:
