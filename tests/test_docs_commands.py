@@ -143,7 +143,8 @@ def test_quick_start_commands_make_their_own_venv() -> None:
     assert len(commands) == 2, commands
     for cmd in commands:
         assert cmd.startswith(VENV + "pip install "), cmd
-    assert commands[0].endswith(" && fuzzydsl run models/khepera_hierarchy.fz --plot out.png")
+    assert commands[0].endswith(
+        " && fuzzydsl run models/khepera_hierarchy.fz --plot out.png --force")
     assert commands[1].endswith(" && python -m pytest")
 
 
@@ -167,3 +168,7 @@ def test_quick_start_run_command(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "7/7 reached their target without collision" in proc.stdout
     assert (tmp_path / "out.png").read_bytes().startswith(b"\x89PNG")
+    # Run again, as a user re-running the quick start does: --force redraws the picture.
+    again = subprocess.run([sys.executable, "-m", "fuzzydsl", *argv[1:]], cwd=tmp_path,
+                           capture_output=True, text=True, timeout=900, check=False)
+    assert again.returncode == 0, again.stderr
