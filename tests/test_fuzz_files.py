@@ -226,6 +226,8 @@ OTHERS = [
                  id="checkpoint-deep-json"),
     pytest.param("checkpoint", _checkpoint(rb'"evaluations": \d+', b'"evaluations": 1e400'),
                  id="checkpoint-evaluations-1e400"),
+    pytest.param("checkpoint", _checkpoint(rb'"best_cost": [^,]+', b'"best_cost": ' + b"9" * 400),
+                 id="checkpoint-400-digit-cost"),
     pytest.param("checkpoint", _checkpoint(rb'"lower": \[[^,\]]+', b'"lower": [' + b"1" * 400),
                  id="checkpoint-400-digit-bound"),
 ]

@@ -421,7 +421,10 @@ def _cost(value: Any, what: str, *, nan: bool = False) -> float:
     """A cost: a number, infinite allowed (a failed run costs +inf), NaN only where asked."""
     if type(value) not in (int, float) or (not nan and value != value):
         raise _Damaged(f"{what} must be a number, got {_shown(value)}")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:  # JSON holds integers of any length; a cost is a float
+        raise _Damaged(f"{what} must be a number, got {_shown(value)}") from None
 
 
 def _numbers(doc: dict[str, Any], key: str, shape: tuple[int, ...], *, finite: bool) -> np.ndarray:
