@@ -33,8 +33,15 @@ def check_coverage(model: Model, sink: DiagnosticSink) -> None:
             best = np.maximum(best, np.nan_to_num(mu))
         gap = best < THRESHOLD
         if gap.any():
-            xs = x[:, 0][gap]
-            sink.warning("coverage", f"input '{var.name}' is uncovered on "
-                         f"[{xs.min():.4g}, {xs.max():.4g}]: every term's membership is below "
-                         f"{THRESHOLD:g} there, so no rule can fire", var.span,
-                         "widen the terms or add one")
+            where = " and ".join(f"[{a:.4g}, {b:.4g}]" if a != b else f"{a:.4g}"
+                                 for a, b in _runs(x[:, 0], gap))
+            sink.warning("coverage", f"input '{var.name}' is uncovered on {where}: every "
+                         f"term's membership is below {THRESHOLD:g} there, so no rule can fire",
+                         var.span, "widen the terms or add one")
+
+
+def _runs(x: np.ndarray, gap: np.ndarray, shown: int = 3) -> list[tuple[float, float]]:
+    """The intervals of `x` where `gap` holds, each run of samples apart (the first few)."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], gap.astype(np.int8), [0]))))
+    return [(float(x[a]), float(x[b - 1])) for a, b in zip(edges[::2], edges[1::2],
+                                                            strict=True)][:shown]
