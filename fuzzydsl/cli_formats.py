@@ -10,6 +10,7 @@ from .atomic import write_text_atomic
 from .cli import ExitCode, command, load_or_exit
 from .formats import FORMATS, FormatError, export_engine, format_of, import_model, writer_for
 from .formats.engine import Engine
+from .loader import MAX_FILE_BYTES, FileTooLarge, NotARegularFile, read_source
 from .outputs import Wanted, model_reads, plan_outputs
 
 LOST = {
@@ -74,16 +75,34 @@ def _import_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
 
 
+def _read_input(file: str) -> str | None:
+    """The text of the file to import, or None after one line saying why not (a pipe or
+    device is never read: it could block for ever)."""
+    why = None
+    try:
+        data = read_source(Path(file))
+        return data.decode("utf-8")
+    except NotARegularFile:
+        why = "not a regular file (a pipe, socket or device is never read)"
+    except FileTooLarge:
+        why = f"larger than {MAX_FILE_BYTES // (1024 * 1024)} MB"
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        why = f"not UTF-8 text (line {line}, byte {exc.start + 1})"
+    except OSError as exc:
+        why = exc.strerror or str(exc)
+    print(f"fuzzydsl: error: cannot read '{file}': {why}", file=sys.stderr)
+    return None
+
+
 @command("import", _import_options)
 def cmd_import(args: argparse.Namespace) -> int:
     """Write a .fz model from an FLL, FIS or FCL file."""
     out = Path(args.output)
     if not _to_stdout(args.output):
         plan_outputs([Wanted("-o", out)], {args.file: "the input file"}, args.force)
-    try:
-        text = Path(args.file).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        print(f"fuzzydsl: error: cannot read '{args.file}': {exc}", file=sys.stderr)
+    text = _read_input(args.file)
+    if text is None:
         return ExitCode.ERROR
     try:
         fz = import_model(args.file, args.fmt, text=text, out_path=out)

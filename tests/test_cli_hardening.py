@@ -8,9 +8,12 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
+from typing import Any
 
 import pytest
+from conftest import run_cli
 
 from fuzzydsl import __version__
 from fuzzydsl.cli import build_parser, json_text, main
@@ -220,3 +223,18 @@ def test_auto_takes_numba_only_when_the_work_repays_compiling(
     note = ("numba: compiling the model's kernels (10-20 s on its first run, cached after; "
             "--backend numpy skips this)\n")
     assert capsys.readouterr().err == (note if big == "numba" else "")
+
+
+@pytest.mark.parametrize(("make", "reason"), [
+    (lambda p: os.mkfifo(p), "not a regular file (a pipe, socket or device is never read)"),
+    (lambda p: p.write_bytes(b"Engine: x\n\xff\n"), "not UTF-8 text (line 2, byte 11)"),
+    (lambda p: p.mkdir(), "Is a directory"),
+    (lambda p: None, "No such file or directory"),
+])
+def test_import_reads_only_regular_utf8_files(tmp_path: Path, make: Any, reason: str) -> None:
+    source = tmp_path / "in.fll"
+    make(source)
+    run = run_cli(["import", str(source), "-o", str(tmp_path / "out.fz")])
+    assert (run.status, run.stderr) == (2, f"fuzzydsl: error: cannot read '{source}': "
+                                           f"{reason}\n")
+    assert not (tmp_path / "out.fz").exists()
