@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fit_model import MODEL, memberships
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,23 +21,6 @@ from fuzzydsl.tune.least_squares import (
     linear_map,
     loss,
 )
-
-MODEL = """
-input x [0, 10] {
-  LO = gauss(0, 2.5)
-  MID = gauss(5, 2.5 tunable [1, 4])
-  HI = gauss(10, 2.5)
-}
-output y [0, 100]
-table Y(x) tunable [0, 100] {
-  x \\ y | LO  MID  HI
-  y     | 10   50   30
-}
-controller c(x) -> (y) {
-  default 0
-  y = table Y
-}
-"""
 
 
 def _objective(a: np.ndarray, y: np.ndarray, x: np.ndarray) -> float:
@@ -94,21 +78,14 @@ def controller(tmp_path_factory: pytest.TempPathFactory) -> fuzzydsl.CompiledMod
     return fuzzydsl.compile(fuzzydsl.load(path))
 
 
-def _memberships(x: np.ndarray, sigma_mid: float = 2.5) -> np.ndarray:
-    """Normalised firing strengths, written out from eq. (5): exp(-((x - a) / s)^2)."""
-    w = np.stack([np.exp(-((x - c) / s) ** 2)
-                  for c, s in ((0, 2.5), (5, sigma_mid), (10, 2.5))], axis=1)
-    return w / w.sum(axis=1, keepdims=True)
-
-
-def test_fitted_cells_equal_lstsq_on_hand_computed_memberships(
+def test_fitted_cells_equal_lstsq_on_hand_computedmemberships(
         controller: fuzzydsl.CompiledModel) -> None:
     slots = controller.slots
     cells = [slots.index(f"Y[{t}]") for t in ("LO", "MID", "HI")]
     rng = np.random.default_rng(5)
     x = rng.uniform(0, 10, 400)
     truth = np.array([20.0, 70.0, 40.0])
-    observed = _memberships(x) @ truth + rng.normal(0, 2.0, x.size)
+    observed = memberships(x) @ truth + rng.normal(0, 2.0, x.size)
     c = controller.controller("c")
     s0 = np.array([s.value for s in slots.slots])
 
@@ -117,7 +94,7 @@ def test_fitted_cells_equal_lstsq_on_hand_computed_memberships(
 
     fitted = fit_linear_slots(evaluate, s0, cells, np.zeros(3), np.full(3, 100.0),
                               observed[:, None])
-    want = np.linalg.lstsq(_memberships(x), observed, rcond=None)[0]
+    want = np.linalg.lstsq(memberships(x), observed, rcond=None)[0]
     np.testing.assert_allclose(fitted[cells], want, rtol=1e-9)
     # The other slot (MID's sigma) is left as it was.
     assert fitted[slots.index("x.MID.sigma")] == s0[slots.index("x.MID.sigma")]
@@ -142,7 +119,7 @@ def test_bounds_hold_and_the_map_is_checked(controller: fuzzydsl.CompiledModel) 
                               np.full((50, 1), 500.0))
     np.testing.assert_array_equal(fitted[cells], [100.0, 100.0, 100.0])
     m = linear_map(evaluate, s0, cells, lo=np.zeros(3), hi=np.full(3, 100.0))
-    np.testing.assert_allclose(m.a, _memberships(x), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(m.a, memberships(x), rtol=1e-12, atol=1e-15)
 
 
 def test_a_membership_parameter_is_not_linear(controller: fuzzydsl.CompiledModel) -> None:

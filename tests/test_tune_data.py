@@ -8,32 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT, run_cli
+from fit_model import MODEL, memberships
 
 import fuzzydsl
-
-MODEL = """
-input x [0, 10] {
-  LO = gauss(0, 2.5)
-  MID = gauss(5, 2.5 tunable [1, 4])
-  HI = gauss(10, 2.5)
-}
-output y [0, 100]
-table Y(x) tunable [0, 100] {
-  x \\ y | LO  MID  HI
-  y     | 10   50   30
-}
-controller c(x) -> (y) {
-  default 0
-  y = table Y
-}
-"""
-
-
-def _memberships(x: np.ndarray, sigma_mid: float = 2.5) -> np.ndarray:
-    """Normalised firing strengths from eq. (5), written out."""
-    w = np.stack([np.exp(-((x - c) / s) ** 2)
-                  for c, s in ((0, 2.5), (5, sigma_mid), (10, 2.5))], axis=1)
-    return w / w.sum(axis=1, keepdims=True)
 
 
 @pytest.fixture
@@ -42,7 +19,7 @@ def work(tmp_path: Path) -> Path:
     rng = np.random.default_rng(11)
     for name, n in (("train", 200), ("val", 100)):
         x = rng.uniform(0, 10, n)
-        y = _memberships(x, 1.8) @ np.array([20.0, 70.0, 40.0]) + rng.normal(0, 1.0, n)
+        y = memberships(x, 1.8) @ np.array([20.0, 70.0, 40.0]) + rng.normal(0, 1.0, n)
         (tmp_path / f"{name}.csv").write_text(
             "x,y\n" + "".join(f"{a!r},{b!r}\n" for a, b in zip(x.tolist(), y.tolist(),
                                                               strict=True)))
@@ -60,7 +37,7 @@ def test_consequents_alone_are_one_least_squares_solve(work: Path) -> None:
                    "--report", str(work / "r.json")])
     assert run.status == 0, run.stderr
     data = np.loadtxt(work / "train.csv", delimiter=",", skiprows=1)
-    want = np.linalg.lstsq(_memberships(data[:, 0]), data[:, 1], rcond=None)[0]
+    want = np.linalg.lstsq(memberships(data[:, 0]), data[:, 1], rcond=None)[0]
     # Written with the digits tune gives a slot of range 100 (two decimals): equal to that.
     np.testing.assert_allclose(_cells(work / "out" / "m.fz"), want, rtol=0, atol=0.005)
     report = json.loads((work / "r.json").read_text())
