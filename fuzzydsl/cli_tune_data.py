@@ -165,7 +165,8 @@ def _tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
     lower, upper = slots.lower.astype(np.float64), slots.upper.astype(np.float64)
     linear, searched = split_linear(ev.run, train, values, lower, upper, indices)
     problem = FitProblem(ev.run, train, values, lower, upper, tuple(linear), tuple(searched),
-                         args.loss, _weights(args.output_weight, observed), args.ridge)
+                         args.loss, _weights(args.output_weight, observed), args.ridge,
+                         ev.plan)
     searcher = "CMA-ES" if args.method == "cmaes" else "the GA"
     method = f"{searcher} with least squares inside" if searched else "least squares"
     print(f"fitting {len(indices)} of {len(slots)} slots of {model.path} to "

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from . import api
 from .diagnostics import Diagnostic, FuzzyDslError, Severity, did_you_mean
+from .plan import ControllerPlan
 
 F64 = NDArray[np.float64]
 
@@ -28,6 +29,7 @@ class Evaluator:
     outputs: tuple[str, ...]
     # (N, len(columns)) and a slot vector (None: the model's values) -> (N, len(outputs))
     run: Callable[[F64, F64 | None], F64]
+    plan: ControllerPlan | None = None  # a controller's plan (None for a system)
 
 
 def evaluator_for(compiled: api.CompiledModel, controller: str | None, backend: str
@@ -77,7 +79,7 @@ def _controller(c: api.CompiledController, backend: str) -> Evaluator:
     def run(x: F64, slots: F64 | None = None) -> F64:
         return c.evaluate_array(x, slots, backend=backend)
 
-    return Evaluator(c.plan.name, c.inputs, c.outputs, run)
+    return Evaluator(c.plan.name, c.inputs, c.outputs, run, c.plan)
 
 
 def _error(message: str) -> FuzzyDslError:

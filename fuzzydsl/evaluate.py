@@ -445,3 +445,45 @@ def _masked_outputs(plan: ControllerPlan, x: F64, slots: F64 | None, mask: B) ->
     if plan.kind == "mamdani":
         return mamdani_outputs(general, firing(general, mu, weight), r.default)
     return _sugeno(general, xc, mu, Resolved(r.params, r.cons, weight, r.default))
+
+
+def sugeno_linear_map(plan: ControllerPlan, x: F64, slots: F64 | None, free: list[int]
+                      ) -> tuple[F64, F64] | None:
+    """(A, b) such that the outputs (N, O), flattened output by output, are A @ s[free] + b
+    for the slot vector s near `slots`: exact for a zero-order Sugeno plan whose `free`
+    slots are all consequents or defaults (the outputs are then affine in them); None for
+    any other plan or slot. One pass of memberships and firing strengths, where probing
+    the evaluator takes one evaluation per slot.
+    """
+    tgt = plan.slot_target
+    if (tgt is None or plan.kind != "sugeno" or plan.cons_linear is not None
+            or plan.defuzz_code not in SUGENO_METHODS):
+        return None
+    col = {slot: k for k, slot in enumerate(free)}
+    if not set(col) <= set(tgt.cons_slot.tolist()) | set(tgt.default_slot.tolist()):
+        return None
+    n, n_out = x.shape[0], len(plan.outputs)
+    general = replace(plan, grid_blocks=())
+    r = resolve_slots(general, slots, n)
+    fire = firing(general, memberships(general, clamp_inputs(general, x), r.params), r.weight)
+    mask = plan.cons_mask.astype(np.float64)
+    den = fire @ mask
+    fired = den > 0.0
+    if plan.defuzz_code == WEIGHTED_AVERAGE:
+        norm = np.divide(1.0, den, out=np.zeros_like(den), where=fired)
+    else:
+        norm = fired.astype(np.float64)
+    a = np.zeros((n_out * n, len(free)))
+    fixed = np.array(r.cons, dtype=np.float64) * mask
+    for slot, rule, out in zip(tgt.cons_slot.tolist(), tgt.cons_rule.tolist(),
+                               tgt.cons_out.tolist(), strict=True):
+        if slot in col:
+            a[out * n:(out + 1) * n, col[slot]] += fire[:, rule] * norm[:, out]
+            fixed[rule, out] = 0.0
+    default = np.array(r.default, dtype=np.float64)
+    for slot, out in zip(tgt.default_slot.tolist(), tgt.default_out.tolist(), strict=True):
+        if slot in col:
+            a[out * n:(out + 1) * n, col[slot]] += ~fired[:, out]
+            default[out] = 0.0
+    b = np.where(fired, (fire @ fixed) * norm, default)
+    return a, b.T.reshape(-1)

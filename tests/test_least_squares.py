@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 from fit_model import MODEL, memberships
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -144,3 +145,31 @@ def test_losses() -> None:
     assert loss(p, o, "mse", np.array([1.0, 0.0])) == pytest.approx(5.0)
     with pytest.raises(ValueError, match="unknown loss"):
         loss(p, o, "rmse")
+
+
+@pytest.mark.parametrize("model", ["fit", "target"])
+def test_the_plans_map_equals_the_probed_one(controller: fuzzydsl.CompiledModel,
+                                             model: str) -> None:
+    from fuzzydsl.evaluate import sugeno_linear_map
+
+    compiled = controller if model == "fit" else fuzzydsl.compile(
+        fuzzydsl.load(ROOT / "models" / "target_flc.fz"))
+    c = next(iter(compiled.controllers.values()))
+    slots = compiled.slots
+    s0 = np.array([s.value for s in slots.slots])
+    free = [i for i, s in enumerate(slots.slots) if s.kind == "cell"]
+    rng = np.random.default_rng(2)
+    x = np.column_stack([rng.uniform(lo - 1, hi + 1, 200) for lo, hi in
+                         zip(c.plan.input_lo, c.plan.input_hi, strict=True)])
+    probed = linear_map(lambda s: c.evaluate_array(x, s), s0, free, lo=slots.lower[free],
+                        hi=slots.upper[free])
+    found = sugeno_linear_map(c.plan, x, s0, free)
+    assert found is not None
+    a, b = found
+    scale = float(np.max(np.abs(probed.a @ s0[free] + probed.b)))
+    np.testing.assert_allclose(a, probed.a, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b, probed.b, rtol=0, atol=1e-12 * scale)
+    # A membership parameter is no consequent: the plan gives no map for it.
+    other = [i for i, s in enumerate(slots.slots) if s.kind != "cell"]
+    if other:
+        assert sugeno_linear_map(c.plan, x, s0, free + other[:1]) is None

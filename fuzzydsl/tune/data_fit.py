@@ -16,7 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .least_squares import NotLinear, fit_linear_slots, linear_map, loss
+from ..evaluate import sugeno_linear_map
+from ..plan import ControllerPlan
+from .least_squares import LinearMap, NotLinear, fit_linear_slots, linear_map, loss
 
 F64 = NDArray[np.float64]
 
@@ -46,6 +48,7 @@ class FitProblem:
     loss: str = "mse"
     weights: F64 | None = None  # per observed output
     ridge: float = 0.0
+    plan: ControllerPlan | None = None  # when a controller: its linear map is computed
 
     def predict(self, data: DataSet, slots: F64) -> F64:
         """The evaluator's outputs that `data` observes, (N, O)."""
@@ -72,7 +75,21 @@ class FitProblem:
         d = self.train
         return fit_linear_slots(lambda v: self.predict(d, v), s, lin, self.lower[lin],
                                 self.upper[lin], d.observed, ridge=self.ridge,
-                                output_weights=self.weights)
+                                output_weights=self.weights, known=self.known_map(s))
+
+    def known_map(self, slots: F64) -> LinearMap | None:
+        """The linear slots' map at `slots` from the controller's plan, for the observed
+        outputs; None when there is no plan or it does not give one (then it is probed)."""
+        if self.plan is None:
+            return None
+        d = self.train
+        found = sugeno_linear_map(self.plan, d.x, slots, list(self.linear))
+        if found is None:
+            return None
+        a, b = found
+        n = len(d.x)
+        rows = np.concatenate([np.arange(o * n, (o + 1) * n) for o in d.outputs])
+        return LinearMap(a[rows], b[rows], np.asarray(self.linear, dtype=np.int64))
 
     def cost(self, population: F64) -> F64:
         """The GA's cost of each row of searched values: the loss after the linear solve."""

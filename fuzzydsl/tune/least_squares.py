@@ -121,7 +121,9 @@ def bounded_lstsq(a: F64, y: F64, lo: F64, hi: F64, *, ridge: float = 0.0,
     Bounded-variable least squares (Stark & Parker's BVLS): an active set of variables
     held at a bound, the others solved by ordinary least squares; a variable is freed
     when the gradient says the objective falls by moving it inward, and bound when a
-    step would take it outside. Exact (to rounding) in a finite number of steps.
+    step would take it outside. Exact (to rounding) in a finite number of steps. Every
+    step works on the K x K normal equations, formed once: a data set of 10^4 rows costs
+    one product, not one least-squares solve per step.
     """
     a = np.asarray(a, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
@@ -131,18 +133,26 @@ def bounded_lstsq(a: F64, y: F64, lo: F64, hi: F64, *, ridge: float = 0.0,
     if weights is not None:
         w = np.sqrt(np.asarray(weights, dtype=np.float64))
         a, y = a * w[:, None], y * w
+    gram = a.T @ a
+    rhs = a.T @ y
     if ridge > 0:
         p = np.zeros(n) if prior is None else np.asarray(prior, dtype=np.float64)
-        a = np.vstack([a, np.sqrt(ridge) * np.eye(n)])
-        y = np.concatenate([y, np.sqrt(ridge) * p])
-    x = np.clip(np.linalg.lstsq(a, y, rcond=None)[0], lo, hi)
+        gram = gram + ridge * np.eye(n)
+        rhs = rhs + ridge * p
+    return _bvls(gram, rhs, lo, hi, max_iterations or 10 * n + 10)
+
+
+def _bvls(gram: F64, rhs: F64, lo: F64, hi: F64, max_iterations: int) -> F64:
+    """BVLS on the normal equations gram x = rhs (see `bounded_lstsq`)."""
+    x = np.clip(np.linalg.lstsq(gram, rhs, rcond=None)[0], lo, hi)
     at_lo, at_hi = x <= lo, x >= hi
     free = ~(at_lo | at_hi)
-    for _ in range(max_iterations or 10 * n + 10):
+    for _ in range(max_iterations):
         # Solve for the free variables with the bound ones held, and step toward it.
         while free.any():
-            fi = np.flatnonzero(free)
-            z = np.linalg.lstsq(a[:, fi], y - a[:, ~free] @ x[~free], rcond=None)[0]
+            fi, bi = np.flatnonzero(free), np.flatnonzero(~free)
+            b = rhs[fi] - gram[np.ix_(fi, bi)] @ x[bi]
+            z = np.linalg.lstsq(gram[np.ix_(fi, fi)], b, rcond=None)[0]
             if np.all((z > lo[fi]) & (z < hi[fi])):
                 x[fi] = z
                 break
@@ -159,7 +169,7 @@ def bounded_lstsq(a: F64, y: F64, lo: F64, hi: F64, *, ridge: float = 0.0,
             x[hit] = np.where(down, lo[hit], hi[hit])
             free[hit] = False
         # Optimal when no bound variable would lower the objective by moving inward.
-        g = a.T @ (y - a @ x)  # minus half the gradient of |a x - y|^2
+        g = rhs - gram @ x  # minus half the gradient of |a x - y|^2
         scale = max(1.0, float(np.max(np.abs(g), initial=0.0)))
         want = np.where(at_lo, g, np.where(at_hi, -g, 0.0))
         want[free] = 0.0
@@ -188,11 +198,13 @@ def loss(predicted: F64, observed: F64, kind: str = "mse",
 
 def fit_linear_slots(evaluate: Callable[[F64], F64], slots: F64, free: Sequence[int],
                      lo: F64, hi: F64, observed: F64, *, ridge: float = 0.0,
-                     output_weights: F64 | None = None) -> F64:
+                     output_weights: F64 | None = None, known: LinearMap | None = None
+                     ) -> F64:
     """The slot vector with `free` slots fitted to `observed` (N, O) by bounded least
-    squares (mse, outputs weighted; ridge pulls toward the current values)."""
+    squares (mse, outputs weighted; ridge pulls toward the current values). `known` is
+    the map when the caller has it (`evaluate.sugeno_linear_map`); else it is probed."""
     s0 = np.array(slots, dtype=np.float64)
-    m = linear_map(evaluate, s0, free, lo=lo, hi=hi)
+    m = known if known is not None else linear_map(evaluate, s0, free, lo=lo, hi=hi)
     obs = np.asarray(observed, dtype=np.float64)
     n = obs.shape[0]
     w = None
