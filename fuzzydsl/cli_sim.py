@@ -15,6 +15,7 @@ from .outputs import Wanted, model_reads, plan_outputs
 from .progress import Progress
 from .scenarios import DEFAULT_DT, DEFAULT_T_MAX, ScenarioSet, load_scenarios
 from .sim.closed_loop import SimResult, step_and_horizon
+from .sim.shortest_path import ratio, shortest_lengths
 
 BUNDLED_SCENARIOS = Path("scenarios") / "paper.yaml"
 # A folder holding one of these is a project root: the search for bundled scenarios stops there.
@@ -67,15 +68,26 @@ def require_main(compiled: api.CompiledModel) -> None:
 
 
 def result_rows(scenarios: ScenarioSet, res: SimResult, variant: int = 0) -> list[dict[str, Any]]:
-    """One record per scenario, as `run --json` prints them."""
+    """One record per scenario, as `run --json` prints them.
+
+    `J_shortest` is the robot's shortest collision-free path (None when there is none or the
+    scenario has walls) and `J_ratio` = J / J_shortest, the yardstick of docs/simulation.md,
+    for a run that reached its target without collision (None otherwise: a run cut short
+    by a collision is not a short path).
+    """
     rows = []
+    shortest = shortest_lengths(scenarios.scenarios)
     for k, sc in enumerate(scenarios.scenarios):
+        j = float(res.J[variant, k])
+        ok = bool(res.reached[variant, k] and not res.collided[variant, k])
         rows.append({
             "name": sc.name,
             "reached": bool(res.reached[variant, k]),
             "collided": bool(res.collided[variant, k]),
             "timed_out": bool(res.timed_out[variant, k]),
-            "J": float(res.J[variant, k]),
+            "J": j,
+            "J_shortest": shortest[k],
+            "J_ratio": ratio(j, shortest[k]) if ok else None,
             "time": float(res.time[variant, k]),
             "min_clearance": (float(res.min_clearance[variant, k])
                               if res.min_clearance[variant, k] != float("inf") else None),
@@ -87,15 +99,17 @@ def result_rows(scenarios: ScenarioSet, res: SimResult, variant: int = 0) -> lis
 
 def format_table(rows: list[dict[str, Any]]) -> str:
     """The human table of `run`."""
-    head = (f"{'scenario':<16} {'reached':>7} {'collided':>8} {'J (mm)':>9} {'time (s)':>8} "
-            f"{'clear (mm)':>10} {'paper J':>8}")
+    head = (f"{'scenario':<16} {'reached':>7} {'collided':>8} {'J (mm)':>9} {'shortest':>8} "
+            f"{'J/short':>7} {'time (s)':>8} {'clear (mm)':>10} {'paper J':>8}")
     lines = [head, "-" * len(head)]
     for r in rows:
         clear = "-" if r["min_clearance"] is None else f"{r['min_clearance']:.1f}"
         paper = "-" if r["paper_J_before"] is None else f"{r['paper_J_before']:.2f}"
+        short = "-" if r["J_shortest"] is None else f"{r['J_shortest']:.2f}"
+        rel = "-" if r["J_ratio"] is None else f"{r['J_ratio']:.3f}"
         lines.append(f"{r['name']:<16} {'yes' if r['reached'] else 'no':>7} "
-                     f"{'yes' if r['collided'] else 'no':>8} {r['J']:>9.2f} {r['time']:>8.2f} "
-                     f"{clear:>10} {paper:>8}")
+                     f"{'yes' if r['collided'] else 'no':>8} {r['J']:>9.2f} {short:>8} "
+                     f"{rel:>7} {r['time']:>8.2f} {clear:>10} {paper:>8}")
     ok = sum(r["reached"] and not r["collided"] for r in rows)
     lines.append(f"{ok}/{len(rows)} reached their target without collision")
     return "\n".join(lines)

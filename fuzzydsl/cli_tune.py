@@ -159,14 +159,27 @@ def cost_of(res: SimResult, scenarios: ScenarioSet, j_bound: float) -> F64:
 
 def report_rows(scenarios: ScenarioSet, before: SimResult, after: SimResult
                 ) -> list[dict[str, Any]]:
-    """Tables IX/X: depart, target, obstacles, heading, J before/after, relative error."""
+    """Tables IX/X: depart, target, obstacles, heading, J before/after, relative error.
+
+    `J_shortest` is the robot's shortest collision-free path (sim/shortest_path.py), and
+    `J_ratio` / `J_ratio_before` are J after / before over it, for runs that reached their
+    target without collision (None otherwise, or without a yardstick).
+    """
+    from .sim.shortest_path import ratio, shortest_lengths
+
     rows = []
+    shortest = shortest_lengths(scenarios.scenarios)
     for k, sc in enumerate(scenarios.scenarios):
         jb, ja = float(before.J[0, k]), float(after.J[0, k])
         rows.append({
             "name": sc.name, "start": list(sc.start), "target": list(sc.target),
             "obstacles": [[o.x, o.y] for o in sc.obstacles], "heading": sc.heading,
             "J_before": jb, "J_after": ja,
+            "J_shortest": shortest[k],
+            "J_ratio": (ratio(ja, shortest[k])
+                        if after.reached[0, k] and not after.collided[0, k] else None),
+            "J_ratio_before": (ratio(jb, shortest[k])
+                               if before.reached[0, k] and not before.collided[0, k] else None),
             "gain_percent": (jb - ja) / ja * 100.0 if ja > 0 else None,
             "reached": bool(after.reached[0, k]), "collided": bool(after.collided[0, k]),
             "reached_before": bool(before.reached[0, k]),
@@ -191,14 +204,16 @@ def report_markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
              f"{meta['best_fitness']:.2f}, {meta['seconds']:.1f} s"
              + (" (interrupted)" if meta.get("interrupted") else ""), "",
              "| scenario | depart | target | obstacles | heading (rad) | J before | J after "
+             "| shortest | after / shortest "
              "| gain % | paper before | paper after | paper gain % | reached | collided |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         obs = " ".join(f"({x:g},{y:g})" for x, y in r["obstacles"]) or "-"
         lines.append(
             f"| {r['name']} | ({r['start'][0]:g},{r['start'][1]:g}) | "
             f"({r['target'][0]:g},{r['target'][1]:g}) | {obs} | {r['heading']:.4f} | "
-            f"{r['J_before']:.2f} | {r['J_after']:.2f} | {_fmt(r['gain_percent'])} | "
+            f"{r['J_before']:.2f} | {r['J_after']:.2f} | {_fmt(r['J_shortest'])} | "
+            f"{_fmt(r['J_ratio'], 3)} | {_fmt(r['gain_percent'])} | "
             f"{_fmt(r['paper_J_before'])} | {_fmt(r['paper_J_after'])} | "
             f"{_fmt(r['paper_gain_percent'])} | {'yes' if r['reached'] else 'no'} | "
             f"{'yes' if r['collided'] else 'no'} |")
@@ -206,14 +221,15 @@ def report_markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
 
 
 def report_text(rows: list[dict[str, Any]]) -> str:
-    head = (f"{'scenario':<14} {'J before':>9} {'J after':>9} {'gain %':>7} {'paper':>15} "
-            f"{'paper %':>8} {'ok':>4}")
+    head = (f"{'scenario':<14} {'J before':>9} {'J after':>9} {'shortest':>8} {'J/short':>7} "
+            f"{'gain %':>7} {'paper':>15} {'paper %':>8} {'ok':>4}")
     lines = [head, "-" * len(head)]
     for r in rows:
         paper = (f"{r['paper_J_before']:.2f}->{r['paper_J_after']:.2f}"
                  if r["paper_J_before"] is not None else "-")
         ok = "yes" if r["reached"] and not r["collided"] else "NO"
         lines.append(f"{r['name']:<14} {r['J_before']:>9.2f} {r['J_after']:>9.2f} "
+                     f"{_fmt(r['J_shortest']):>8} {_fmt(r['J_ratio'], 3):>7} "
                      f"{_fmt(r['gain_percent']):>7} {paper:>15} "
                      f"{_fmt(r['paper_gain_percent']):>8} {ok:>4}")
     return "\n".join(lines)

@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
+from typing import Any
 
 import pytest
 
 from fuzzydsl.cli import main
+from fuzzydsl.scenarios import load_scenarios
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
+PAPER = MODELS / "scenarios" / "paper.yaml"
 
 
 def _run_json(capsys: pytest.CaptureFixture[str], *args: str) -> list[dict[str, object]]:
@@ -124,3 +128,31 @@ def test_the_table_iv_and_tuned_variants_run(capsys: pytest.CaptureFixture[str])
         rows = _run_json(capsys, str(model), "--backend", "numpy")
         assert [r["name"] for r in rows] == names
         assert all(r["reached"] and not r["collided"] for r in rows)
+
+
+
+def test_json_and_table_carry_the_shortest_path_and_the_ratio(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    rows: list[dict[str, Any]] = _run_json(capsys, str(MODELS / "khepera_hierarchy.fz"),
+                                           "--backend", "numpy")
+    by_name = {r["name"]: r for r in rows}
+    # ix-2: the obstacle mid-diagonal; two tangents of sqrt(d^2 - R^2) and an arc between
+    # (tests/test_shortest_path.py solves it by hand), d = |(150, 150)|, R = 15 + 35.
+    d, big_r = math.hypot(150, 150), 50.0
+    ix2 = 2 * math.sqrt(d * d - big_r**2) + big_r * (math.pi - 2 * math.acos(big_r / d))
+    assert math.isclose(by_name["ix-2"]["J_shortest"], ix2, rel_tol=1e-12)
+    targets = {s.name: s.target for s in load_scenarios(PAPER).scenarios}
+    for r in rows:
+        assert math.isclose(r["J_ratio"], r["J"] / r["J_shortest"], rel_tol=1e-12)
+        assert r["J_shortest"] >= math.hypot(*targets[r["name"]])  # all start at the origin
+    assert main(["run", str(MODELS / "khepera_hierarchy.fz"), "--backend", "numpy"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[0].split()[4:9] == ["(mm)", "shortest", "J/short", "time", "(s)"]
+    assert table[3].split()[4:6] == [f"{ix2:.2f}", f"{by_name['ix-2']['J'] / ix2:.3f}"]
+
+
+def test_a_failed_run_has_no_ratio(capsys: pytest.CaptureFixture[str]) -> None:
+    rows: list[dict[str, Any]] = _run_json(capsys, str(MODELS / "khepera_flat.fz"),
+                                           "--backend", "numpy")
+    assert rows and all(not (r["reached"] and not r["collided"]) for r in rows)
+    assert all(r["J_ratio"] is None and r["J_shortest"] is not None for r in rows)

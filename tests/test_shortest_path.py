@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -32,7 +33,7 @@ def detour_over(a: float, h: float, big_r: float) -> float:
 def min_gap(points: np.ndarray, discs: list[tuple[float, float, float]]) -> float:
     """Least distance from the densely resampled polyline to any disc surface (r grown by BODY)."""
     dense = [points[:1]]
-    for p, q in zip(points[:-1], points[1:], strict=True):
+    for p, q in itertools.pairwise(points):
         n = max(2, int(math.hypot(*(q - p)) / 0.25) + 2)
         dense.append(p + np.linspace(0.0, 1.0, n)[1:, None] * (q - p))
     pts = np.concatenate(dense)
@@ -81,6 +82,24 @@ def test_a_gap_narrower_than_the_robot_forces_the_detour_around_the_pair() -> No
     # Wider than the robot (surfaces 80 mm apart): straight through the gap.
     wide = shortest_path((-200, 0), (200, 0), [(0.0, 55.0, 15.0), (0.0, -55.0, 15.0)], BODY)
     assert math.isclose(wide.length, 400.0, rel_tol=1e-12)
+
+
+def test_discs_that_just_touch_leave_a_zero_width_way_through() -> None:
+    # Paper scenario x-2: surfaces 70 mm apart, the robot 70 mm wide, so the grown discs
+    # (R = 50) touch at (150, 150). The point reflection about it swaps start and target and
+    # the two discs, so the path is twice start -> tangent to disc 1 -> arc to the touch
+    # point (angle 0 on disc 1). The lower tangent point lies at atan2(-150, -100) +
+    # acos(R / d), d = |(100, 150)|.
+    d, big_r = math.hypot(100, 150), 50.0
+    sweep = -(math.atan2(-150, -100) + math.acos(big_r / d))
+    expected = 2 * (math.sqrt(d * d - big_r**2) + big_r * sweep)
+    discs = [(100.0, 150.0, 15.0), (200.0, 150.0, 15.0)]
+    p = shortest_path((0, 0), (300, 300), discs, BODY)
+    assert math.isclose(p.length, expected, rel_tol=1e-12)
+    assert math.isclose(p.length, 433.313912, abs_tol=1e-6)
+    assert min(np.hypot(*(p.points - [150, 150]).T)) < 1e-9  # through the touch point
+    # Any margin closes the gap: around both discs, no longer through the middle.
+    assert shortest_path((0, 0), (300, 300), discs, BODY + 1e-6).length > expected + 20
 
 
 def test_a_closed_ring_makes_the_target_unreachable() -> None:

@@ -83,6 +83,12 @@ def test_report_json_fields_and_improvement(model_dir: Path) -> None:
     assert {"scenarios", "seed", "generations", "best_fitness"} <= set(data)
     for row in data["scenarios"]:
         assert {"name", "J_before", "J_after", "reached", "collided"} <= set(row)
+        # Free space: the yardstick is the straight line, the ratio J over it.
+        start, target = row["start"], row["target"]
+        line = ((target[0] - start[0]) ** 2 + (target[1] - start[1]) ** 2) ** 0.5
+        assert abs(row["J_shortest"] - line) < 1e-9
+        assert abs(row["J_ratio"] - row["J_after"] / line) < 1e-12
+        assert abs(row["J_ratio_before"] - row["J_before"] / line) < 1e-12
     # Seeded with the current model, which succeeds here, the elite never gets worse.
     assert all(r["reached_before"] and r["reached"] for r in data["scenarios"])
     assert sum(r["J_after"] for r in data["scenarios"]) <= sum(

@@ -13,6 +13,7 @@ from ..atomic import write_bytes_atomic
 from ..scenarios import ScenarioSet
 from .closed_loop import SimResult
 from .robot import KHEPERA_II, RobotSpec
+from .shortest_path import scenario_shortest_path
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -21,6 +22,7 @@ if TYPE_CHECKING:
 # took 2.7 GB); the run's table lists every scenario.
 MAX_PANELS = 48
 COLOURS = ["#2563eb", "#dc2626", "#16a34a", "#9333ea"]
+SHORTEST_COLOUR = "#6b7280"
 
 
 def _footprint_indices(t: np.ndarray) -> list[int]:
@@ -56,6 +58,11 @@ def trajectory_figure(
             ax.add_patch(Circle((o.x, o.y), o.r or 15.0, color="#6b7280", alpha=0.7))
         for w in sc.walls:
             ax.plot([w.start[0], w.end[0]], [w.start[1], w.end[1]], color="#374151", lw=2)
+        # The yardstick, faint and under the robot's paths: J / shortest reads off the legend.
+        best = scenario_shortest_path(sc, robot)
+        if best.feasible:
+            ax.plot(best.points[:, 0], best.points[:, 1], color=SHORTEST_COLOUR, lw=1.0,
+                    ls="--", alpha=0.6, zorder=1, label=f"shortest: {best.length:.1f}")
         for r_i, (res, label) in enumerate(zip(results, labels, strict=True)):
             tr = res.trajectories
             if tr is None:
@@ -93,6 +100,8 @@ def trajectory_figure(
                label=f"start (body, r = {robot.body_radius:g} mm) and heading"),
         Line2D([], [], ls="none", marker="o", mfc="none", mec=COLOURS[0], alpha=0.5, ms=9,
                label="body along the path, every 1 s and at the stop"),
+        Line2D([], [], ls="--", color=SHORTEST_COLOUR, alpha=0.6,
+               label="shortest collision-free path (robot centre)"),
         Line2D([], [], ls="none", marker="*", color="#f59e0b", ms=11, label="target"),
         Line2D([], [], ls="none", marker="o", color="#6b7280", alpha=0.7, ms=8,
                label="obstacle"),

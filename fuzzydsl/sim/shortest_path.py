@@ -135,7 +135,7 @@ def _bitangents(ci: F64, ri: float, cj: F64, rj: float
     """The common tangents of two circles: (point on i, its angle, point on j, its angle)."""
     dx, dy = cj - ci
     d = math.hypot(dx, dy)
-    out = []
+    out: list[tuple[F64, float, F64, float]] = []
     if d == 0:
         return out
     base = math.atan2(dy, dx)
@@ -153,7 +153,7 @@ def _bitangents(ci: F64, ri: float, cj: F64, rj: float
     return out
 
 
-def shortest_path(start: Sequence[float], target: Sequence[float],
+def shortest_path(start: Sequence[float] | F64, target: Sequence[float] | F64,
                   discs: Sequence[tuple[float, float, float]], clearance: float
                   ) -> ShortestPath:
     """Shortest path of a disc of radius `clearance` from start to target among `discs`.
@@ -256,3 +256,18 @@ def scenario_shortest_path(scenario: Scenario, robot: RobotSpec = KHEPERA_II,
     discs = [(o.x, o.y, o.r if o.r is not None else DEFAULT_OBSTACLE_RADIUS)
              for o in scenario.obstacles]
     return shortest_path(scenario.start, scenario.target, discs, robot.body_radius + margin)
+
+
+def shortest_lengths(scenarios: Sequence[Scenario], robot: RobotSpec = KHEPERA_II
+                     ) -> list[float | None]:
+    """Each scenario's shortest path length (mm), None where none exists or walls stand."""
+    out: list[float | None] = []
+    for sc in scenarios:
+        p = scenario_shortest_path(sc, robot)
+        out.append(p.length if p.feasible else None)
+    return out
+
+
+def ratio(j: float, shortest: float | None) -> float | None:
+    """J / shortest, None without a yardstick (or a zero-length one: start on the target)."""
+    return j / shortest if shortest else None
