@@ -3,6 +3,10 @@
 Regenerate the committed files with:
     python -m fuzzydsl.sim.layouts models/scenarios/random_train.yaml --count 10 --seed 101 --force
     python -m fuzzydsl.sim.layouts models/scenarios/random_test.yaml --count 30 --seed 202 --force
+
+`--hard` draws the hard cases (HARD_RULES): obstacles clustered on the straight line, gaps
+between them that may be closed, headings up to 135 degrees off the target's bearing, each
+layout kept only if the shortest path with a clearance margin exists.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from fuzzydsl.diagnostics import FuzzyDslError
 from fuzzydsl.outputs import Wanted, plan_outputs
 from fuzzydsl.scenarios import Obstacle, Scenario, parse_scenarios
 from fuzzydsl.sim.robot import KHEPERA_II
+from fuzzydsl.sim.shortest_path import scenario_shortest_path
 
 HEADINGS = ("0", "pi/4", "pi/2", "3*pi/4", "pi", "-3*pi/4", "-pi/2", "-pi/4")
 
@@ -44,6 +49,29 @@ class LayoutRules:
     along: tuple[float, float] = (0.2, 0.8)
     lateral: float = 70.0
     max_attempts: int = 200
+    # Hard layouts (HARD_RULES). heading_off: the heading is the target's bearing plus a
+    # uniform offset within +-heading_off (rad) instead of a multiple of pi/4.
+    heading_off: float | None = None
+    # Least distance between two obstacle centres; None: the robot fits between them
+    # (2 r + 2 body + gap_margin), which is what makes the default layouts passable.
+    pair_distance: float | None = None
+    # When set, a layout is kept only if the robot's shortest path keeping this many mm
+    # more than its body from every obstacle exists (sim/shortest_path.py).
+    feasible_margin: float | None = None
+
+
+HARD_RULES = LayoutRules(
+    # Spread across the line by at most two and a half body radii: obstacles in the way.
+    lateral=2.5 * KHEPERA_II.body_radius,
+    along=(0.25, 0.75),
+    # Closer than the paper's tightest case, but clear of the body by more than the margin.
+    end_clearance=40.0,
+    # Obstacles may touch-close the gap between them (not overlap each other).
+    pair_distance=2 * 15.0 + 5.0,
+    heading_off=math.radians(135.0),
+    feasible_margin=10.0,
+)
+"""The hard cases of issue 15: passable with a 10 mm margin, but rarely straight."""
 
 
 def _clear_of(centre: np.ndarray, points: Sequence[np.ndarray], distance: float) -> bool:
@@ -66,7 +94,9 @@ def _place_obstacles(
         # Configuration-space discs (radius r + body) stay disjoint and off start and target.
         if not _clear_of(c, [start, target], body + r + rules.end_clearance):
             continue
-        if not _clear_of(c, centres, 2 * r + 2 * body + rules.gap_margin):
+        pair = (2 * r + 2 * body + rules.gap_margin if rules.pair_distance is None
+                else rules.pair_distance)
+        if not _clear_of(c, centres, pair):
             continue
         centres.append(c)
     return centres
@@ -81,6 +111,10 @@ def generate_layouts(
     while len(layouts) < count:
         heading_text = HEADINGS[int(rng.integers(len(HEADINGS)))]
         bearing = rng.uniform(-math.pi, math.pi)
+        if rules.heading_off is not None:
+            # Off the bearing by up to heading_off, rounded so the file reads back equal.
+            off = rng.uniform(-rules.heading_off, rules.heading_off)
+            heading_text = repr(round(math.remainder(bearing + off, 2 * math.pi), 4))
         dist = rng.uniform(*rules.target_distance)
         start = np.zeros(2)
         target = np.round(start + dist * np.array([math.cos(bearing), math.sin(bearing)]), 1)
@@ -94,16 +128,19 @@ def generate_layouts(
             )
             for c in centres
         )
-        layouts.append(
-            Scenario(
-                name=f"{prefix}-{len(layouts) + 1:02d}",
-                start=(0.0, 0.0),
-                heading=_heading_value(heading_text),
-                target=(float(target[0]), float(target[1])),
-                obstacles=obstacles,
-                tags=("random", f"obstacles-{len(obstacles)}", f"heading={heading_text}"),
-            )
+        layout = Scenario(
+            name=f"{prefix}-{len(layouts) + 1:02d}",
+            start=(0.0, 0.0),
+            heading=_heading_value(heading_text),
+            target=(float(target[0]), float(target[1])),
+            obstacles=obstacles,
+            tags=("random", f"obstacles-{len(obstacles)}", f"heading={heading_text}")
+            + (("hard",) if rules.heading_off is not None else ()),
         )
+        if rules.feasible_margin is not None and not scenario_shortest_path(
+                layout, margin=rules.feasible_margin).feasible:
+            continue  # closed in: draw a fresh layout
+        layouts.append(layout)
     return layouts
 
 
@@ -124,11 +161,16 @@ def _num(value: float) -> str:
 
 def layouts_yaml(layouts: Sequence[Scenario], command: str, rules: LayoutRules) -> str:
     """The YAML text of a scenario file holding `layouts`, with the regenerating command."""
+    why = (["# Obstacles keep a robot-sized gap between them and stay clear of start and target,",
+            "# so a collision-free path always exists (docs/simulation.md, 'Random layouts')."]
+           if rules.feasible_margin is None else
+           ["# Hard layouts: gaps between obstacles may be closed; each layout has a shortest",
+            f"# path keeping {_num(rules.feasible_margin)} mm more than the body from every "
+            "obstacle (docs/simulation.md)."])
     lines = [
         "# Generated by fuzzydsl.sim.layouts; do not edit by hand. Regenerate with:",
         f"#   {command}",
-        "# Obstacles keep a robot-sized gap between them and stay clear of start and target,",
-        "# so a collision-free path always exists (docs/simulation.md, 'Random layouts').",
+        *why,
         "defaults:",
         f"  obstacle_radius: {_num(rules.obstacle_radius)}",
         "scenarios:",
@@ -161,6 +203,7 @@ def write_layouts(
             str(count),
             "--seed",
             str(seed),
+            *(["--hard"] if rules == HARD_RULES else []),
         ]
     )
     text = layouts_yaml(layouts, command, rules)
@@ -181,6 +224,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--count", type=int, required=True, help=f"1 to {MAX_COUNT} layouts")
     parser.add_argument("--seed", type=int, required=True, help="a whole number, 0 or more")
     parser.add_argument("--force", action="store_true", help="overwrite an existing OUT")
+    parser.add_argument("--hard", action="store_true", help="the hard cases: obstacles on "
+                        "the line, headings up to 135 degrees off the target, passable with "
+                        "a 10 mm margin")
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse exits 2 on bad options, 0 on --help
@@ -196,7 +242,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         problems += [d.message for d in exc.diagnostics]
     if not problems:
         try:
-            write_layouts(args.out, args.count, args.seed)
+            write_layouts(args.out, args.count, args.seed,
+                          rules=HARD_RULES if args.hard else LayoutRules())
             return 0
         except FuzzyDslError as exc:
             problems += [d.message for d in exc.diagnostics]

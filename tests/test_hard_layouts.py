@@ -1,0 +1,91 @@
+"""`--hard` random layouts: obstacles on the line, headings far off, always passable."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from pathlib import Path
+
+import numpy as np
+
+from fuzzydsl.scenarios import Scenario, load_scenarios
+from fuzzydsl.sim.layouts import HARD_RULES, generate_layouts, main
+from fuzzydsl.sim.robot import KHEPERA_II
+from fuzzydsl.sim.shortest_path import scenario_shortest_path
+
+BODY = KHEPERA_II.body_radius
+
+
+def grid_passable(sc: Scenario, step: float = 4.0) -> bool:
+    """Independent check: 8-connected flood fill of the free grid cells (body clearance)."""
+    pts = np.array([sc.start, sc.target, *[(o.x, o.y) for o in sc.obstacles]])
+    lo, hi = pts.min(axis=0) - 200.0, pts.max(axis=0) + 200.0
+    xs, ys = np.arange(lo[0], hi[0], step), np.arange(lo[1], hi[1], step)
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    free = np.ones(gx.shape, dtype=bool)
+    for o in sc.obstacles:
+        free &= np.hypot(gx - o.x, gy - o.y) >= (o.r or 15.0) + BODY
+
+    def cell(p: tuple[float, float]) -> tuple[int, int]:
+        return round(float(p[0] - lo[0]) / step), round(float(p[1] - lo[1]) / step)
+
+    a, b = cell(sc.start), cell(sc.target)
+    seen, todo = {a}, deque([a])
+    while todo:
+        i, j = todo.popleft()
+        if (i, j) == b:
+            return True
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                n = (i + di, j + dj)
+                if (0 <= n[0] < free.shape[0] and 0 <= n[1] < free.shape[1] and free[n]
+                        and n not in seen):
+                    seen.add(n)
+                    todo.append(n)
+    return False
+
+
+def test_hard_layouts_obey_their_rules_and_are_passable() -> None:
+    layouts = generate_layouts(40, 11, rules=HARD_RULES)
+    assert len(layouts) == 40
+    offsets = []
+    for sc in layouts:
+        assert 1 <= len(sc.obstacles) <= 3 and "hard" in sc.tags
+        target = np.array(sc.target)
+        bearing = math.atan2(target[1], target[0])
+        off = math.remainder(sc.heading - bearing, 2 * math.pi)
+        assert abs(off) <= math.radians(135.0) + 1e-3
+        offsets.append(abs(off))
+        unit = target / np.hypot(*target)
+        for o in sc.obstacles:
+            c = np.array([o.x, o.y])
+            across = abs(float(unit[0] * c[1] - unit[1] * c[0]))
+            assert across <= HARD_RULES.lateral + 0.2  # centres are rounded to 0.1 mm
+            assert 0 < float(c @ unit) < float(np.hypot(*target))
+        p = scenario_shortest_path(sc, margin=HARD_RULES.feasible_margin or 0.0)
+        assert p.feasible, sc.name
+        assert grid_passable(sc), sc.name
+    # The offsets fill the range: some layouts start facing well away from the target.
+    assert max(offsets) > math.radians(100.0)
+    # Some obstacle pairs leave no room for the robot between them: the hard part.
+    assert any(
+        math.hypot(p.x - q.x, p.y - q.y) < 2 * (15 + BODY)
+        for sc in layouts for i, p in enumerate(sc.obstacles) for q in sc.obstacles[i + 1:])
+
+
+def test_hard_layouts_are_seeded_and_read_back_from_the_file(tmp_path: Path) -> None:
+    out = tmp_path / "hard.yaml"
+    assert main([str(out), "--count", "8", "--seed", "3", "--hard"]) == 0
+    text = out.read_text()
+    assert "--seed 3 --hard" in text.splitlines()[1]
+    read = load_scenarios(out).scenarios
+    assert read == tuple(generate_layouts(8, 3, rules=HARD_RULES))
+    assert generate_layouts(8, 4, rules=HARD_RULES) != list(read)
+
+
+def test_the_grid_check_sees_a_closed_ring() -> None:
+    ring = tuple({"x": 200 + 90 * math.cos(k * math.pi / 4), "y": 90 * math.sin(k * math.pi / 4),
+                  "r": 20.0} for k in range(8))
+    sc = Scenario(name="ring", target=(200, 0), obstacles=ring)
+    assert not grid_passable(sc)
+    assert not scenario_shortest_path(sc).feasible
