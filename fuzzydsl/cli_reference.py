@@ -29,6 +29,8 @@ EXIT_STATUS: dict[str, str] = {
     "plot": "0 drawn; 2 bad model or option",
     "export": "0 exported; 2 the model cannot be expressed in the format, or bad input",
     "import": "0 imported; 2 the file has an error (reported at its own line and column)",
+    "check": "0 analysed, whether or not there are warnings; 2 with --strict: some finding "
+             "(reported as an error), or a bad model or option",
 }
 
 

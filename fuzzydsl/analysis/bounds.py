@@ -1,0 +1,184 @@
+"""Output bounds by interval arithmetic: controllers from their consequents, systems
+through their graph (instances, sums, + - * /, min, max, clip, abs).
+
+Inputs are clamped into their universes by the evaluator, so a controller's inputs lie
+in their universes whatever feeds them. A weighted average lies within the consequents
+that can fire (and the default, where no rule may fire); a weighted sum within the sums
+of each rule's negative and positive parts (firing strength at most the rule's weight).
+Interval arithmetic ignores that a signal appearing twice takes one value: the bound
+holds, and may be wider than what the graph can reach.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from .. import ir
+from ..graph_compiler import AssignStage, GraphPlan, InstanceStage
+from ..operators import Defuzzifier
+from ..plan import ControllerPlan
+from .completeness import output_rules
+
+Interval = tuple[float, float]
+
+
+def hull(*xs: Interval) -> Interval:
+    return (min(x[0] for x in xs), max(x[1] for x in xs))
+
+
+def controller_bounds(plan: ControllerPlan, may_idle: Mapping[str, bool],
+                      inputs: list[Interval] | None = None) -> list[Interval]:
+    """Per output: an interval holding every value it can take.
+
+    `may_idle[output]`: whether its rules may all be silent somewhere (the default counts
+    then). `inputs`: intervals of the inputs (clamped into the universes); None: anywhere.
+    """
+    box = [(float(lo), float(hi)) for lo, hi in zip(plan.input_lo, plan.input_hi, strict=True)]
+    if inputs is not None:
+        box = [(min(max(a, lo), hi), min(max(b, lo), hi))
+               for (a, b), (lo, hi) in zip(inputs, box, strict=True)]
+    out: list[Interval] = []
+    for o, name in enumerate(plan.outputs):
+        rules = output_rules(plan, o)
+        default = float(plan.default[o])
+        if plan.kind == "mamdani":
+            grid = plan.out_grid[o]
+            iv = (float(grid.min()), float(grid.max()))
+        else:
+            each = []
+            for r in rules.tolist():
+                c = float(plan.cons[r, o])
+                lo = hi = c
+                if plan.cons_linear is not None:
+                    for j, (a, b) in enumerate(box):
+                        k = float(plan.cons_linear[r, o, j])
+                        lo += min(k * a, k * b)
+                        hi += max(k * a, k * b)
+                each.append((lo, hi, float(plan.rule_weight[r])))
+            if plan.defuzz_code == Defuzzifier.WEIGHTED_SUM:
+                iv = (sum(min(0.0, lo * w) for lo, _, w in each),
+                      sum(max(0.0, hi * w) for _, hi, w in each))
+            elif each:
+                iv = (min(e[0] for e in each), max(e[1] for e in each))
+            else:
+                iv = (default, default)
+        if may_idle.get(name, True) or not rules.size:
+            iv = hull(iv, (default, default))
+        out.append(iv)
+    return out
+
+
+def _mul(a: Interval, b: Interval) -> Interval:
+    # 0 * inf is 0 here: an unbounded factor times an exact zero stays zero.
+    ps = [x * y if x and y else 0.0 for x in a for y in b]
+    return (min(ps), max(ps))
+
+
+def _div(a: Interval, b: Interval) -> Interval:
+    if b[0] <= 0.0 <= b[1]:
+        return (-math.inf, math.inf)
+    return _mul(a, (1.0 / b[1], 1.0 / b[0]))
+
+
+def _pow(a: Interval, b: Interval) -> Interval:
+    if b[0] == b[1] and float(b[0]).is_integer() and b[0] >= 0:
+        n = int(b[0])
+        ends = [a[0] ** n, a[1] ** n]
+        lo = 0.0 if n % 2 == 0 and a[0] <= 0.0 <= a[1] else min(ends)
+        return (lo, max(ends))
+    return (-math.inf, math.inf)
+
+
+class SystemBounds:
+    """Intervals of every signal and instance output of one system."""
+
+    def __init__(self, graph: GraphPlan, system: ir.System, model: ir.Model,
+                 idle: Mapping[str, Mapping[str, bool]]) -> None:
+        self.graph = graph
+        self.model = model
+        self.inputs: dict[str, Interval] = {}
+        for port in system.inputs:
+            var = model.variables[port.var]
+            self.inputs[port.name] = (var.lo.value, var.hi.value)
+        self.signals: dict[str, Interval] = {}
+        self.instances: dict[str, list[Interval]] = {}
+        self.outputs_of: dict[str, tuple[str, ...]] = {}
+        for stage in graph.stages:
+            if isinstance(stage, InstanceStage):
+                args = [self.expr(a) for a in stage.args]
+                self.instances[stage.name] = controller_bounds(
+                    stage.plan, idle.get(stage.plan.name, {}), args)
+                self.outputs_of[stage.name] = stage.plan.outputs
+            elif isinstance(stage, AssignStage):
+                self.signals[stage.name] = self.expr(stage.expr)
+
+    def expr(self, e: ir.Expr) -> Interval:
+        op = e.op
+        if op == "num":
+            v = e.num.value if e.num is not None else math.nan
+            return (v, v)
+        if op == "ref":
+            name = e.name or ""
+            if name in self.signals:
+                return self.signals[name]
+            if name in self.graph.consts:
+                v = float(self.graph.consts[name])
+                return (v, v)
+            return self.inputs.get(name, (-math.inf, math.inf))
+        if op == "index":
+            return self.inputs.get(e.args[0].name or "", (-math.inf, math.inf))
+        if op == "attr":
+            base = e.args[0]
+            inst = base.name if base.op == "ref" else base.args[0].name
+            outs = self.outputs_of.get(inst or "", ())
+            if e.name in outs:
+                return self.instances[inst or ""][outs.index(e.name)]
+            return (-math.inf, math.inf)
+        if op == "neg":
+            a = self.expr(e.args[0])
+            return (-a[1], -a[0])
+        if op in ("+", "-", "*", "/", "^"):
+            a, b = (self.expr(x) for x in e.args)
+            if op == "+":
+                return (a[0] + b[0], a[1] + b[1])
+            if op == "-":
+                return (a[0] - b[1], a[1] - b[0])
+            if op == "*":
+                return _mul(a, b)
+            if op == "/":
+                return _div(a, b)
+            return _pow(a, b)
+        if op == "sum":
+            # Every member's interval is the group's hull: count times it bounds the sum.
+            body = self.expr(e.args[0])
+            count = (e.hi or 0) - (e.lo or 0) + 1
+            return (count * body[0], count * body[1])
+        if op == "call":
+            args = [self.expr(a) for a in e.args]
+            if e.name == "min":
+                return (min(a[0] for a in args), min(a[1] for a in args))
+            if e.name == "max":
+                return (max(a[0] for a in args), max(a[1] for a in args))
+            if e.name == "clip":
+                x, c_lo, c_hi = args
+                return (min(max(x[0], c_lo[0]), c_hi[1]), max(min(x[1], c_hi[1]), c_lo[0]))
+            if e.name == "abs":
+                a = args[0]
+                least = 0.0 if a[0] <= 0.0 <= a[1] else min(abs(a[0]), abs(a[1]))
+                return (least, max(abs(a[0]), abs(a[1])))
+        return (-math.inf, math.inf)
+
+
+def sample_system(graph: GraphPlan, system: ir.System, model: ir.Model, n: int,
+                  seed: int = 0) -> dict[str, np.ndarray]:
+    """The system's outputs at n random points of its input box (for the tests and notes)."""
+    rng = np.random.default_rng(seed)
+    values: dict[str, np.ndarray] = {}
+    for port in system.inputs:
+        var = model.variables[port.var]
+        size = (n,) if port.count is None else (n, port.count[1] - port.count[0] + 1)
+        values[port.name] = rng.uniform(var.lo.value, var.hi.value, size)
+    return graph.evaluate(None, **values)  # type: ignore[arg-type]
