@@ -120,7 +120,7 @@ def _used(model: ir.Model) -> tuple[set[tuple[str, str]], set[tuple[str, str]], 
             if table is None:
                 continue
             # A header label is a use of the bound port's term, filled or not.
-            for axis, port in zip(table.axes, use.bindings, strict=False):
+            for axis, port in zip(table.axes, use.bindings or table.axes, strict=False):
                 for label in table.labels.get(axis, []):
                     terms.add((ports.get(port, port), label))
             for cell in table.cells:
