@@ -43,9 +43,10 @@ def _summary(model: str, report: Report) -> list[str]:
         lines.append(f"  controller {c['controller']} ({', '.join(c['outputs'])}): least total "
                      f"firing strength {c['minimum']:.4g} at {at} ({how})")
     for b in report.bounds:
+        lo, hi = b["sampled"]
         lines.append(f"  {b['owner']} output {b['output']}: within [{b['lo']:.4g}, "
-                     f"{b['hi']:.4g}], universe [{b['universe'][0]:.4g}, "
-                     f"{b['universe'][1]:.4g}]")
+                     f"{b['hi']:.4g}] (sampled [{lo:.4g}, {hi:.4g}]), universe "
+                     f"[{b['universe'][0]:.4g}, {b['universe'][1]:.4g}]")
     return lines
 
 
@@ -55,8 +56,10 @@ def cmd_check(args: argparse.Namespace) -> int:
     model = load_or_exit(args.model)
     report = analyse(api.compile(model), args.threshold, args.all_files)
     diags = report.diagnostics
-    if args.strict:
-        diags = [replace(d, severity=Severity.ERROR) for d in diags]
+    if args.strict:  # notes stay notes: they describe, they find nothing wrong
+        diags = [d if d.severity is Severity.NOTE else replace(d, severity=Severity.ERROR)
+                 for d in diags]
+    found = [d for d in diags if d.severity is not Severity.NOTE]
     if args.json:
         print(json_text({"model": model.path, "diagnostics": [_diag_json(d) for d in diags],
                          "completeness": report.completeness, "bounds": report.bounds,
@@ -65,5 +68,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         print_diagnostics(diags, model.sources)
         print("\n".join(_summary(model.path, report)))
         what = "error" if args.strict else "warning"
-        print(f"{plural(len(diags), what)}" if diags else "no findings")
-    return ExitCode.ERROR if args.strict and diags else ExitCode.OK
+        notes = len(diags) - len(found)
+        print(", ".join([plural(len(found), what)] * bool(found)
+                        + [plural(notes, "note")] * bool(notes)) or "no findings")
+    return ExitCode.ERROR if args.strict and found else ExitCode.OK

@@ -61,6 +61,11 @@ def test_imported_declarations_warn_only_with_all_files(tmp_path: Path) -> None:
                 if d.code in codes]) == 3
 
 
+def test_a_library_without_controllers_reports_nothing_unused() -> None:
+    report = analyse(fuzzydsl.compile(fuzzydsl.load(ROOT / "models/rules/velocity.fz")))
+    assert [d.code for d in report.diagnostics] == ["non-monotone-axis"] * 2
+
+
 def test_a_clean_model_has_no_finding(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", "--strict", str(FIX / "clean.fz")]) == 0
     out = capsys.readouterr()
@@ -82,6 +87,9 @@ def test_json_lists_diagnostics_and_figures(capsys: pytest.CaptureFixture[str]) 
     data = json.loads(capsys.readouterr().out)
     assert [(d["code"], d["line"], d["column"]) for d in data["diagnostics"]] == [
         ("output-bound", 18, 3)]
+    assert data["diagnostics"][0]["message"] == (
+        "system 's': output 'raw' can reach [4, 20] (interval bound), outside its universe "
+        "'big' [0, 10]; 2000 sampled inputs reach [4.989, 19]")
     assert {(b["owner"], b["output"], b["lo"], b["hi"]) for b in data["bounds"]} == {
         ("controller 'c'", "y", 1.0, 5.0), ("system 's'", "raw", 4.0, 20.0),
         ("system 's'", "safe", 4.0, 10.0)}
@@ -131,6 +139,17 @@ def test_table_breaks_are_the_cells_against_the_axis_direction() -> None:
         "goes the other way: (S, P) 2 -> (M, P) 1"]
 
 
+def test_axes_not_monotone_by_design_are_notes(capsys: pytest.CaptureFixture[str]) -> None:
+    assert findings("monotone.fz", "non-monotone-axis") == [
+        "monotone.fz:7: non-monotone-axis: table 'R' is not monotone along 'e': 2 of 3 lines "
+        "both rise and fall"]
+    assert main(["check", "--strict", str(ROOT / "models/target_flc.fz")]) == 0
+    out = capsys.readouterr()
+    assert "velocity.fz:15:7: note: table 'VR' is not monotone along 'phi': 4 of 4 lines " \
+        "both rise and fall" in out.err
+    assert out.out.splitlines()[-1] == "2 notes"
+
+
 def test_output_monotonicity_follows_the_table() -> None:
     found = findings("monotone.fz", "non-monotone-output")
     assert len(found) == 1 and found[0].startswith(
@@ -161,7 +180,8 @@ def test_the_hierarchy_can_command_more_than_its_wheel_range() -> None:
     report = analyse(fuzzydsl.compile(fuzzydsl.load(ROOT / "models/khepera_hierarchy.fz")))
     assert [d.message for d in report.diagnostics if d.code == "output-bound"] == [
         f"system 'khepera': output '{o}' can reach [0, 1440] (interval bound), outside its "
-        "universe 'V_wheel' [-400, 400]" for o in ("VR", "VL")]
+        f"universe 'V_wheel' [-400, 400]; 2000 sampled inputs reach {seen}"
+        for o, seen in (("VR", "[45.23, 734.7]"), ("VL", "[65.97, 602.5]"))]
 
 
 def test_system_bounds_contain_sampled_outputs() -> None:

@@ -13,13 +13,15 @@ from .. import ir
 from ..compiled import CompiledModel
 from ..diagnostics import Diagnostic, Severity, Span
 from ..wording import plural
-from .bounds import SystemBounds, controller_bounds
-from .completeness import Completeness, completeness
+from .bounds import SystemBounds, controller_bounds, sample_system
+from .completeness import Completeness, completeness, sample_grid
 from .monotonicity import axis_report, output_monotonicity, table_values
 from .rulebase import rule_conflicts, unused
 
 THRESHOLD = 1e-3
 MAX_BREAKS_SHOWN = 3
+# Inputs sampled (seeded) beside each interval bound: is its excess reached?
+SAMPLES = 2000
 
 
 @dataclass
@@ -86,7 +88,14 @@ def _tables(report: Report, model: ir.Model) -> None:
             rep = axis_report(values, k)
             report.monotonicity.append({
                 "table": table.name, "axis": axis, "direction": rep.direction,
-                "breaks": len(rep.breaks)})
+                "breaks": len(rep.breaks), "turning_lines": rep.turning,
+                "lines": rep.lines})
+            if rep.direction is None and rep.turning:
+                report.diagnostics.append(Diagnostic(
+                    Severity.NOTE, "non-monotone-axis",
+                    f"table '{table.name}' is not monotone along '{axis}': "
+                    f"{rep.turning} of {plural(rep.lines, 'line')} both rise and fall",
+                    table.span))
             if not rep.breaks:
                 continue
             shown = "; ".join(_break_text(names, k, b) for b in rep.breaks[:MAX_BREAKS_SHOWN])
@@ -132,29 +141,40 @@ def _bounds(report: Report, model: ir.Model, compiled: CompiledModel,
             idle: dict[str, dict[str, bool]]) -> None:
     for name, cc in compiled.controllers.items():
         ctrl = model.controllers[name]
-        for port, iv in zip(ctrl.outputs, controller_bounds(cc.plan, idle.get(name, {})),
-                            strict=True):
-            _compare(report, f"controller '{name}'", port.name, port.var, iv,
+        y = cc.evaluate_array(sample_grid(cc.plan, SAMPLES))
+        for o, (port, iv) in enumerate(zip(ctrl.outputs,
+                                           controller_bounds(cc.plan, idle.get(name, {})),
+                                           strict=True)):
+            seen = (float(y[:, o].min()), float(y[:, o].max()))
+            _compare(report, f"controller '{name}'", port.name, port.var, iv, seen,
                      _universe(model, port.var), port.span or ctrl.span)
     for name, graph in compiled.systems.items():
         system = model.systems[name]
         sb = SystemBounds(graph, system, model, idle)
         spans = {a.name: a.span for a in system.assigns}
+        sampled = sample_system(graph, system, model, SAMPLES)
         for sport in system.outputs:
             iv = sb.signals.get(sport.name, (float("-inf"), float("inf")))
+            y = sampled[sport.name]
             _compare(report, f"system '{name}'", sport.name, sport.var, iv,
-                     _universe(model, sport.var), spans.get(sport.name) or sport.span)
+                     (float(y.min()), float(y.max())), _universe(model, sport.var),
+                     spans.get(sport.name) or sport.span)
 
 
 def _compare(report: Report, owner: str, output: str, var: str, iv: tuple[float, float],
-             universe: tuple[float, float], span: Span | None) -> None:
+             seen: tuple[float, float], universe: tuple[float, float],
+             span: Span | None) -> None:
     report.bounds.append({"owner": owner, "output": output, "lo": iv[0], "hi": iv[1],
-                          "universe": list(universe)})
+                          "sampled": list(seen), "universe": list(universe)})
     if iv[0] < universe[0] or iv[1] > universe[1]:
+        # The samples say whether the interval's excess is reached, or only not excluded.
+        out = seen[0] < universe[0] or seen[1] > universe[1]
+        said = "reach" if out else "stay within"
         report.warn("output-bound",
                     f"{owner}: output '{output}' can reach [{_g(iv[0])}, {_g(iv[1])}] "
                     f"(interval bound), outside its universe '{var}' "
-                    f"[{_g(universe[0])}, {_g(universe[1])}]", span,
+                    f"[{_g(universe[0])}, {_g(universe[1])}]; {SAMPLES} sampled inputs "
+                    f"{said} [{_g(seen[0])}, {_g(seen[1])}]", span,
                     "widen the universe, or bound the output (e.g. clip())")
 
 

@@ -2,8 +2,9 @@
 
 An axis along which most (more than half) of the non-constant lines rise, or most fall,
 is taken to be meant monotone: the lines that go the other way are reported, with the
-steps that break the direction. An axis with no such majority (the V of a steering table
-along the angle) is not meant monotone and is not reported.
+steps that break the direction. An axis with no such majority, where some line both rises
+and falls (the V of a steering table along the angle, or a table scrambled by tuning), is
+not monotone by design or by drift: a table's is noted, not warned about.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ class AxisReport:
     direction: str | None  # "rises" / "falls"; None: not meant monotone
     lines: int  # non-constant lines
     breaks: list[Break]
+    turning: int = 0  # lines that both rise and fall
 
 
 def axis_report(values: F64, axis: int, tol: float = 0.0) -> AxisReport:
@@ -66,7 +68,8 @@ def axis_report(values: F64, axis: int, tol: float = 0.0) -> AxisReport:
         for where, kind, steps in kinds:
             if kind != direction:
                 breaks += [Break(where, i, b, a) for i, b, a in steps if sign * (a - b) < -tol]
-    return AxisReport(axis, direction, len(kinds), breaks)
+    turning = sum(k == "both" for _, k, _ in kinds)
+    return AxisReport(axis, direction, len(kinds), breaks, turning)
 
 
 def table_values(model: ir.Model, table: ir.Table) -> F64 | None:

@@ -111,6 +111,11 @@ def _used(model: ir.Model) -> tuple[set[tuple[str, str]], set[tuple[str, str]], 
     terms: set[tuple[str, str]] = set()
     consts: set[tuple[str, str]] = set()
     tables: set[str] = set()
+    # A constant a table names is used, even if the table is not: that table is reported.
+    for declared in model.tables.values():
+        for cell in declared.cells:
+            if cell.label is not None:
+                consts.update(_const_uses(model, declared.value_set, cell.label))
     for ctrl in model.controllers.values():
         ports = {p.name: p.var for p in ctrl.inputs}
         outs = {p.name: p.var for p in ctrl.outputs}
@@ -125,7 +130,6 @@ def _used(model: ir.Model) -> tuple[set[tuple[str, str]], set[tuple[str, str]], 
                     terms.add((ports.get(port, port), label))
             for cell in table.cells:
                 if cell.label is not None:
-                    consts.update(_const_uses(model, table.value_set, cell.label))
                     terms.add((outs.get(use.output, use.output), cell.label))
         for block in ctrl.rule_blocks:
             for rule in block.rules:
@@ -143,8 +147,10 @@ def unused(model: ir.Model, everywhere: bool = False) -> Iterator[Diagnostic]:
 
     Only the root file's declarations unless `everywhere`: an imported library may offer
     more than one model needs. Terms laid by a partition are never reported: dropping one
-    would move the others.
+    would move the others. A file with no controller is a library: nothing is reported.
     """
+    if not model.controllers:
+        return
     terms, consts, tables = _used(model)
 
     def mine(span: Span | None) -> bool:
