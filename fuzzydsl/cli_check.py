@@ -40,7 +40,7 @@ def _summary(model: str, report: Report) -> list[str]:
     for c in report.completeness:
         how = "exact" if c["exact"] else f"sampled, {c['samples']} points"
         at = ", ".join(f"{k} = {v:.4g}" for k, v in c["at"].items()) or "everywhere"
-        lines.append(f"  controller {c['controller']} ({', '.join(c['outputs'])}): least total "
+        lines.append(f"  controller '{c['controller']}' ({', '.join(c['outputs'])}): least total "
                      f"firing strength {c['minimum']:.4g} at {at} ({how})")
     for b in report.bounds:
         lo, hi = b["sampled"]
