@@ -246,3 +246,50 @@ def test_check_runs_on_every_bundled_model(path: str,
                                            capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["check", str(ROOT / path)]) == 0
     assert "Traceback" not in capsys.readouterr().err
+
+
+def _expr(draw: st.DrawFn, depth: int) -> str:
+    leaves = ["a.y", "b.y", "x1", str(draw(st.integers(-3, 3)))]
+    if depth == 0 or draw(st.booleans()):
+        return draw(st.sampled_from(leaves))
+    left, right = _expr(draw, depth - 1), _expr(draw, depth - 1)
+    form = draw(st.sampled_from(["({l} + {r})", "({l} - {r})", "({l} * {r})", "({l} / {r})",
+                                 "min({l}, {r})", "max({l}, {r})", "abs({l})", "-{l}",
+                                 "clip({l}, -1, 2)", "({l}) ^ 2"]))
+    return form.format(l=left, r=right)
+
+
+@st.composite
+def expressions(draw: st.DrawFn) -> str:
+    return _expr(draw, 3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(expressions())
+def test_system_bounds_contain_samples_of_random_expressions(expr: str) -> None:
+    text = f"""input x [-1, 2] {{ LO HI = gauss_partition() }}
+output y [-5, 5]
+output big [-1000, 1000]
+controller c(x) -> (y) {{
+  default 0
+  rules {{
+    if x is LO then y = -2
+    if x is HI then y = 3
+  }}
+}}
+system s(x1: x, x2: x) -> (out: big) {{
+  a = c(x1)
+  b = c(x2)
+  out = {expr}
+}}
+"""
+    compiled = fuzzydsl.compile(fuzzydsl.load("random.fz", text=text))
+    ir = compiled.model.ir
+    graph = compiled.systems["s"]
+    lo, hi = SystemBounds(graph, ir.systems["s"], ir, {}).signals["out"]
+    axis = np.linspace(-1.0, 2.0, 61)
+    x1, x2 = (m.ravel() for m in np.meshgrid(axis, axis, indexing="ij"))
+    with np.errstate(all="ignore"):
+        y = graph.evaluate(None, x1=x1, x2=x2)["out"]
+    y = y[np.isfinite(y)]
+    assert np.all(y >= lo - 1e-9 * (1 + abs(lo))) and np.all(y <= hi + 1e-9 * (1 + abs(hi)))

@@ -18,6 +18,9 @@ from ..plan import ControllerPlan, GridBlock
 
 F64 = np.ndarray
 SAMPLE_BUDGET = 40_000
+MIN_SAMPLES = 1_000
+FIRING_BUDGET = 20_000_000  # samples x rules evaluated at most (beyond MIN_SAMPLES)
+BLOCK_VALUES = 2_000_000  # firing strengths held at once
 LINE_SAMPLES = 4001
 
 
@@ -97,6 +100,16 @@ def sample_grid(plan: ControllerPlan, budget: int = SAMPLE_BUDGET) -> F64:
     return np.stack([m.ravel() for m in mesh], axis=-1)
 
 
+def _firing_rows(plan: ControllerPlan, x: F64) -> F64:
+    """Firing strengths (N, R) at inputs x, computed in blocks of rows (memory bound)."""
+    rows = max(1, BLOCK_VALUES // max(plan.n_rules, 1))
+    parts = []
+    for a in range(0, x.shape[0], rows):
+        xc = clamp_inputs(plan, x[a:a + rows])
+        parts.append(firing(plan, memberships(plan, xc, plan.term_params), plan.rule_weight))
+    return np.concatenate(parts, axis=0)
+
+
 def completeness(plan: ControllerPlan) -> list[Completeness]:
     """One result per group of outputs fed by the same rules."""
     groups: dict[tuple[int, ...], list[str]] = {}
@@ -111,9 +124,10 @@ def completeness(plan: ControllerPlan) -> list[Completeness]:
             results.append(Completeness(tuple(names), exact[0], exact[1], True, 0))
             continue
         if x is None:
-            x = sample_grid(plan)
-            xc = clamp_inputs(plan, x)
-            fire = firing(plan, memberships(plan, xc, plan.term_params), plan.rule_weight)
+            # Fewer samples for a large rule base: a sample costs one firing per rule.
+            x = sample_grid(plan, max(MIN_SAMPLES, min(SAMPLE_BUDGET,
+                                                       FIRING_BUDGET // max(plan.n_rules, 1))))
+            fire = _firing_rows(plan, x)
         assert fire is not None
         total = fire[:, rules].sum(axis=1) if rules.size else np.zeros(x.shape[0])
         i = int(np.argmin(total))
