@@ -293,3 +293,23 @@ system s(x1: x, x2: x) -> (out: big) {{
         y = graph.evaluate(None, x1=x1, x2=x2)["out"]
     y = y[np.isfinite(y)]
     assert np.all(y >= lo - 1e-9 * (1 + abs(lo))) and np.all(y <= hi + 1e-9 * (1 + abs(hi)))
+
+
+def test_bad_model_or_option_is_one_message_and_exit_2(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["check", str(tmp_path / "missing.fz")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error" in err and "missing.fz" in err
+    assert main(["check", "--threshold", "2", str(FIX / "clean.fz")]) == 2
+    assert capsys.readouterr().err == (
+        "fuzzydsl check: error: argument --threshold: expected a number in [0, 1], got '2' "
+        "(see 'fuzzydsl check --help')\n")
+
+
+def test_threshold_option_moves_the_warning() -> None:
+    compiled = fuzzydsl.compile(fuzzydsl.load(ROOT / "tests/fixtures/valid/shapes_rules.fz"))
+    assert not [d for d in analyse(compiled).diagnostics if d.code == "incomplete"]
+    found = [d.message for d in analyse(compiled, threshold=0.5).diagnostics
+             if d.code == "incomplete"]
+    assert len(found) == 2 and found[0].startswith(
+        "controller 'pid': the rules of 'u' fire with a total strength of only 0.00868")

@@ -14,7 +14,7 @@ from ..compiled import CompiledModel
 from ..diagnostics import Diagnostic, Severity, Span
 from ..wording import plural
 from .bounds import SystemBounds, controller_bounds, sample_system
-from .completeness import Completeness, completeness, sample_grid
+from .completeness import Completeness, completeness, sample_budget, sample_grid
 from .monotonicity import axis_report, output_monotonicity, table_values
 from .rulebase import rule_conflicts, unused
 
@@ -141,7 +141,7 @@ def _bounds(report: Report, model: ir.Model, compiled: CompiledModel,
             idle: dict[str, dict[str, bool]]) -> None:
     for name, cc in compiled.controllers.items():
         ctrl = model.controllers[name]
-        y = cc.evaluate_array(sample_grid(cc.plan, SAMPLES))
+        y = cc.evaluate_array(sample_grid(cc.plan, sample_budget(cc.plan, SAMPLES)))
         for o, (port, iv) in enumerate(zip(ctrl.outputs,
                                            controller_bounds(cc.plan, idle.get(name, {})),
                                            strict=True)):

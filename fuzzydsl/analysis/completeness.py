@@ -19,7 +19,7 @@ from ..plan import ControllerPlan, GridBlock
 F64 = np.ndarray
 SAMPLE_BUDGET = 40_000
 MIN_SAMPLES = 1_000
-FIRING_BUDGET = 20_000_000  # samples x rules evaluated at most (beyond MIN_SAMPLES)
+FIRING_BUDGET = 5_000_000  # samples x rules evaluated at most (beyond MIN_SAMPLES)
 BLOCK_VALUES = 2_000_000  # firing strengths held at once
 LINE_SAMPLES = 4001
 
@@ -91,10 +91,20 @@ def _exact(plan: ControllerPlan, rules: np.ndarray) -> tuple[float, dict[str, fl
     return None
 
 
+def sample_budget(plan: ControllerPlan, wanted: int) -> int:
+    """Fewer samples for a large rule base: a sample costs one firing per rule."""
+    return max(MIN_SAMPLES, min(wanted, FIRING_BUDGET // max(plan.n_rules, 1)))
+
+
+def points_per_axis(budget: int, n_in: int) -> int:
+    """Points per input of a regular grid of at most `budget` points (at least 2)."""
+    return max(2, int(budget ** (1.0 / max(n_in, 1)) + 1e-9))
+
+
 def sample_grid(plan: ControllerPlan, budget: int = SAMPLE_BUDGET) -> F64:
     """A regular grid over the input universes, at most `budget` points, (N, n_in)."""
     n_in = len(plan.inputs)
-    per = max(2, int(budget ** (1.0 / max(n_in, 1))))
+    per = points_per_axis(budget, n_in)
     axes = [np.linspace(plan.input_lo[j], plan.input_hi[j], per) for j in range(n_in)]
     mesh = np.meshgrid(*axes, indexing="ij")
     return np.stack([m.ravel() for m in mesh], axis=-1)
@@ -124,9 +134,7 @@ def completeness(plan: ControllerPlan) -> list[Completeness]:
             results.append(Completeness(tuple(names), exact[0], exact[1], True, 0))
             continue
         if x is None:
-            # Fewer samples for a large rule base: a sample costs one firing per rule.
-            x = sample_grid(plan, max(MIN_SAMPLES, min(SAMPLE_BUDGET,
-                                                       FIRING_BUDGET // max(plan.n_rules, 1))))
+            x = sample_grid(plan, sample_budget(plan, SAMPLE_BUDGET))
             fire = _firing_rows(plan, x)
         assert fire is not None
         total = fire[:, rules].sum(axis=1) if rules.size else np.zeros(x.shape[0])

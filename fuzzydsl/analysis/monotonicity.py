@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import ir
 from ..plan import ControllerPlan
-from .completeness import sample_grid
+from .completeness import points_per_axis, sample_budget, sample_grid
 
 F64 = np.ndarray
 OUTPUT_BUDGET = 10_000
@@ -115,9 +115,10 @@ class OutputReport:
 
 def output_monotonicity(evaluate: object, plan: ControllerPlan) -> list[OutputReport]:
     """Each output along each input, on a regular grid (`evaluate`: x (N, n_in) -> (N, O))."""
-    x = sample_grid(plan, OUTPUT_BUDGET)
+    budget = sample_budget(plan, OUTPUT_BUDGET)
+    x = sample_grid(plan, budget)
     n_in = len(plan.inputs)
-    per = max(2, int(OUTPUT_BUDGET ** (1.0 / max(n_in, 1))))
+    per = points_per_axis(budget, n_in)
     axes = [np.linspace(plan.input_lo[j], plan.input_hi[j], per) for j in range(n_in)]
     y = evaluate(x)  # type: ignore[operator]
     out: list[OutputReport] = []
