@@ -313,3 +313,13 @@ def test_threshold_option_moves_the_warning() -> None:
              if d.code == "incomplete"]
     assert len(found) == 2 and found[0].startswith(
         "controller 'pid': the rules of 'u' fire with a total strength of only 0.00868")
+
+
+def test_a_nan_policy_brings_the_default_into_the_bound(tmp_path: Path) -> None:
+    text = (FIX / "bounds.fz").read_text()
+    path = tmp_path / "nan.fz"
+    path.write_text(text.replace("  default 0\n", "  default 0\n  nan default\n", 1))
+    compiled = fuzzydsl.compile(fuzzydsl.load(path))
+    assert controller_bounds(compiled.controllers["c"].plan, {"y": False}) == [(0.0, 5.0)]
+    plain = fuzzydsl.compile(fuzzydsl.load(FIX / "bounds.fz"))
+    assert controller_bounds(plain.controllers["c"].plan, {"y": False}) == [(1.0, 5.0)]

@@ -65,7 +65,8 @@ def controller_bounds(plan: ControllerPlan, may_idle: Mapping[str, bool],
                 iv = (min(e[0] for e in each), max(e[1] for e in each))
             else:
                 iv = (default, default)
-        if may_idle.get(name, True) or not rules.size:
+        # `nan default` (or `ignore`, dropping every rule) answers a NaN input by the default.
+        if may_idle.get(name, True) or not rules.size or plan.nan_policy != "error":
             iv = hull(iv, (default, default))
         out.append(iv)
     return out
