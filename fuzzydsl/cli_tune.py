@@ -30,8 +30,17 @@ from .scenarios import DEFAULT_DT, DEFAULT_T_MAX, ScenarioSet
 from .sim.closed_loop import SimResult
 from .sim.model_policy import interface_of, robot_for
 from .sim.robot import KHEPERA_II
-from .tune.fitness import penalised_cost
 from .tune.ga import GAResult, GenerationStats, run_ga
+from .tune.objectives import (
+    DEFAULT_OBJECTIVE,
+    TERMS,
+    UNITS,
+    Objective,
+    cost_bound,
+    match_targets,
+    objective_cost,
+    term_totals,
+)
 from .tune.settings import GASettings, load_settings
 from .tune.splice import output_paths, same_file, tuned_texts, write_tuned, written_value
 from .wording import plural
@@ -67,6 +76,15 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--init", choices=["random", "current"],
                    help="generation 0: all random, or seeded with the model's own values "
                    "(default: current)")
+    p.add_argument("--objective", type=_objective_spec, metavar="TERM=W,...",
+                   help="the cost's terms and weights, e.g. 'J=1,clearance=5' (terms: "
+                   f"{', '.join(TERMS)}; unnamed terms weigh 0; default: the --settings "
+                   "file's objective, else J=1); see docs/reproduction.md")
+    p.add_argument("--clearance-margin", type=_millimetres, metavar="MM",
+                   help="the distance below which the clearance term counts (default 20)")
+    p.add_argument("--select-on", choices=["train", "validate"],
+                   help="return the best individual on the training scenarios (default: "
+                   "train) or, of each generation's best, the best on --validate")
     p.add_argument("--checkpoint", help="save the GA state here after every generation")
     p.add_argument("--resume", help="continue from a checkpoint")
     p.add_argument("--report", help="save the report as .md or .json")
@@ -79,6 +97,43 @@ def _options(p: argparse.ArgumentParser) -> None:
                    help="evaluator backend; auto: numba when installed (pip install '.[fast]') "
                    "and the GA is long enough to repay compiling it")
     add_data_options(p)
+
+
+def _objective_spec(text: str) -> dict[str, float]:
+    """`--objective`'s TERM=WEIGHT list, checked for names and numbers."""
+    from .diagnostics import did_you_mean
+
+    weights: dict[str, float] = {}
+    for item in filter(None, (i.strip() for i in text.split(","))):
+        name, eq, value = item.partition("=")
+        name = name.strip()
+        if name not in TERMS:
+            hint = did_you_mean(name, TERMS)
+            raise argparse.ArgumentTypeError(
+                f"unknown term '{name}' (terms: {', '.join(TERMS)})"
+                + (f"; {hint}" if hint else ""))
+        try:
+            w = float(value) if eq else math.nan
+        except ValueError:
+            w = math.nan
+        if not (math.isfinite(w) and w >= 0):
+            raise argparse.ArgumentTypeError(f"'{item}': give TERM=WEIGHT, a finite weight >= 0")
+        if name in weights:
+            raise argparse.ArgumentTypeError(f"term '{name}' given twice")
+        weights[name] = w
+    if not any(w > 0 for w in weights.values()):
+        raise argparse.ArgumentTypeError("no term with a weight above 0")
+    return weights
+
+
+def _millimetres(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text} is not a finite distance above 0")
+    return v
 
 
 def search_for(method: str) -> Callable[..., GAResult]:
@@ -102,6 +157,9 @@ def settings_from(args: argparse.Namespace) -> GASettings:
             update[name] = value
     if args.init is not None:
         update["seed_with_current"] = args.init == "current"
+    objective = _objective_from(args, base.objective)
+    if objective is not base.objective:
+        update["objective"] = objective
     if not update:
         return base
     try:
@@ -111,6 +169,33 @@ def settings_from(args: argparse.Namespace) -> GASettings:
         raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-settings",
                                         f"invalid GA settings: {_setting_problem(err)}", None)
                              for err in exc.errors()]) from None
+
+
+def _objective_from(args: argparse.Namespace, base: Objective) -> Objective:
+    """The --settings objective with --objective's weights and --clearance-margin on top;
+    `base` itself when neither is given. A term's other parameters (the clearance margin,
+    the match values) come from `base`, else their defaults."""
+    weights: dict[str, float] | None = getattr(args, "objective", None)
+    margin: float | None = getattr(args, "clearance_margin", None)
+    if weights is None and margin is None:
+        return base
+    doc: dict[str, Any] = base.model_dump()
+    if weights is not None:
+        for t in ("J", "time", "smoothness"):
+            doc[t] = weights.get(t, 0.0)
+        for t in ("clearance", "match"):
+            if weights.get(t, 0.0) > 0:
+                doc[t] = {**(doc[t] or ({"paper": "after"} if t == "match" else {})),
+                          "weight": weights[t]}
+            else:
+                doc[t] = None
+    if margin is not None:
+        if doc["clearance"] is None:
+            raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-settings",
+                                            "--clearance-margin needs the clearance term "
+                                            "(--objective ...,clearance=W)", None)])
+        doc["clearance"] = {**doc["clearance"], "margin": margin}
+    return Objective.model_validate(doc)
 
 
 def _setting_problem(err: Any) -> str:
@@ -132,6 +217,12 @@ class TuneProblem:
     backend: str
     j_bound: float
     evaluations: int = 0
+    objective: Objective = DEFAULT_OBJECTIVE
+    targets: F64 | None = None  # the J per scenario the match term compares with
+
+    def match(self) -> F64:
+        return (self.targets if self.targets is not None
+                else np.full(len(self.scenarios.scenarios), np.nan))
 
     def full(self, population: F64) -> F64:
         rows = np.tile(self.base, (population.shape[0], 1))
@@ -148,13 +239,42 @@ class TuneProblem:
     def cost(self, population: F64) -> F64:
         res = self.simulate(self.full(np.asarray(population, dtype=np.float64)))
         self.evaluations += population.shape[0]
-        return cost_of(res, self.scenarios, self.j_bound)
+        return self.cost_of(res)
+
+    def cost_of(self, res: SimResult) -> F64:
+        """The declared cost per variant of simulated results (failures ranked below)."""
+        return objective_cost(self.objective, res, self.match(), self.j_bound)
+
+    def totals(self, res: SimResult) -> dict[str, float]:
+        """The report's figures of variant 0: each term summed, failures, and the cost."""
+        out = term_totals(self.objective, res, self.match())
+        out["cost"] = float(self.cost_of(res)[0])
+        return out
 
 
-def cost_of(res: SimResult, scenarios: ScenarioSet, j_bound: float) -> F64:
-    """Penalised cost per variant: sum of J when every scenario succeeds, else worse."""
-    return penalised_cost(res.J, res.reached & ~res.collided, res.collided,
-                          remaining=None, j_bound=j_bound)
+def problem_for(compiled: api.CompiledModel, scenarios: ScenarioSet, base: F64,
+                indices: list[int], args: argparse.Namespace, backend: str,
+                objective: Objective, source: str) -> TuneProblem:
+    """The cost of `scenarios` under `objective`, its tiers bounded as the GA always did."""
+    robot = robot_for(interface_of(compiled), KHEPERA_II)
+    t_max = args.t_max or scenarios.defaults.t_max or 60.0
+    names = [sc.name for sc in scenarios.scenarios]
+    paper = [(sc.paper.J_before, sc.paper.J_after) if sc.paper else None
+             for sc in scenarios.scenarios]
+    try:
+        targets = match_targets(objective, names, paper)
+    except ValueError as exc:
+        raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-objective",
+                                        f"{exc} in {source}",
+                                        None)]) from None
+    if objective.match is not None and objective.match.weight > 0 and np.isnan(targets).all():
+        raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-objective",
+                                        "objective match: no scenario of "
+                                        f"{source} has a value "
+                                        "to match (paper J or 'values')", None)])
+    j_bound = cost_bound(objective, len(names), robot.max_wheel_speed, t_max, targets)
+    return TuneProblem(compiled, scenarios, base, indices, args.dt, args.t_max, backend,
+                       j_bound, objective=objective, targets=targets)
 
 
 def report_rows(scenarios: ScenarioSet, before: SimResult, after: SimResult
@@ -202,7 +322,36 @@ def report_markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
             f"{_fmt(r['paper_J_before'])} | {_fmt(r['paper_J_after'])} | "
             f"{_fmt(r['paper_gain_percent'])} | {'yes' if r['reached'] else 'no'} | "
             f"{'yes' if r['collided'] else 'no'} |")
+    if meta.get("terms"):
+        lines += ["", *_terms_markdown(meta["terms"], meta.get("validate"))]
+    val = meta.get("validate")
+    if val:
+        lines += ["", f"## Validation: {val['file']}", "",
+                  "| scenario | J before | J after | reached | collided |", "|---|---|---|---|---|"]
+        lines += [f"| {r['name']} | {r['J_before']:.2f} | {r['J_after']:.2f} | "
+                  f"{'yes' if r['reached'] else 'no'} | {'yes' if r['collided'] else 'no'} |"
+                  for r in val["scenarios"]]
+        lines += ["", "| generation | best cost | validation cost of the best |", "|---|---|---|"]
+        lines += [f"| {h['generation']} | {h['best']:.2f} | {_fmt(h.get('validate'))} |"
+                  for h in meta["history"]]
     return "\n".join(lines) + "\n"
+
+
+def _terms_markdown(terms: list[dict[str, Any]], val: dict[str, Any] | None) -> list[str]:
+    head = "| objective | weight | before | after |"
+    rule = "|---|---|---|---|"
+    if val:
+        head += " validation before | validation after |"
+        rule += "---|---|"
+    out = [head, rule]
+    for k, r in enumerate(terms):
+        w = "-" if r["weight"] is None else f"{r['weight']:g}"
+        line = f"| {_term_label(r)} | {w} | {_figure(r, r['before'])} | {_figure(r, r['after'])} |"
+        if val:
+            v = val["terms"][k]
+            line += f" {_figure(v, v['before'])} | {_figure(v, v['after'])} |"
+        out.append(line)
+    return out
 
 
 def report_text(rows: list[dict[str, Any]]) -> str:
@@ -219,8 +368,10 @@ def report_text(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def convergence_figure(result: GAResult, title: str) -> Any:
-    """Best and mean cost per generation, both lines whole, generations as whole numbers."""
+def convergence_figure(result: GAResult, title: str,
+                       validate: dict[int, float] | None = None) -> Any:
+    """Best and mean cost per generation, both lines whole, generations as whole numbers;
+    with `validate`, the validation cost of each generation's best beside them."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -233,10 +384,16 @@ def convergence_figure(result: GAResult, title: str) -> Any:
     fig, ax = plt.subplots(figsize=(6, 3.6))
     ax.plot(gens, best, label="best", color="#2563eb", marker="o" if len(gens) < 3 else None)
     ax.plot(gens, means, label="mean", color="#9ca3af", marker="o" if len(gens) < 3 else None)
+    checked: list[float] = []
+    if validate is not None:
+        checked = [validate.get(g, np.nan) for g in gens]
+        checked = [v if math.isfinite(v) else np.nan for v in checked]
+        ax.plot(gens, checked, label="best, on validation", color="#dc2626", ls="--",
+                marker="o" if len(gens) < 3 else None)
     ax.set_xlabel("generation")
     ax.set_ylabel("cost (sum of J, mm; failures penalised)")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    shown = np.array([v for v in [*best, *means] if v > 0 and math.isfinite(v)])
+    shown = np.array([v for v in [*best, *means, *checked] if v > 0 and math.isfinite(v)])
     if shown.size:
         lo, hi = float(shown.min()), float(shown.max())
         # Penalised failures put the mean decades above the best: a log axis shows both.
@@ -255,13 +412,14 @@ def convergence_figure(result: GAResult, title: str) -> Any:
     return fig
 
 
-def plot_convergence(path: str, result: GAResult, title: str) -> None:
+def plot_convergence(path: str, result: GAResult, title: str,
+                     validate: dict[int, float] | None = None) -> None:
     """`convergence_figure` written to a .png or .svg file (atomically)."""
     import io
 
     import matplotlib.pyplot as plt
 
-    fig = convergence_figure(result, title)
+    fig = convergence_figure(result, title, validate)
     buf = io.BytesIO()
     fig.savefig(buf, format="svg" if path.lower().endswith(".svg") else "png", dpi=130)
     plt.close(fig)
@@ -338,35 +496,56 @@ def cmd_tune(args: argparse.Namespace) -> int:
         what = f"matching {' '.join(args.slots)}" if args.slots else "marked tunable"
         print(f"fuzzydsl: error: no slots {what} in {model.path}", file=sys.stderr)
         return ExitCode.ERROR
+    if args.data and settings.objective != DEFAULT_OBJECTIVE:
+        print(f"fuzzydsl: error: {args.settings}: 'objective' applies to tuning on scenarios; "
+              "--data fits with --loss", file=sys.stderr)
+        return ExitCode.ERROR
     if args.data:
         data_files: dict[PathLike, str] = {args.data: "the --data file"}
         if args.validate:
             data_files[args.validate] = "the --validate file"
         targets = planned_outputs(args, model, indices, data_files)
         return tune_on_data(args, model, compiled, indices, targets, settings, search)
+    if args.select_on == "validate" and not args.validate:
+        print("fuzzydsl: error: --select-on validate needs --validate SCENARIOS.yaml",
+              file=sys.stderr)
+        return ExitCode.ERROR
     scenarios, scenarios_file = scenarios_for(args.model, args.scenarios)
+    inputs: dict[PathLike, str] = {scenarios_file: "the scenario file"}
+    validation = None
+    if args.validate:
+        validation = scenarios_for(args.model, args.validate)[0]
+        inputs[args.validate] = "the --validate scenario file"
     # Every output is checked before minutes go into the GA.
-    targets = planned_outputs(args, model, indices, {scenarios_file: "the scenario file"})
-    robot = robot_for(interface_of(compiled), KHEPERA_II)
-    res_probe_t_max = args.t_max or scenarios.defaults.t_max or 60.0
-    j_bound = robot.max_wheel_speed * res_probe_t_max * len(scenarios.scenarios) * 1.01
+    targets = planned_outputs(args, model, indices, inputs)
+    runs = (len(scenarios.scenarios) * settings.population
+            + (len(validation.scenarios) if validation else 0)) * (settings.generations + 1)
     backend = resolve_backend(args.backend, scenarios, args.dt, args.t_max,
-                              runs=settings.population * (settings.generations + 1))
-    problem = TuneProblem(compiled, scenarios, slots.values, indices, args.dt, args.t_max,
-                          backend, j_bound)
+                              runs=runs // len(scenarios.scenarios))
+    problem = problem_for(compiled, scenarios, slots.values, indices, args, backend,
+                          settings.objective, scenarios_file)
+    check = (problem_for(compiled, validation, slots.values, indices, args, backend,
+                         settings.objective, args.validate) if validation else None)
     print(f"tuning {len(indices)} of {plural(len(slots), 'slot')} of {model.path} on "
           f"{plural(len(scenarios.scenarios), 'scenario')}: population {settings.population}, "
-          f"{plural(settings.generations, 'generation')}, seed {settings.seed}", file=sys.stderr)
+          f"{plural(settings.generations, 'generation')}, seed {settings.seed}"
+          + (f"; validating on {plural(len(validation.scenarios), 'scenario')}"
+             if validation else ""), file=sys.stderr)
     # Trajectories only for the picture: the report needs J and the outcome flags alone.
     drawn = bool(args.plot)
-    before = problem.simulate(problem.full(slots.values[indices][None, :]), record=drawn)
+    current = slots.values[indices]
+    before = problem.simulate(problem.full(current[None, :]), record=drawn)
+    watch = Validation(check)
     started = time.monotonic()
     with Progress(settings.generations, "gen") as bar:
         def on_generation(stats: GenerationStats) -> None:
-            bar.update(stats.generation, best=stats.best_cost, mean=stats.mean_cost)
+            fields: dict[str, object] = {"best": stats.best_cost, "mean": stats.mean_cost}
+            if check is not None:
+                fields["validate"] = watch.score(stats.generation, stats.best_individual)
+            bar.update(stats.generation, **fields)
 
         result = search(problem.cost, slots.lower[indices], slots.upper[indices], settings,
-                        current=slots.values[indices], checkpoint=args.checkpoint,
+                        current=current, checkpoint=args.checkpoint,
                         resume=args.resume, on_generation=on_generation)
     seconds = time.monotonic() - started
     if not result.evaluated:
@@ -374,6 +553,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return ExitCode.INTERRUPTED
     best = result.best
+    if args.select_on == "validate" and watch.best is not None:
+        best = watch.best
     tuned = tuned_texts(slots, list(best), indices,
                         {f: model.sources.text(f) or "" for f in model.ir.files})
     written = write_tuned(tuned, targets, only_changed=args.in_place) if targets else []
@@ -382,17 +563,33 @@ def cmd_tune(args: argparse.Namespace) -> int:
                         for v, i in zip(best, indices, strict=True)])
     after = problem.simulate(problem.full(rounded[None, :]), record=drawn)
     rows = report_rows(scenarios, before, after)
+    terms = term_rows(problem, before, after)
+    checked: dict[str, Any] | None = None
+    if check is not None and validation is not None:
+        v_before = check.simulate(check.full(current[None, :]))
+        v_after = check.simulate(check.full(rounded[None, :]))
+        checked = {"file": args.validate, "scenarios": report_rows(validation, v_before, v_after),
+                   "terms": term_rows(check, v_before, v_after)}
     meta = {"model": model.path, "seed": settings.seed, "generations": result.generations_done,
             "population": settings.population, "slots": len(indices),
             "best_fitness": float(result.best_cost), "seconds": seconds,
             "interrupted": result.interrupted, "evaluations": result.evaluations,
             "written": [display_path(p) for p in written],
-            "history": [{"generation": h.generation, "best": h.best_cost, "mean": h.mean_cost}
+            "objective": settings.objective.model_dump(mode="json"),
+            "select_on": args.select_on, "terms": terms,
+            "history": [{"generation": h.generation, "best": h.best_cost, "mean": h.mean_cost,
+                         **({"validate": watch.history.get(h.generation)} if check else {})}
                         for h in result.history]}
+    if checked is not None:
+        meta["validate"] = checked
     print(report_text(rows))
     print(f"best cost {result.best_cost:.2f} after "
           f"{plural(result.generations_done, 'generation')} "
           f"({seconds:.1f} s){' - interrupted' if result.interrupted else ''}")
+    print(terms_text(terms, checked["terms"] if checked else None))
+    if args.select_on == "validate" and watch.best is not None:
+        print(f"selected on validation: the best of generation {watch.best_generation} "
+              f"(validation cost {watch.best_cost:.2f})")
     for p in written:
         print(f"wrote {display_path(p)}", file=sys.stderr)
     if targets is None:
@@ -406,8 +603,78 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if args.plot:
         from .sim.plot import plot_trajectories
 
-        plot_convergence(args.plot, result, f"GA on {Path(model.path).name}")
+        plot_convergence(args.plot, result, f"GA on {Path(model.path).name}",
+                         watch.history if check else None)
         plot_trajectories(_paths_plot_name(args.plot), scenarios, [before, after],
                           ["before", "after"], title="before and after tuning")
         print(f"wrote {args.plot} and {_paths_plot_name(args.plot)}", file=sys.stderr)
     return ExitCode.INTERRUPTED if result.interrupted else ExitCode.OK
+
+
+class Validation:
+    """The validation cost of each generation's best individual, and the best of those.
+
+    The GA's best changes only when it improves, so a repeated individual is not simulated
+    again. `best` is the individual `--select-on validate` returns.
+    """
+
+    def __init__(self, problem: TuneProblem | None) -> None:
+        self.problem = problem
+        self.history: dict[int, float] = {}
+        self.best: F64 | None = None
+        self.best_cost = math.inf
+        self.best_generation = -1
+        self._last: tuple[bytes, float] | None = None
+
+    def score(self, generation: int, individual: F64) -> float:
+        assert self.problem is not None
+        key = np.asarray(individual, dtype=np.float64).tobytes()
+        if self._last is not None and self._last[0] == key:
+            cost = self._last[1]
+        else:
+            res = self.problem.simulate(self.problem.full(np.asarray(individual)[None, :]))
+            cost = float(self.problem.cost_of(res)[0])
+            self._last = (key, cost)
+        self.history[generation] = cost
+        if cost < self.best_cost:  # the earliest of equals: the least fitted to training
+            self.best, self.best_cost = np.array(individual, dtype=np.float64), cost
+            self.best_generation = generation
+        return cost
+
+
+def term_rows(problem: TuneProblem, before: SimResult, after: SimResult
+              ) -> list[dict[str, Any]]:
+    """Each objective term's value (summed over the scenarios) before and after, with the
+    failure counts and the cost."""
+    weights = problem.objective.weights()
+    tb, ta = problem.totals(before), problem.totals(after)
+    return [{"term": t, "weight": weights.get(t), "unit": UNITS.get(t, ""),
+             "before": tb[t], "after": ta[t]} for t in tb]
+
+
+def _figure(row: dict[str, Any], value: float) -> str:
+    """A term's value as the tables print it: counts whole, small values not as 0.00."""
+    if row["term"] in ("collisions", "misses"):
+        return f"{value:.0f}"
+    return f"{value:.3g}" if 0 < abs(value) < 0.01 else f"{value:.2f}"
+
+
+def _term_label(row: dict[str, Any]) -> str:
+    return f"{row['term']} ({row['unit']})" if row["unit"] else str(row["term"])
+
+
+def terms_text(rows: list[dict[str, Any]], validate: list[dict[str, Any]] | None) -> str:
+    """The objective's terms before and after (and on the validation scenarios)."""
+    head = f"{'objective':<20} {'weight':>8} {'before':>11} {'after':>11}"
+    if validate is not None:
+        head += f" {'val before':>11} {'val after':>11}"
+    lines = [head]
+    for k, r in enumerate(rows):
+        w = "-" if r["weight"] is None else f"{r['weight']:g}"
+        line = (f"{_term_label(r):<20} {w:>8} {_figure(r, r['before']):>11} "
+                f"{_figure(r, r['after']):>11}")
+        if validate is not None:
+            v = validate[k]
+            line += f" {_figure(v, v['before']):>11} {_figure(v, v['after']):>11}"
+        lines.append(line)
+    return "\n".join(lines)

@@ -43,7 +43,8 @@ def add_options(p: argparse.ArgumentParser) -> None:
                    help="fit to this CSV file: the model's inputs and one or more of its "
                    "outputs as observed columns (see docs/data.md)")
     g.add_argument("--validate", metavar="VAL",
-                   help="a second CSV file the loss is reported on, not fitted to")
+                   help="a second CSV file the loss is reported on, not fitted to (tuning on "
+                   "scenarios: a second scenario file, see --select-on)")
     g.add_argument("--loss", choices=LOSSES, default="mse",
                    help="the loss between outputs and observed columns (default mse)")
     g.add_argument("--output-weight", action="append", metavar="NAME=W", default=[],
@@ -126,8 +127,9 @@ def tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
         return ExitCode.ERROR
 
 
-SCENARIO_ONLY = ("scenarios", "dt", "t_max", "plot")
-DATA_ONLY = ("validate", "controller", "ridge", "output_weight")
+SCENARIO_ONLY = ("scenarios", "dt", "t_max", "plot", "objective", "clearance_margin",
+                 "select_on")
+DATA_ONLY = ("controller", "ridge", "output_weight")  # --validate serves both
 
 
 def misplaced_options(args: argparse.Namespace) -> str | None:

@@ -235,6 +235,8 @@ def assert_same_runs(a: object, b: object) -> None:
     np.testing.assert_allclose(b.J, a.J, rtol=1e-9, atol=0)  # type: ignore[attr-defined]
     np.testing.assert_allclose(b.min_clearance, a.min_clearance,  # type: ignore[attr-defined]
                                rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(b.wheel_change, a.wheel_change,  # type: ignore[attr-defined]
+                               rtol=1e-9, atol=1e-9)
 
 
 @pytest.mark.parametrize("scenario_file", SCENARIO_FILES, ids=lambda p: p.stem)

@@ -102,9 +102,9 @@ def test_bad_options(work: Path, extra: list[str], message: str) -> None:
 
 
 def test_data_only_options_need_data(work: Path) -> None:
-    run = run_cli(["tune", str(work / "m.fz"), "--validate", str(work / "val.csv"),
+    run = run_cli(["tune", str(work / "m.fz"), "--ridge", "1",
                    "--report", str(work / "r.json")])
-    assert (run.status, run.stderr) == (2, "fuzzydsl: error: --validate need --data TRAIN\n")
+    assert (run.status, run.stderr) == (2, "fuzzydsl: error: --ridge need --data TRAIN\n")
 
 
 def test_data_without_an_output_column_or_with_a_bad_cell(work: Path) -> None:

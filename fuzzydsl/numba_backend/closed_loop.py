@@ -21,7 +21,13 @@ from numpy.typing import NDArray
 from ..graph_compiler import GraphPlan
 from ..plan import ControllerPlan
 from ..scenarios import ScenarioSet
-from ..sim.closed_loop import SimResult, Trajectories, record_stride, step_and_horizon
+from ..sim.closed_loop import (
+    SimResult,
+    Trajectories,
+    mean_change,
+    record_stride,
+    step_and_horizon,
+)
 from ..sim.kinematics import wrap_angle
 from ..sim.model_policy import RobotInterface, interface_of, robot_for
 from ..sim.robot import KHEPERA_II, RobotSpec
@@ -156,7 +162,7 @@ KERNEL = '''
 def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member, sl,
              axes, wrapped_axes, body_r, wheel_base, vmax, half_fov, srange, no_det, tol, dt,
              n_steps, record, stride, poses, reached, collided, timed_out, path_out, steps_out,
-             gap_out, bad):
+             gap_out, change_out, bad):
     """Robots lo..hi-1, each from its start until it reaches, collides, times out."""
     n_sens = axes.shape[0]
     # Scratch of one robot, private to this call: robots of one batch run on several
@@ -191,6 +197,9 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
         rea = (not col) and d_t <= tol
         active = not (col or rea)
         path = 0.0
+        change = 0.0
+        last_vr = 0.0
+        last_vl = 0.0
         step = 0
         stop = 0
         if record:
@@ -213,6 +222,12 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
                 break
             vr = _clamp(vr, -vmax, vmax)
             vl = _clamp(vl, -vmax, vmax)
+            if step:  # as the NumPy loop: from the second command on
+                d_r = vr - last_vr
+                d_l = vl - last_vl
+                change += d_r * d_r + d_l * d_l
+            last_vr = vr
+            last_vl = vl
             v = 0.5 * (vr + vl)
             omega = (vr - vl) / wheel_base
             half_turn = 0.5 * omega * dt
@@ -248,6 +263,7 @@ def simulate(lo, hi, start, heading, target, discs, dmask, walls, wmask, member,
         path_out[b] = path
         steps_out[b] = step if active else stop
         gap_out[b] = min_gap
+        change_out[b] = change
 
 '''
 
@@ -332,6 +348,7 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
     path = np.zeros(batch)
     steps = np.zeros(batch, dtype=np.int64)
     gap = np.zeros(batch)
+    change = np.zeros(batch)
     run_parallel(module.simulate, batch, (
         np.ascontiguousarray(lay.start), np.ascontiguousarray(lay.heading),
         np.ascontiguousarray(lay.target), np.ascontiguousarray(lay.field.discs),
@@ -340,7 +357,7 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
         axes, wrap_angle(axes), robot.body_radius, robot.wheel_base,
         robot.max_wheel_speed, robot.sensor_half_fov, robot.sensor_range,
         robot.no_detection_distance, robot.reach_tolerance, float(dt), n_steps, record,
-        stride, poses, reached, collided, timed_out, path, steps, gap, bad), grain=1)
+        stride, poses, reached, collided, timed_out, path, steps, gap, change, bad), grain=1)
     if bad.any():
         raise ValueError("policy returned a non-finite wheel speed")
     # The NumPy loop runs until the last robot stops; so many steps are recorded for all.
@@ -371,4 +388,5 @@ def run_scenarios_numba(compiled: CompiledModel, scenarios: ScenarioSet, *,
         reached=reached.reshape(shape), collided=collided.reshape(shape),
         timed_out=timed_out.reshape(shape), J=path.reshape(shape),
         time=(steps.astype(np.float64) * float(dt)).reshape(shape),
-        min_clearance=gap.reshape(shape), trajectories=trajectories, dt=dt, t_max=t_max)
+        min_clearance=gap.reshape(shape), trajectories=trajectories, dt=dt, t_max=t_max,
+        wheel_change=mean_change(change, steps).reshape(shape))

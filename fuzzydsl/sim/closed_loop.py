@@ -83,11 +83,20 @@ class SimResult:
     trajectories: Trajectories | None
     dt: float
     t_max: float
+    # Mean over a robot's successive steps of dVR^2 + dVL^2 of the saturated wheel speeds,
+    # (mm/s)^2 per step; 0 for a robot that moved one step or none (see `mean_change`).
+    wheel_change: FloatArray
 
     @property
     def success(self) -> NDArray[np.bool_]:
         """Reached the target without touching an obstacle."""
         return self.reached & ~self.collided
+
+
+def mean_change(total: FloatArray, steps: NDArray[np.int64]) -> FloatArray:
+    """The summed squared wheel-speed changes of robots that took `steps` steps, per change:
+    shared by both simulators so that they divide alike."""
+    return total / np.maximum(steps - 1, 1).astype(np.float64)
 
 
 def _scenario_list(scenarios: Sequence[Scenario] | ScenarioSet) -> tuple[Scenario, ...]:
@@ -165,6 +174,8 @@ def simulate(
     x, y = lay.start[:, 0].copy(), lay.start[:, 1].copy()
     alpha = lay.heading.copy()
     path = np.zeros(batch)
+    change = np.zeros(batch)
+    last_vr = last_vl = np.zeros(batch)
     stop_step = np.zeros(batch, dtype=np.int64)
     # The geometry at the current pose serves both the stop checks after a step and the
     # sensing of the next one.
@@ -186,6 +197,10 @@ def simulate(
         vr, vl = _check_command(*policy(obs), batch)
         vr = saturate(vr, vmax)
         vl = saturate(vl, vmax)
+        if step:  # the first command has no predecessor; the active robots moved last step too
+            d_r, d_l = vr - last_vr, vl - last_vl
+            change += np.where(active, d_r * d_r + d_l * d_l, 0.0)
+        last_vr, last_vl = vr, vl
         nx, ny, na, advance = arc_step_and_advance(x, y, alpha, vr, vl, dt, robot.wheel_base)
         # Stopped robots freeze: they keep their pose and stop accumulating J (eq. (8)).
         if n_active == batch:
@@ -245,4 +260,5 @@ def simulate(
         trajectories=trajectories,
         dt=dt,
         t_max=t_max,
+        wheel_change=mean_change(change, stop_step).reshape(shape),
     )

@@ -12,6 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from fuzzydsl import yaml_source
 from fuzzydsl.atomic import write_text_atomic
 from fuzzydsl.diagnostics import DiagnosticSink, FuzzyDslError, Span, did_you_mean
+from fuzzydsl.tune.objectives import DEFAULT_OBJECTIVE, TERMS, Objective
 
 
 class GASettings(BaseModel):
@@ -34,6 +35,10 @@ class GASettings(BaseModel):
     elite: int = Field(1, ge=0, description="best individuals copied unchanged")
     seed_with_current: bool = Field(
         True, description="put the model's current values into generation 0"
+    )
+    # Tuning on scenarios only; a checkpoint keeps it, so a resume cannot change the cost.
+    objective: Objective = Field(
+        DEFAULT_OBJECTIVE, description="the cost's weighted terms (default: J: 1, the paper's)"
     )
 
     @model_validator(mode="after")
@@ -95,10 +100,12 @@ def _report_validation_error(
     name = ".".join(str(p) for p in loc)
     if err.get("type") == "extra_forbidden":
         key = _find_key_node(root, loc)
-        hint = (did_you_mean(str(loc[-1]), [k for k in GASettings.model_fields
+        hint = (did_you_mean(str(loc[-1]), [k for k in _fields_at(loc[:-1])
                                             if k != str(loc[-1])]) if loc else None)
         span = Span.from_marks(file, key.start_mark, key.end_mark) if key is not None else None
-        sink.error("T103", f"unknown GA setting '{name}'", span, hint)
+        what = (f"unknown objective term '{loc[-1]}' (terms: {', '.join(TERMS)}, failures)"
+                if tuple(loc[:-1]) == ("objective",) else f"unknown GA setting '{name}'")
+        sink.error("T103", what, span, hint)
         return
     node = _find_value_node(root, loc) if loc else root
     message = str(err.get("msg", "invalid value"))
@@ -107,6 +114,21 @@ def _report_validation_error(
     where = f"GA setting '{name}': " if name else "GA settings: "
     span = Span.from_marks(file, node.start_mark, node.end_mark) if node is not None else None
     sink.error("T103", where + message, span)
+
+
+def _fields_at(loc: Sequence[str | int]) -> list[str]:
+    """The setting names the model has at `loc` (nested mappings such as `objective`)."""
+    model: Any = GASettings
+    for part in loc:
+        field = getattr(model, "model_fields", {}).get(str(part))
+        if field is None:
+            return []
+        args = [a for a in (*getattr(field.annotation, "__args__", ()), field.annotation)
+                if isinstance(a, type) and issubclass(a, BaseModel)]
+        if not args:
+            return []
+        model = args[0]
+    return list(model.model_fields)
 
 
 def _find_key_node(root: yaml.Node, loc: Sequence[str | int]) -> yaml.Node | None:
