@@ -79,7 +79,7 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--objective", type=_objective_spec, metavar="TERM=W,...",
                    help="the cost's terms and weights, e.g. 'J=1,clearance=5' (terms: "
                    f"{', '.join(TERMS)}; unnamed terms weigh 0; default: the --settings "
-                   "file's objective, else J=1); see docs/reproduction.md")
+                   "file's objective, else J=1); see docs/tutorial.md")
     p.add_argument("--clearance-margin", type=_millimetres, metavar="MM",
                    help="the distance below which the clearance term counts (default 20)")
     p.add_argument("--select-on", choices=["train", "validate"],
@@ -195,7 +195,12 @@ def _objective_from(args: argparse.Namespace, base: Objective) -> Objective:
                                             "--clearance-margin needs the clearance term "
                                             "(--objective ...,clearance=W)", None)])
         doc["clearance"] = {**doc["clearance"], "margin": margin}
-    return Objective.model_validate(doc)
+    try:
+        return Objective.model_validate(doc)
+    except ValidationError as exc:
+        raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-settings",
+                                        f"invalid objective: {_setting_problem(err)}", None)
+                             for err in exc.errors()]) from None
 
 
 def _setting_problem(err: Any) -> str:

@@ -66,7 +66,7 @@ def test_terms_against_the_recorded_trajectory(pass_by) -> None:  # type: ignore
     values = term_values(obj, res, targets)
     tr = res.trajectories
     assert tr is not None
-    for k, (name, tx) in enumerate((("pass", 500.0), ("free", 300.0))):
+    for k, tx in enumerate((500.0, 300.0)):
         t, x, y = tr.path(0, k, float(res.time[0, k]))
         length = float(np.sum(np.hypot(np.diff(x), np.diff(y))))  # straight: chord = arc
         assert values["J"][0, k] == pytest.approx(length, rel=1e-12)
