@@ -303,3 +303,24 @@ def test_scenario_options_refused_with_data(model_dir: Path) -> None:
                    "--objective", "J=1", "--report", str(model_dir / "r.json")])
     assert (run.status, run.stderr) == (
         2, "fuzzydsl: error: --objective apply to tuning on scenarios, not to --data\n")
+
+
+def test_objective_option_equals_the_settings_file(model_dir: Path) -> None:
+    settings = model_dir / "cost.yaml"
+    settings.write_text("objective:\n  J: 1\n  time: 4\n  clearance: {weight: 2, margin: 30}\n")
+    a = _tune(model_dir, "--settings", str(settings), "--report", str(model_dir / "a.json"))
+    b = _tune(model_dir, "--objective", "J=1,time=4,clearance=2", "--clearance-margin", "30",
+              "--report", str(model_dir / "b.json"))
+    assert a.status == b.status == 0, a.stderr + b.stderr
+    ra, rb = (json.loads((model_dir / n).read_text()) for n in ("a.json", "b.json"))
+    assert ra["objective"] == rb["objective"] and ra["terms"] == rb["terms"]
+    assert ra["objective"]["clearance"] == {"weight": 2.0, "margin": 30.0}
+
+
+def test_resume_with_another_objective_is_refused(model_dir: Path) -> None:
+    ck = model_dir / "ga.json"
+    assert _tune(model_dir, "--checkpoint", str(ck)).status == 0
+    run = _tune(model_dir, "--resume", str(ck), "--objective", "J=1,time=1",
+                "--report", str(model_dir / "r.json"))
+    assert run.status == 2 and "objective" in run.stderr, run.stderr
+    assert "Traceback" not in run.stderr
