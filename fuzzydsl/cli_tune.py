@@ -259,20 +259,23 @@ class TuneProblem:
 
 def problem_for(compiled: api.CompiledModel, scenarios: ScenarioSet, base: F64,
                 indices: list[int], args: argparse.Namespace, backend: str,
-                objective: Objective, source: str) -> TuneProblem:
-    """The cost of `scenarios` under `objective`, its tiers bounded as the GA always did."""
+                objective: Objective, source: str, *, validating: bool = False
+                ) -> TuneProblem:
+    """The cost of `scenarios` under `objective`, its tiers bounded as the GA always did.
+    Validation scenarios may lack values to match (they then add nothing to it)."""
     robot = robot_for(interface_of(compiled), KHEPERA_II)
     t_max = args.t_max or scenarios.defaults.t_max or 60.0
     names = [sc.name for sc in scenarios.scenarios]
     paper = [(sc.paper.J_before, sc.paper.J_after) if sc.paper else None
              for sc in scenarios.scenarios]
     try:
-        targets = match_targets(objective, names, paper)
+        targets = match_targets(objective, names, paper, strict=not validating)
     except ValueError as exc:
         raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-objective",
                                         f"{exc} in {source}",
                                         None)]) from None
-    if objective.match is not None and objective.match.weight > 0 and np.isnan(targets).all():
+    if (not validating and objective.match is not None and objective.match.weight > 0
+            and np.isnan(targets).all()):
         raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-objective",
                                         "objective match: no scenario of "
                                         f"{source} has a value "
@@ -530,7 +533,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
     problem = problem_for(compiled, scenarios, slots.values, indices, args, backend,
                           settings.objective, scenarios_file)
     check = (problem_for(compiled, validation, slots.values, indices, args, backend,
-                         settings.objective, args.validate) if validation else None)
+                         settings.objective, args.validate, validating=True)
+             if validation else None)
     print(f"tuning {len(indices)} of {plural(len(slots), 'slot')} of {model.path} on "
           f"{plural(len(scenarios.scenarios), 'scenario')}: population {settings.population}, "
           f"{plural(settings.generations, 'generation')}, seed {settings.seed}"

@@ -324,3 +324,31 @@ def test_resume_with_another_objective_is_refused(model_dir: Path) -> None:
                 "--report", str(model_dir / "r.json"))
     assert run.status == 2 and "objective" in run.stderr, run.stderr
     assert "Traceback" not in run.stderr
+
+
+def test_match_values_name_training_scenarios_and_validation_adds_nothing(model_dir: Path
+                                                                          ) -> None:
+    settings = model_dir / "m.yaml"
+    settings.write_text("objective:\n  J: 1\n  match: {weight: 100, values: {left: 300}}\n")
+    report = model_dir / "r.json"
+    run = _tune(model_dir, "--settings", str(settings), "--validate",
+                str(model_dir / "val.yaml"), "--report", str(report))
+    assert run.status == 0, run.stderr
+    data = json.loads(report.read_text())
+    j_left = next(r["J_after"] for r in data["scenarios"] if r["name"] == "left")
+    match = {r["term"]: r for r in data["terms"]}["match"]
+    assert match["after"] == pytest.approx(((j_left - 300) / 300) ** 2, rel=1e-12)
+    assert {r["term"]: r for r in data["validate"]["terms"]}["match"]["after"] == 0.0
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("objective: {match: {paper: after}}\n", "objective match: no scenario of "),
+    ("objective: {match: {values: {lefft: 300}}}\n",
+     "objective match: no scenario named 'lefft' (did you mean 'left'?) in "),
+])
+def test_match_without_a_value_is_refused(model_dir: Path, text: str, message: str) -> None:
+    settings = model_dir / "m.yaml"
+    settings.write_text(text)
+    run = _tune(model_dir, "--settings", str(settings), "--report", str(model_dir / "r.json"))
+    assert run.status == 2 and message in run.stderr, run.stderr
+    assert "Traceback" not in run.stderr

@@ -106,9 +106,10 @@ DEFAULT_OBJECTIVE = Objective(J=1.0)
 
 
 def match_targets(objective: Objective, names: Sequence[str],
-                  paper: Sequence[tuple[float, float] | None]) -> F64:
+                  paper: Sequence[tuple[float, float] | None], *, strict: bool = True) -> F64:
     """The J to match per scenario (NaN where none), for `names` with their paper (before,
-    after) values. Raises ValueError naming a `values` key that is no scenario."""
+    after) values. Raises ValueError naming a `values` key that is no scenario, if `strict`
+    (validation scenarios are other scenarios: the keys name the training ones)."""
     out = np.full(len(names), np.nan)
     m = objective.match
     if m is None or m.weight == 0:
@@ -123,6 +124,8 @@ def match_targets(objective: Objective, names: Sequence[str],
 
     for name, value in (m.values or {}).items():
         if name not in names:
+            if not strict:
+                continue
             hint = did_you_mean(name, names)
             raise ValueError(f"objective match: no scenario named '{name}'"
                              + (f" ({hint})" if hint else ""))
