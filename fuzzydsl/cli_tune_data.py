@@ -141,12 +141,14 @@ def misplaced_options(args: argparse.Namespace) -> str | None:
     if args.data:
         wrong = [n for n in SCENARIO_ONLY if given(n)]
         if wrong:
-            return (f"{', '.join('--' + n.replace('_', '-') for n in wrong)} apply to tuning "
+            verb = "applies" if len(wrong) == 1 else "apply"
+            return (f"{', '.join('--' + n.replace('_', '-') for n in wrong)} {verb} to tuning "
                     "on scenarios, not to --data")
     else:
         wrong = [n for n in DATA_ONLY if given(n)]
         if wrong:
-            return f"{', '.join('--' + n.replace('_', '-') for n in wrong)} need --data TRAIN"
+            verb = "needs" if len(wrong) == 1 else "need"
+            return f"{', '.join('--' + n.replace('_', '-') for n in wrong)} {verb} --data TRAIN"
     return None
 
 

@@ -302,7 +302,7 @@ def test_scenario_options_refused_with_data(model_dir: Path) -> None:
     run = run_cli(["tune", str(model_dir / "target_flc.fz"), "--data", str(model_dir / "x.csv"),
                    "--objective", "J=1", "--report", str(model_dir / "r.json")])
     assert (run.status, run.stderr) == (
-        2, "fuzzydsl: error: --objective apply to tuning on scenarios, not to --data\n")
+        2, "fuzzydsl: error: --objective applies to tuning on scenarios, not to --data\n")
 
 
 def test_objective_option_equals_the_settings_file(model_dir: Path) -> None:

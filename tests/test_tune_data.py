@@ -66,7 +66,7 @@ def test_membership_parameters_are_searched_with_the_solve_inside(work: Path) ->
 
 
 @pytest.mark.parametrize(("extra", "message"), [
-    (["--dt", "0.1"], "fuzzydsl: error: --dt apply to tuning on scenarios, not to --data"),
+    (["--dt", "0.1"], "fuzzydsl: error: --dt applies to tuning on scenarios, not to --data"),
     (["--ridge", "-1"], "argument --ridge: -1 is not a finite number >= 0"),
     (["--output-weight", "q=1"], "'q' is not an observed output (y)"),
     (["--controller", "nope"], "no controller 'nope'"),
@@ -81,7 +81,7 @@ def test_bad_options(work: Path, extra: list[str], message: str) -> None:
 def test_data_only_options_need_data(work: Path) -> None:
     run = run_cli(["tune", str(work / "m.fz"), "--ridge", "1",
                    "--report", str(work / "r.json")])
-    assert (run.status, run.stderr) == (2, "fuzzydsl: error: --ridge need --data TRAIN\n")
+    assert (run.status, run.stderr) == (2, "fuzzydsl: error: --ridge needs --data TRAIN\n")
 
 
 def test_data_without_an_output_column_or_with_a_bad_cell(work: Path) -> None:
