@@ -1,0 +1,130 @@
+"""fuzzylite's own example suite through our importer and evaluator (issue 19).
+
+pyfuzzylite ships `examples/`: FLL engines, each beside an FLD file holding fuzzylite's
+computed outputs (a header of input then output names, then rows of numbers, 9 decimals).
+For every engine this imports the FLL with `fuzzydsl.formats.import_model`, evaluates the
+FLD inputs with the NumPy evaluator and counts the rows whose every output is within
+`--tol` of the output's range of fuzzylite's (NaN where fuzzylite gives NaN).
+
+    python bench/fuzzylite_suite.py [--peer-python .venv-peer/bin/python] [--verbose]
+
+It prints one line per engine and the counts grouped by outcome (import refused, and the
+first line of its reason; imported, all rows matching; imported, some rows differing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fuzzydsl.api import compile, load
+from fuzzydsl.diagnostics import FuzzyDslError
+from fuzzydsl.formats import FormatError, import_model, read_engine
+
+DEFAULT_PEER = "/work/main/.venv-peer/bin/python"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One engine's result: `reason` when the import failed, else rows matched of rows."""
+
+    name: str
+    reason: str | None
+    matched: int = 0
+    rows: int = 0
+
+    @property
+    def group(self) -> str:
+        if self.reason is not None:
+            return "import refused"
+        return "all rows match" if self.matched == self.rows else "some rows differ"
+
+
+def examples_folder(peer_python: str) -> Path:
+    """The installed pyfuzzylite's examples folder, asked of the peer interpreter."""
+    out = subprocess.run(
+        [peer_python, "-c", "import fuzzylite, os; print(os.path.dirname(fuzzylite.__file__))"],
+        check=True, capture_output=True, text=True)
+    return Path(out.stdout.strip()) / "examples"
+
+
+def read_fld(path: Path) -> tuple[list[str], np.ndarray]:
+    """The FLD header's names and its rows as an (N, columns) array."""
+    lines = [ln.split() for ln in path.read_text(encoding="utf-8").splitlines() if ln.strip()]
+    header, rows = lines[0], lines[1:]
+    return header, np.array([[float(v) for v in row] for row in rows], dtype=np.float64)
+
+
+def first_line(message: str) -> str:
+    return message.strip().splitlines()[0] if message.strip() else "(no message)"
+
+
+def _reason(exc: Exception) -> str:
+    if isinstance(exc, FuzzyDslError):
+        return first_line(str(exc.diagnostics[0].message)) if exc.diagnostics else str(exc)
+    return first_line(str(exc))
+
+
+def run_engine(fll: Path, tol: float) -> Outcome:
+    """Import one FLL engine and compare its FLD rows."""
+    name = str(fll.relative_to(fll.parents[1]))
+    fld = fll.with_suffix(".fld")
+    text = fll.read_text(encoding="utf-8")
+    out_path = fll.with_suffix(".fz")  # named only: load() is given the text, nothing is written
+    try:
+        engine = read_engine(text, str(fll), "fll")
+        fz = import_model(fll, "fll", text=text, out_path=out_path)
+        compiled = compile(load(str(out_path), text=fz))
+    except (FormatError, FuzzyDslError) as exc:
+        return Outcome(name, _reason(exc))
+    ctrl = compiled.controller()
+    header, data = read_fld(fld)
+    n_in = len(ctrl.inputs)
+    if len(header) != n_in + len(ctrl.outputs):
+        return Outcome(name, f"FLD has {len(header)} columns, the import "
+                             f"{n_in} inputs and {len(ctrl.outputs)} outputs")
+    got = ctrl.evaluate_array(data[:, :n_in])
+    want = data[:, n_in:]
+    span = np.array([v.hi - v.lo for v in engine.outputs], dtype=np.float64)
+    scale = np.where(np.isfinite(span) & (span > 0), span, 1.0)
+    same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= tol * scale)
+    return Outcome(name, None, int(same.all(axis=1).sum()), data.shape[0])
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--peer-python", default=DEFAULT_PEER)
+    ap.add_argument("--tol", type=float, default=1e-6,
+                    help="allowed error as a fraction of the output's range")
+    ap.add_argument("--verbose", action="store_true", help="one line per engine")
+    args = ap.parse_args(argv)
+    folder = examples_folder(args.peer_python)
+    engines = sorted(folder.rglob("*.fll"))
+    start = time.perf_counter()
+    outcomes = [run_engine(f, args.tol) for f in engines]
+    elapsed = time.perf_counter() - start
+    for o in outcomes:
+        if args.verbose or o.reason is None:
+            detail = o.reason if o.reason is not None else f"{o.matched}/{o.rows} rows"
+            print(f"{o.name:45s} {detail}")
+    print()
+    groups = Counter(o.group for o in outcomes)
+    imported = sum(1 for o in outcomes if o.reason is None)
+    print(f"{len(outcomes)} engines: {imported} import, {groups['all rows match']} match on "
+          f"every row, {groups['some rows differ']} differ on some rows "
+          f"({elapsed:.1f} s for the suite)")
+    reasons = Counter(o.reason for o in outcomes if o.reason is not None)
+    for reason, count in reasons.most_common():
+        print(f"  {count:3d}  {reason}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
