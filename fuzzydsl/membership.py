@@ -84,6 +84,88 @@ def rect(x: Array, a: Array, b: Array) -> Array:
     return np.where((x >= a) & (x <= b), 1.0, 0.0)
 
 
+def zshape(x: Array, a: Array, b: Array) -> Array:
+    """1 up to a, 0 from b, two parabolas meeting at 0.5 midway (fuzzylite ZShape, MATLAB
+    zmf)."""
+    mid = 0.5 * (a + b)
+    return np.where(x <= a, 1.0, np.where(
+        x < mid, 1.0 - 2.0 * np.square((x - a) / (b - a)),
+        np.where(x < b, 2.0 * np.square((x - b) / (b - a)), 0.0)))
+
+
+def sshape(x: Array, a: Array, b: Array) -> Array:
+    """0 up to a, 1 from b, two parabolas meeting at 0.5 midway (fuzzylite SShape, MATLAB
+    smf)."""
+    mid = 0.5 * (a + b)
+    # Tested from the top so that NaN (no comparison holds) reads 0, never 1.
+    return np.where(x >= b, 1.0, np.where(x > a, np.where(
+        x <= mid, 2.0 * np.square((x - a) / (b - a)),
+        1.0 - 2.0 * np.square((x - b) / (b - a))), 0.0))
+
+
+def pishape(x: Array, a: Array, b: Array, c: Array, d: Array) -> Array:
+    """sshape(a, b) times zshape(c, d) (fuzzylite PiShape, MATLAB pimf)."""
+    return sshape(x, a, b) * zshape(x, c, d)
+
+
+def ramp(x: Array, start: Array, end: Array) -> Array:
+    """0 at start, 1 at end, linear between and flat beyond (either direction)."""
+    up, down = start < end, start > end
+    # The unused branch may divide by zero (start == end is refused): silence it.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rising = np.where(up & (x > start) & (x < end), (x - start) / (end - start),
+                          np.where(up & (x >= end), 1.0, 0.0))
+        return np.where(down & (x < start) & (x > end), (start - x) / (start - end),
+                        np.where(down & (x <= end), 1.0, rising))
+
+
+def cosine(x: Array, centre: Array, width: Array) -> Array:
+    """0.5 (1 + cos(2 pi (x - centre) / width)) within width / 2 of centre, else 0."""
+    inside = (x >= centre - 0.5 * width) & (x <= centre + 0.5 * width)
+    return np.where(inside, 0.5 * (1.0 + np.cos(2.0 / width * np.pi * (x - centre))), 0.0)
+
+
+def concave(x: Array, inflection: Array, end: Array) -> Array:
+    """fuzzylite Concave: 1 from `end` on (away from the inflection), 0.5 at the
+    inflection, (e - i) / (2e - i - x) between and beyond."""
+    i, e = inflection, end
+    # 1 only where x is past the end (NaN reads 0, never 1).
+    with np.errstate(divide="ignore", invalid="ignore"):  # the branch not taken
+        rising = np.where(x < e, (e - i) / (2.0 * e - i - x), np.where(x >= e, 1.0, 0.0))
+        falling = np.where(x > e, (i - e) / (i - 2.0 * e + x), np.where(x <= e, 1.0, 0.0))
+    return np.where(i < e, rising, falling)
+
+
+def spike(x: Array, centre: Array, width: Array) -> Array:
+    """exp(-|10 (x - centre) / width|) (fuzzylite Spike)."""
+    return np.exp(-np.abs(10.0 / width * (x - centre)))
+
+
+def binary(x: Array, start: Array, direction: Array) -> Array:
+    """1 from start on in the direction's sign (x >= start for > 0, x <= start for < 0)."""
+    return np.where(((direction > 0) & (x >= start)) | ((direction < 0) & (x <= start)),
+                    1.0, 0.0)
+
+
+def psigmoid(x: Array, a1: Array, c1: Array, a2: Array, c2: Array) -> Array:
+    """sigmoid(a1, c1) times sigmoid(a2, c2) (MATLAB psigmf, fuzzylite SigmoidProduct)."""
+    return sigmoid(x, a1, c1) * sigmoid(x, a2, c2)
+
+
+def dsigmoid(x: Array, a1: Array, c1: Array, a2: Array, c2: Array) -> Array:
+    """|sigmoid(a1, c1) - sigmoid(a2, c2)| (fuzzylite SigmoidDifference; MATLAB dsigmf
+    without the absolute value, equal wherever its difference is >= 0)."""
+    return np.abs(sigmoid(x, a1, c1) - sigmoid(x, a2, c2))
+
+
+def gauss2(x: Array, mean1: Array, sd1: Array, mean2: Array, sd2: Array) -> Array:
+    """Left half of gauss_sd(mean1, sd1) below mean1, right half of gauss_sd(mean2, sd2)
+    above mean2, 1 between (MATLAB gauss2mf, fuzzylite GaussianProduct)."""
+    # The 1s are chosen by the comparisons that fail at NaN: a NaN input reads NaN.
+    left = np.where(x >= mean1, 1.0, gauss_sd(x, mean1, sd1))
+    return left * np.where(x <= mean2, 1.0, gauss_sd(x, mean2, sd2))
+
+
 Check = Callable[[Sequence[float]], str | None]
 
 
@@ -104,6 +186,24 @@ def _ordered(names: str) -> Check:
     return check
 
 
+def _less(i: int, j: int, names: Sequence[str]) -> Check:
+    def check(p: Sequence[float]) -> str | None:
+        if p[i] < p[j]:
+            return None
+        return f"{names[0]} must be < {names[1]} (got {p[i]:g}, {p[j]:g})"
+
+    return check
+
+
+def _differ(i: int, j: int, names: Sequence[str]) -> Check:
+    return lambda p: (None if p[i] != p[j] else
+                      f"{names[0]} must differ from {names[1]} (both {p[i]:g})")
+
+
+def _nonzero(index: int, name: str) -> Check:
+    return lambda p: None if p[index] != 0 else f"{name} must be > 0 or < 0 (got 0)"
+
+
 class ShapeCode(IntEnum):
     """The plan's code of each built-in shape (`ControllerPlan.term_shape`)."""
 
@@ -115,6 +215,17 @@ class ShapeCode(IntEnum):
     SIGMOID = 5
     SINGLETON = 6
     RECT = 7
+    ZSHAPE = 8
+    SSHAPE = 9
+    PISHAPE = 10
+    RAMP = 11
+    COSINE = 12
+    CONCAVE = 13
+    SPIKE = 14
+    BINARY = 15
+    PSIGMOID = 16
+    DSIGMOID = 17
+    GAUSS2 = 18
 
 
 # Scalar forms are statement templates for the per-sample code writers (the numba backend):
@@ -132,6 +243,53 @@ _TRI_SCALAR = ("_tri", '''def _tri(x, a, b, c):
     """membership.tri: a trapezoid whose shoulders meet."""
     return _trap(x, a, b, b, c)
 ''')
+
+
+_ZSHAPE_SCALAR = ("_zshape", """def _zshape(x, a, b):
+    if x <= a:
+        return 1.0
+    if x < 0.5 * (a + b):
+        return 1.0 - 2.0 * ((x - a) / (b - a)) ** 2
+    if x < b:
+        return 2.0 * ((x - b) / (b - a)) ** 2
+    return 0.0
+""")
+_SSHAPE_SCALAR = ("_sshape", """def _sshape(x, a, b):
+    if x >= b:
+        return 1.0
+    if not x > a:  # at or below a, or NaN
+        return 0.0
+    if x <= 0.5 * (a + b):
+        return 2.0 * ((x - a) / (b - a)) ** 2
+    return 1.0 - 2.0 * ((x - b) / (b - a)) ** 2
+""")
+_RAMP_SCALAR = ("_ramp", """def _ramp(x, start, end):
+    if start < end:
+        if x > start and x < end:
+            return (x - start) / (end - start)
+        return 1.0 if x >= end else 0.0
+    if start > end:
+        if x < start and x > end:
+            return (start - x) / (start - end)
+        return 1.0 if x <= end else 0.0
+    return 0.0
+""")
+_CONCAVE_SCALAR = ("_concave", """def _concave(x, i, e):
+    if i < e:
+        if x < e:
+            return (e - i) / (2.0 * e - i - x)
+        return 1.0 if x >= e else 0.0
+    if x > e:
+        return (i - e) / (i - 2.0 * e + x)
+    return 1.0 if x <= e else 0.0
+""")
+_SIGMOID_SCALAR = ("_sigmoid", """def _sigmoid(x, a, c):
+    return 1.0 / (1.0 + math.exp(-a * (x - c)))
+""")
+_GAUSS_SD_SCALAR = ("_gauss_sd", """def _gauss_sd(x, mean, sd):
+    z = (x - mean) / sd
+    return math.exp(-0.5 * (z * z))
+""")
 
 
 def _gaussian_scalar(scale: float, centre: str, width: str) -> str:
@@ -242,6 +400,53 @@ SHAPES = ShapeRegistry((
     Shape("rect", ShapeCode.RECT, ("a", "b"), rect, (_ordered("ab"),),
           "1 on [a, b], 0 elsewhere",
           "{mu} = 1.0 if ({x} >= {a} and {x} <= {b}) else 0.0"),
+    Shape("zshape", ShapeCode.ZSHAPE, ("a", "b"), zshape, (_less(0, 1, "ab"),),
+          "1 to a, 0 from b, parabolas meeting at 0.5 midway (MATLAB zmf, fuzzylite ZShape)",
+          "{mu} = _zshape({x}, {a}, {b})", (_ZSHAPE_SCALAR,)),
+    Shape("sshape", ShapeCode.SSHAPE, ("a", "b"), sshape, (_less(0, 1, "ab"),),
+          "0 to a, 1 from b, parabolas meeting at 0.5 midway (MATLAB smf, fuzzylite SShape)",
+          "{mu} = _sshape({x}, {a}, {b})", (_SSHAPE_SCALAR,)),
+    Shape("pishape", ShapeCode.PISHAPE, ("a", "b", "c", "d"), pishape,
+          (_less(0, 1, "ab"), _less(2, 3, "cd")),
+          "sshape(a, b) zshape(c, d) (MATLAB pimf, fuzzylite PiShape)",
+          "{mu} = _sshape({x}, {a}, {b}) * _zshape({x}, {c}, {d})",
+          (_SSHAPE_SCALAR, _ZSHAPE_SCALAR), (sshape, zshape)),
+    Shape("ramp", ShapeCode.RAMP, ("start", "end"), ramp,
+          (_differ(0, 1, ("start", "end")),),
+          "0 at start, 1 at end, linear between, flat beyond (fuzzylite Ramp)",
+          "{mu} = _ramp({x}, {start}, {end})", (_RAMP_SCALAR,)),
+    Shape("cosine", ShapeCode.COSINE, ("centre", "width"), cosine,
+          (_positive(1, "width"),),
+          "0.5 (1 + cos(2 pi (x - centre) / width)) within width / 2 of centre (fuzzylite Cosine)",
+          "{mu} = 0.5 * (1.0 + math.cos(2.0 / {width} * math.pi * ({x} - {centre}))) "
+          "if ({x} >= {centre} - 0.5 * {width} and {x} <= {centre} + 0.5 * {width}) else 0.0"),
+    Shape("concave", ShapeCode.CONCAVE, ("inflection", "end"), concave,
+          (_differ(0, 1, ("inflection", "end")),),
+          "(e - i) / (2e - i - x) towards end, 1 beyond (fuzzylite Concave)",
+          "{mu} = _concave({x}, {inflection}, {end})", (_CONCAVE_SCALAR,)),
+    Shape("spike", ShapeCode.SPIKE, ("centre", "width"), spike, (_positive(1, "width"),),
+          "exp(-|10 (x - centre) / width|) (fuzzylite Spike)",
+          "{mu} = math.exp(-abs(10.0 / {width} * ({x} - {centre})))"),
+    Shape("binary", ShapeCode.BINARY, ("start", "direction"), binary,
+          (_nonzero(1, "direction"),),
+          "1 from start on towards the direction's sign, else 0 (fuzzylite Binary)",
+          "{mu} = 1.0 if (({direction} > 0 and {x} >= {start}) or "
+          "({direction} < 0 and {x} <= {start})) else 0.0"),
+    Shape("psigmoid", ShapeCode.PSIGMOID, ("a1", "c1", "a2", "c2"), psigmoid, (),
+          "sigmoid(a1, c1) sigmoid(a2, c2) (MATLAB psigmf, fuzzylite SigmoidProduct)",
+          "{mu} = _sigmoid({x}, {a1}, {c1}) * _sigmoid({x}, {a2}, {c2})",
+          (_SIGMOID_SCALAR,), (sigmoid,)),
+    Shape("dsigmoid", ShapeCode.DSIGMOID, ("a1", "c1", "a2", "c2"), dsigmoid, (),
+          "|sigmoid(a1, c1) - sigmoid(a2, c2)| (MATLAB dsigmf, fuzzylite SigmoidDifference)",
+          "{mu} = abs(_sigmoid({x}, {a1}, {c1}) - _sigmoid({x}, {a2}, {c2}))",
+          (_SIGMOID_SCALAR,), (sigmoid,)),
+    Shape("gauss2", ShapeCode.GAUSS2, ("mean1", "sd1", "mean2", "sd2"), gauss2,
+          (_positive(1, "sd1"), _positive(3, "sd2")),
+          "gauss_sd(mean1, sd1) below mean1, gauss_sd(mean2, sd2) above mean2, their product "
+          "(MATLAB gauss2mf, fuzzylite GaussianProduct)",
+          "{mu} = (1.0 if {x} >= {mean1} else _gauss_sd({x}, {mean1}, {sd1})) * "
+          "(1.0 if {x} <= {mean2} else _gauss_sd({x}, {mean2}, {sd2}))",
+          (_GAUSS_SD_SCALAR,), (gauss_sd, gaussian)),
 ))
 
 # Partition shorthands: `A B C = gauss_partition()` lays evenly spaced terms over the

@@ -1,6 +1,6 @@
 """Every backend takes a shape's formula from its registry entry, never from its position.
 
-A scratch shape (`ramp`) is registered at the front of the registry, which shifts every
+A scratch shape (`scratch_ramp`) is registered at the front of the registry, which shifts every
 built-in shape's position; each backend must still evaluate every shape as its formula
 says (the numba writer once picked formulas by position, and a `gauss` term then computed
 `gauss_sd`).
@@ -25,12 +25,12 @@ from fuzzydsl.operators import Defuzzifier, TNorm
 Array = np.ndarray
 
 
-def ramp(x: Array, a: Array, b: Array) -> Array:
+def scratch_ramp(x: Array, a: Array, b: Array) -> Array:
     """0 below a, 1 above b, linear between."""
     return np.clip((x - a) / (b - a), 0.0, 1.0)
 
 
-RAMP = Shape("ramp", 99, ("a", "b"), ramp, (_ordered("ab"),), "linear from a to b",
+RAMP = Shape("scratch_ramp", 99, ("a", "b"), scratch_ramp, (_ordered("ab"),), "linear from a to b",
              "{mu} = _clamp(({x} - {a}) / ({b} - {a}), 0.0, 1.0)")
 
 TERMS = {  # term name: (shape, parameters)
@@ -42,7 +42,7 @@ TERMS = {  # term name: (shape, parameters)
     "S": ("sigmoid", (1.5, 5.0)),
     "P": ("singleton", (5.0,)),
     "R": ("rect", (3.0, 7.0)),
-    "RA": ("ramp", (2.0, 8.0)),
+    "RA": ("scratch_ramp", (2.0, 8.0)),
 }
 
 
@@ -84,7 +84,7 @@ def ramp_first() -> Iterator[fuzzydsl.CompiledController]:
     """The test model compiled with `ramp` registered before every built-in shape (for the
     module's tests: a backend reads the registry when it writes or runs code)."""
     with SHAPES.extended(RAMP, first=True):
-        assert next(iter(SHAPES)) == "ramp"
+        assert next(iter(SHAPES)) == "scratch_ramp"
         yield fuzzydsl.compile(fuzzydsl.load("shapes.fz", text=_model_text())).controller()
 
 
@@ -99,7 +99,7 @@ def test_codes_are_the_entries_not_positions(ramp_first: fuzzydsl.CompiledContro
     plan = ramp_first.plan
     assert [SHAPES.by_code(c).name for c in plan.term_shape.tolist()] == [
         s for s, _ in TERMS.values()]
-    assert SHAPES.by_code(0).name == "gauss" and SHAPES["ramp"].code == 99
+    assert SHAPES.by_code(0).name == "gauss" and SHAPES["scratch_ramp"].code == 99
 
 
 def test_numpy_evaluator(ramp_first: fuzzydsl.CompiledController) -> None:

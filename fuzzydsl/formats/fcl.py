@@ -28,7 +28,7 @@ from .fll import Tokens, condition_text, parse_rule_tokens, rule_text
 
 METHODS = {"centroid": "COG", "bisector": "COA", "mom": "MM", "som": "LM", "lom": "RM",
            "weighted_average": "COGS"}
-ACCUS = {"max": "MAX", "probor": "ASUM"}
+ACCUS = {"max": "MAX", "probor": "ASUM", "bounded_sum": "BSUM"}
 ANDS = {"min": "MIN", "product": "PROD"}
 ORS = {"max": "MAX", "probor": "ASUM", "sum": "BSUM"}
 IMPORT_RESOLUTION = 100  # what fuzzylite 6 uses for an FCL Mamdani output
@@ -89,6 +89,10 @@ def write_fcl(engine: Engine) -> str:
     if not sugeno and engine.aggregation not in ACCUS:
         raise FormatError(f"FCL has no ACCU for aggregation {engine.aggregation} (its BSUM "
                           "is bounded at 1)", hint="use aggregation max or probor")
+    for what, op, table in (("AND", engine.and_op, ANDS), ("OR", engine.or_op, ORS),
+                            ("ACT", None if sugeno else engine.implication, ANDS)):
+        if op is not None and op not in table:
+            raise FormatError(f"FCL has no {what} for {op} (only {', '.join(table)})")
     lines = [f"// {note}" for note in engine.notes]  # fuzzylite 6 rejects (* *)
     lines += [f"FUNCTION_BLOCK {engine.name}", "", "VAR_INPUT"]
     lines += [f"    {v.name} : REAL;" for v in engine.inputs]

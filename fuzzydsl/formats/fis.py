@@ -46,6 +46,8 @@ def _mf(term: Term) -> str:
         kind, params = "gaussmf", (p[1] / math.sqrt(2.0), p[0])
     elif term.shape == "gauss_sd":
         kind, params = "gaussmf", (p[1], p[0])
+    elif term.shape == "gauss2":  # gauss2mf is [sigma1 mean1 sigma2 mean2]
+        kind, params = "gauss2mf", (p[1], p[0], p[3], p[2])
     elif term.shape == "rect":
         kind, params = "trapmf", (p[0], p[0], p[1], p[1])  # 1 on [a, b], 0 outside: exact
     elif term.shape in FIS_KINDS:
@@ -56,8 +58,11 @@ def _mf(term: Term) -> str:
     return f"'{term.name}':'{kind}',{_vector(params)}"
 
 
+# Our shapes whose parameters MATLAB writes in the same order, and its names for them
+# (dsigmf is MATLAB's plain difference, ours its absolute value: docs/formats.md).
 FIS_KINDS = {"tri": "trimf", "trap": "trapmf", "bell": "gbellmf", "sigmoid": "sigmf",
-             "constant": "constant", "linear": "linear"}
+             "zshape": "zmf", "sshape": "smf", "pishape": "pimf", "psigmoid": "psigmf",
+             "dsigmoid": "dsigmf", "constant": "constant", "linear": "linear"}
 
 
 def _literals(rule: Rule, engine: Engine) -> tuple[list[int], int]:
@@ -91,6 +96,14 @@ def write_fis(engine: Engine) -> str:
     uses_or = any(r.condition.op == "or" for r in engine.rules)
     if uses_or and engine.or_op not in OR_METHODS:
         raise FormatError(f"FIS has no OrMethod for or {engine.or_op} (only max, probor)")
+    if engine.and_op not in AND_METHODS:
+        raise FormatError(f"FIS has no AndMethod for and {engine.and_op} (only min, product)")
+    if not sugeno and engine.implication not in IMP_METHODS:
+        raise FormatError(f"FIS has no ImpMethod for implication {engine.implication} "
+                          "(only min, product)")
+    if not sugeno and engine.aggregation not in AGG_METHODS:
+        raise FormatError(f"FIS has no AggMethod for aggregation {engine.aggregation} "
+                          "(only max, sum, probor)")
     lines = ["[System]", f"Name='{engine.name}'", f"Type='{engine.kind}'", "Version=2.0",
              f"NumInputs={len(engine.inputs)}", f"NumOutputs={len(engine.outputs)}",
              f"NumRules={len(engine.rules)}", f"AndMethod='{AND_METHODS[engine.and_op]}'",
@@ -206,7 +219,8 @@ def _term(entry: _Entry, n_inputs: int) -> Term:
         raise FormatError("expected 'name':'type',[parameters]", entry.span)
     name, kind = m["name"], m["kind"]
     p = _numbers(m["params"], entry.span)
-    arity = {"trimf": 3, "trapmf": 4, "gaussmf": 2, "gbellmf": 3, "sigmf": 2, "constant": 1,
+    arity = {"trimf": 3, "trapmf": 4, "gaussmf": 2, "gbellmf": 3, "sigmf": 2, "zmf": 2,
+             "smf": 2, "pimf": 4, "psigmf": 4, "dsigmf": 4, "gauss2mf": 4, "constant": 1,
              "linear": n_inputs + 1}
     if kind not in arity:
         raise FormatError(f"membership function '{kind}' has no fuzzydsl counterpart",
@@ -217,6 +231,8 @@ def _term(entry: _Entry, n_inputs: int) -> Term:
         finite(value, entry.span, f"a parameter of term '{name}'")
     if kind == "gaussmf":
         return Term(name, "gauss_sd", (p[1], p[0]), entry.span)  # gaussmf is [sigma mean]
+    if kind == "gauss2mf":
+        return Term(name, "gauss2", (p[1], p[0], p[3], p[2]), entry.span)
     shape = {v: k for k, v in FIS_KINDS.items()}[kind]
     return Term(name, shape, tuple(p), entry.span)
 

@@ -30,9 +30,18 @@ from .engine import (
     resolution_of,
 )
 
-T_NORMS = {"min": "Minimum", "product": "AlgebraicProduct"}
-S_NORMS = {"max": "Maximum", "probor": "AlgebraicSum", "sum": "BoundedSum"}
-AGGREGATIONS = {"max": "Maximum", "sum": "UnboundedSum", "probor": "AlgebraicSum"}
+T_NORMS = {"min": "Minimum", "product": "AlgebraicProduct",
+           "bounded_difference": "BoundedDifference", "drastic_product": "DrasticProduct",
+           "einstein_product": "EinsteinProduct", "hamacher_product": "HamacherProduct",
+           "nilpotent_minimum": "NilpotentMinimum"}
+_S_NORMS = {"drastic_sum": "DrasticSum", "einstein_sum": "EinsteinSum",
+            "hamacher_sum": "HamacherSum", "nilpotent_maximum": "NilpotentMaximum",
+            "normalized_sum": "NormalizedSum"}
+# `sum` is bounded as `or` and unbounded as aggregation (operators.py)
+S_NORMS = {"max": "Maximum", "probor": "AlgebraicSum", "sum": "BoundedSum", **_S_NORMS,
+           "unbounded_sum": "UnboundedSum"}
+AGGREGATIONS = {"max": "Maximum", "sum": "UnboundedSum", "probor": "AlgebraicSum",
+                "bounded_sum": "BoundedSum", **_S_NORMS}
 DEFUZZIFIERS = {"centroid": "Centroid", "bisector": "Bisector", "mom": "MeanOfMaximum",
                 "som": "SmallestOfMaximum", "lom": "LargestOfMaximum",
                 "weighted_average": "WeightedAverage", "weighted_sum": "WeightedSum"}
@@ -62,6 +71,13 @@ def term_text(term: Term) -> str:
         kind, params = "Rectangle", p
     elif term.shape == "singleton":
         kind, params = "Rectangle", (p[0], p[0])  # 1 at x0 exactly, inclusive ends
+    elif term.shape in FLL_SAME_ORDER:
+        kind, params = FLL_SAME_ORDER[term.shape], p
+    elif term.shape in ("psigmoid", "dsigmoid"):  # ours (a1, c1, a2, c2), FLL left rising
+        kind = "SigmoidProduct" if term.shape == "psigmoid" else "SigmoidDifference"
+        params = (p[1], p[0], p[2], p[3])  # falling right: sigmoid(a2, c2) is (c2 a2)
+    elif term.shape == "binary":  # FLL's direction is a point: its infinity says the side
+        kind, params = "Binary", (p[0], math.copysign(math.inf, p[1]))
     elif term.shape == "constant":
         kind, params = "Constant", p
     elif term.shape == "linear":
@@ -71,8 +87,15 @@ def term_text(term: Term) -> str:
     return " ".join([kind, *(number(v) for v in params)])
 
 
+# Our shapes whose parameters FLL writes in the same order, by their FLL kind.
+FLL_SAME_ORDER = {"zshape": "ZShape", "sshape": "SShape", "pishape": "PiShape",
+                  "ramp": "Ramp", "cosine": "Cosine", "concave": "Concave", "spike": "Spike",
+                  "gauss2": "GaussianProduct"}
+FLL_SAME_ORDER_IN = {v: k for k, v in FLL_SAME_ORDER.items()}
 FLL_ARITY = {"Triangle": 3, "Trapezoid": 4, "Gaussian": 2, "Bell": 3, "Sigmoid": 2,
-             "Rectangle": 2, "Constant": 1}
+             "Rectangle": 2, "Constant": 1, "ZShape": 2, "SShape": 2, "PiShape": 4, "Ramp": 2,
+             "Cosine": 2, "Concave": 2, "Spike": 2, "Binary": 2, "SigmoidProduct": 4,
+             "SigmoidDifference": 4, "GaussianProduct": 4}
 
 
 def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) -> Term:
@@ -90,6 +113,15 @@ def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) 
         raise FormatError(f"term '{name}' has height {number(params[-1])}; fuzzydsl terms "
                           "have height 1", span)
     p = params[:arity]
+    if kind == "Binary":
+        return _binary_from_fll(name, p, span)
+    for value in p:  # only Binary's direction may be infinite
+        finite(value, span, f"a parameter of term '{name}'")
+    if kind in FLL_SAME_ORDER_IN:
+        return Term(name, FLL_SAME_ORDER_IN[kind], tuple(p), span)
+    if kind in ("SigmoidProduct", "SigmoidDifference"):  # left rising falling right
+        shape = "psigmoid" if kind == "SigmoidProduct" else "dsigmoid"
+        return Term(name, shape, (p[1], p[0], p[2], p[3]), span)
     if kind == "Triangle":
         return Term(name, "tri", tuple(p), span)
     if kind == "Trapezoid":
@@ -104,6 +136,16 @@ def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) 
         return Term(name, "singleton" if p[0] == p[1] else "rect",
                     (p[0],) if p[0] == p[1] else tuple(p), span)
     return Term(name, "constant", tuple(p), span)
+
+
+def _binary_from_fll(name: str, p: list[float], span: Span | None) -> Term:
+    """FLL `Binary start direction`: 1 from start towards the point `direction` (often
+    an infinity); ours keeps only the side, as the sign of its direction."""
+    start = finite(p[0], span, f"the start of term '{name}'")
+    if math.isnan(p[1]) or p[1] == start:
+        raise FormatError(f"term '{name}': a Binary's direction must lie on one side of its "
+                          f"start, got start {number(start)}, direction {number(p[1])}", span)
+    return Term(name, "binary", (start, 1.0 if p[1] > start else -1.0), span)
 
 
 # ---- writing -----------------------------------------------------------------------------
@@ -432,7 +474,7 @@ def _terms(src: SourceText, section: _Section) -> tuple[Term, ...]:
         params = []
         while tok.peek() is not None:
             text, p_span = tok.take("a parameter")
-            params.append(parse_number(text, p_span))
+            params.append(parse_number(text, p_span, allow_inf=kind == "Binary"))
         terms.append(term_from_fll(name, kind, params, span))
     return tuple(terms)
 
