@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import operator
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,7 @@ from numpy.typing import NDArray
 
 from . import nan_policy
 from .mamdani import mamdani_outputs
+from .norms import SNORM_FORMS, TNORM_FORMS, fold_clauses, fold_literals
 from .operators import SUGENO_METHODS, Defuzzifier, SNorm, TNorm
 from .plan import ControllerPlan, ProductGrid
 from .wording import plural
@@ -35,6 +37,9 @@ SNORM_REDUCEAT: dict[SNorm, Any] = {
     SNorm.MAX: lambda conj, starts: np.maximum.reduceat(conj, starts, axis=1),
     SNorm.PROBOR: lambda conj, starts: 1.0 - np.multiply.reduceat(1.0 - conj, starts, axis=1),
     SNorm.SUM: lambda conj, starts: np.minimum(1.0, np.add.reduceat(conj, starts, axis=1)),
+    # fuzzylite's other s-norms are no ufuncs: a left fold over each rule's clauses
+    **{m: partial(fold_clauses, SNORM_FORMS[m])
+       for m in SNorm if m not in (SNorm.MAX, SNorm.PROBOR, SNorm.SUM)},
 }
 # Samples per block: the temporaries stay in a core's L2, and OpenBLAS stays single-threaded
 # (its threads spin and lose badly on a shared machine: 8x slower at 8192 rows, measured).
@@ -139,8 +144,11 @@ def firing(plan: ControllerPlan, mu: F64, weight: F64) -> F64:
     ext = np.concatenate([mu, 1.0 - mu, np.ones((n, 1))], axis=1)
     if plan.and_code == TNorm.MIN:
         conj = min_conjunction(ext, plan.clause_lits)
-    else:
+    elif plan.and_code in TNORM_UFUNC:
         conj = TNORM_UFUNC[plan.and_code].reduce(ext[:, plan.clause_lits], axis=2)
+    else:  # fuzzylite's other t-norms: a left fold over the literals
+        conj = fold_literals(TNORM_FORMS[plan.and_code], ext, plan.clause_lits,
+                             ext.shape[1] - 1)
     if plan.single_clause:
         fire = conj
     else:

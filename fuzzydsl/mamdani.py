@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from .norms import AGGREGATION_FORMS, IMPLICATION_FORMS
 from .operators import Aggregation, Defuzzifier, Implication
 from .plan import ControllerPlan
 
@@ -27,8 +28,9 @@ MAMDANI_CHUNK_ELEMENTS = 1 << 16
 # and these comparisons run per output, per set and per chunk.
 CENTROID, BISECTOR, MOM, SOM, LOM = (Defuzzifier.CENTROID, Defuzzifier.BISECTOR,
                                      Defuzzifier.MOM, Defuzzifier.SOM, Defuzzifier.LOM)
-IMPLICATION_MIN = Implication.MIN
-AGGREGATION_MAX, AGGREGATION_SUM = Aggregation.MAX, Aggregation.SUM
+IMPLICATION_MIN, IMPLICATION_PRODUCT = Implication.MIN, Implication.PRODUCT
+AGGREGATION_MAX, AGGREGATION_SUM, AGGREGATION_PROBOR = (Aggregation.MAX, Aggregation.SUM,
+                                                        Aggregation.PROBOR)
 
 
 
@@ -86,7 +88,8 @@ def aggregate(implication: int, aggregation: int, fire: F64, shapes: F64,
     act = np.empty_like(agg)
     # One pass per set over the whole chunk (sets are an output's terms or rules, a
     # handful), in place, and only over the set's support: outside it the activated set
-    # is exactly 0, which leaves max, sum and probor unchanged. Sum and probor fold in
+    # is exactly 0 (T(w, 0) = 0 for every t-norm), which leaves every s-norm's value
+    # unchanged (S(a, 0) = a). Sum and probor fold in
     # rule order from 0 as fuzzylite does, so the aggregated set is bit-equal and the
     # tie-sensitive defuzzifiers (bisector, maxima) choose the same points.
     for s, (a, b) in enumerate(support or supports(shapes)):
@@ -96,16 +99,20 @@ def aggregate(implication: int, aggregation: int, fire: F64, shapes: F64,
         dst, out = act[:, a:b], agg[:, a:b]
         if implication == IMPLICATION_MIN:
             np.minimum(w, shapes[s, a:b], out=dst)
-        else:
+        elif implication == IMPLICATION_PRODUCT:
             np.multiply(w, shapes[s, a:b], out=dst)
+        else:  # fuzzylite's other t-norms (norms.py)
+            dst[...] = IMPLICATION_FORMS[implication](w, shapes[s, a:b])
         if aggregation == AGGREGATION_MAX:
             np.maximum(out, dst, out=out)
         elif aggregation == AGGREGATION_SUM:
             out += dst
-        else:  # (a + b) - a b, in fuzzylite's order of operations
+        elif aggregation == AGGREGATION_PROBOR:  # (a + b) - a b, in fuzzylite's order
             both = out * dst
             out += dst
             out -= both
+        else:  # fuzzylite's other s-norms, folded from 0 in the same order
+            out[...] = AGGREGATION_FORMS[aggregation](out, dst)
     return agg
 
 

@@ -30,11 +30,20 @@ class _Spelled(IntEnum):
         return tuple(m.spelling for m in cls)
 
 
+# The t-norms and s-norms after the first few are fuzzylite's (its norm.py), spelled as
+# fuzzylite names them; `sum` is bounded as `or` and unbounded as `aggregation` (as before).
+
+
 class TNorm(_Spelled):
     """`and`: how a clause's literals combine."""
 
     PRODUCT = 0
     MIN = 1
+    BOUNDED_DIFFERENCE = 2
+    DRASTIC_PRODUCT = 3
+    EINSTEIN_PRODUCT = 4
+    HAMACHER_PRODUCT = 5
+    NILPOTENT_MINIMUM = 6
 
 
 class SNorm(_Spelled):
@@ -42,22 +51,39 @@ class SNorm(_Spelled):
 
     MAX = 0
     PROBOR = 1
-    SUM = 2
+    SUM = 2  # bounded: min(1, a + b)
+    DRASTIC_SUM = 3
+    EINSTEIN_SUM = 4
+    HAMACHER_SUM = 5
+    NILPOTENT_MAXIMUM = 6
+    NORMALIZED_SUM = 7
+    UNBOUNDED_SUM = 8
 
 
 class Implication(_Spelled):
-    """Mamdani: how a rule's degree shapes its output term."""
+    """Mamdani: how a rule's degree shapes its output term (a t-norm)."""
 
     MIN = 0
     PRODUCT = 1
+    BOUNDED_DIFFERENCE = 2
+    DRASTIC_PRODUCT = 3
+    EINSTEIN_PRODUCT = 4
+    HAMACHER_PRODUCT = 5
+    NILPOTENT_MINIMUM = 6
 
 
 class Aggregation(_Spelled):
-    """Mamdani: how the activated sets of one output combine."""
+    """Mamdani: how the activated sets of one output combine (an s-norm)."""
 
     MAX = 0
-    SUM = 1
+    SUM = 1  # unbounded: a + b
     PROBOR = 2
+    BOUNDED_SUM = 3
+    DRASTIC_SUM = 4
+    EINSTEIN_SUM = 5
+    HAMACHER_SUM = 6
+    NILPOTENT_MAXIMUM = 7
+    NORMALIZED_SUM = 8
 
 
 class Defuzzifier(_Spelled):
