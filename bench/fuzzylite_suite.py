@@ -39,6 +39,8 @@ class Outcome:
     reason: str | None
     matched: int = 0
     rows: int = 0
+    # rows that differ only where fuzzylite gives NaN (no rule fired, `default: nan`)
+    at_nan: int = 0
 
     @property
     def group(self) -> str:
@@ -72,9 +74,9 @@ def _reason(exc: Exception) -> str:
     return first_line(str(exc))
 
 
-def run_engine(fll: Path, tol: float) -> Outcome:
+def run_engine(fll: Path, folder: Path, tol: float) -> Outcome:
     """Import one FLL engine and compare its FLD rows."""
-    name = str(fll.relative_to(fll.parents[1]))
+    name = str(fll.relative_to(folder))
     fld = fll.with_suffix(".fld")
     text = fll.read_text(encoding="utf-8")
     out_path = fll.with_suffix(".fz")  # named only: load() is given the text, nothing is written
@@ -95,7 +97,8 @@ def run_engine(fll: Path, tol: float) -> Outcome:
     span = np.array([v.hi - v.lo for v in engine.outputs], dtype=np.float64)
     scale = np.where(np.isfinite(span) & (span > 0), span, 1.0)
     same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= tol * scale)
-    return Outcome(name, None, int(same.all(axis=1).sum()), data.shape[0])
+    at_nan = ~same.all(axis=1) & (same | np.isnan(want)).all(axis=1)
+    return Outcome(name, None, int(same.all(axis=1).sum()), data.shape[0], int(at_nan.sum()))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -108,18 +111,24 @@ def main(argv: list[str] | None = None) -> int:
     folder = examples_folder(args.peer_python)
     engines = sorted(folder.rglob("*.fll"))
     start = time.perf_counter()
-    outcomes = [run_engine(f, args.tol) for f in engines]
+    outcomes = [run_engine(f, folder, args.tol) for f in engines]
     elapsed = time.perf_counter() - start
     for o in outcomes:
         if args.verbose or o.reason is None:
             detail = o.reason if o.reason is not None else f"{o.matched}/{o.rows} rows"
-            print(f"{o.name:45s} {detail}")
+            if o.at_nan:
+                detail += f" ({o.at_nan} differ only where fuzzylite gives NaN)"
+            print(f"{o.name:50s} {detail}")
     print()
     groups = Counter(o.group for o in outcomes)
     imported = sum(1 for o in outcomes if o.reason is None)
     print(f"{len(outcomes)} engines: {imported} import, {groups['all rows match']} match on "
           f"every row, {groups['some rows differ']} differ on some rows "
           f"({elapsed:.1f} s for the suite)")
+    nan_only = sum(1 for o in outcomes if o.group == "some rows differ"
+                   and o.matched + o.at_nan == o.rows)
+    print(f"  of those that differ, {nan_only} differ only in rows where fuzzylite gives NaN "
+          "(`default: nan`, imported as the range's middle)")
     reasons = Counter(o.reason for o in outcomes if o.reason is not None)
     for reason, count in reasons.most_common():
         print(f"  {count:3d}  {reason}")
