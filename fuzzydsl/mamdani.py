@@ -8,6 +8,8 @@ memory stays bounded; no Python loop runs over single samples or rules.
 With `aggregation max` the rules concluding the same output term are merged first:
 max_r (w_r ⊗ mu_t) equals (max_r w_r) ⊗ mu_t for ⊗ = min or product, exactly, since both
 are monotone in w, so the work per sample scales with the output's terms, not its rules.
+Every other t-norm (norms.py) is monotone too; its floating-point form may not be to the
+last bit, so there the merge can move a result by rounding (every backend merges alike).
 """
 
 from __future__ import annotations

@@ -13,6 +13,7 @@ import json
 import subprocess
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -133,7 +134,7 @@ def model() -> fuzzydsl.CompiledModel:
                                           text=_model_text()))
 
 
-def _inputs() -> dict[str, Array]:
+def _inputs() -> dict[str, Any]:
     t, h = np.meshgrid(np.linspace(0.0, 40.0, 23), np.linspace(0.0, 100.0, 23))
     return {"t": t.ravel(), "h": h.ravel()}
 

@@ -169,6 +169,7 @@ def test_invalid_parameters_are_positioned_errors(term: str, message: str) -> No
     with pytest.raises(FuzzyDslError) as info:
         fuzzydsl.load("bad.fz", text=text)
     [d] = info.value.diagnostics
+    assert d.span is not None
     assert (d.code, d.message, d.span.line, d.span.column) == ("membership", message, 2, 3)
 
 
