@@ -15,12 +15,14 @@ timing in a test is a matter of luck (speed goes in bench/).
 
 from __future__ import annotations
 
+import importlib.util
 import io
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -90,3 +92,26 @@ def run_cli(argv: Sequence[str]) -> CliRun:
     with redirect_stdout(out), redirect_stderr(err):
         status = main(list(argv))
     return CliRun(status, out.getvalue(), err.getvalue())
+
+
+def emit_and_import(model: Path, target: Path) -> ModuleType:
+    """`fuzzydsl compile MODEL --emit python TARGET`, then TARGET imported as a module."""
+    run = run_cli(["compile", str(model), "--emit", "python", str(target)])
+    assert run.status == 0, run.stderr
+    spec = importlib.util.spec_from_file_location(target.stem, target)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def one_output_per_term(terms: Mapping[str, tuple[str, Sequence[float]]]) -> str:
+    """A model over x in [0, 10] with one output per term (`weighted_sum` of a consequent 1):
+    each output `yNAME` is then that term's membership."""
+    lines = "\n".join(f"  {t} = {shape}({', '.join(repr(v) for v in params)})"
+                      for t, (shape, params) in terms.items())
+    outs = "\n".join(f"output y{t} [0, 1]" for t in terms)
+    rules = "\n".join(f"    if x is {t} then y{t} = 1" for t in terms)
+    ys = ", ".join(f"y{t}" for t in terms)
+    return (f"input x [0, 10] {{\n{lines}\n}}\n{outs}\n\ncontroller c(x) -> ({ys}) {{\n"
+            f"  defuzzify weighted_sum\n  default 0\n  rules {{\n{rules}\n  }}\n}}\n")

@@ -30,7 +30,6 @@ combinations, all of which run on `numpy` and `python`.
 from __future__ import annotations
 
 import functools
-import importlib.util
 import itertools
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,7 +38,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import FIXTURES, ROOT, VALID, run_cli
+from conftest import FIXTURES, ROOT, VALID, emit_and_import
 
 import fuzzydsl
 from fuzzydsl import ir
@@ -241,14 +240,7 @@ def _emit(source: Source, where: Path) -> ModuleType:
     if path is None:
         path = where / "variant.fz"
         path.write_text(source.text or "", encoding="utf-8")
-    target = where / f"gen_{_slug(source.label)}.py"
-    run = run_cli(["compile", str(path), "--emit", "python", str(target)])
-    assert run.status == 0, run.stderr
-    spec = importlib.util.spec_from_file_location(target.stem, target)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return emit_and_import(path, where / f"gen_{_slug(source.label)}.py")
 
 
 # The numpy column: chunks of the batch, one of a single sample.

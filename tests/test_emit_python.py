@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 from types import ModuleType
 
 import numpy as np
 import pytest
-from conftest import ROOT, VALID, run_cli
+from conftest import ROOT, VALID, emit_and_import, run_cli
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -19,14 +18,7 @@ MODELS = [ROOT / "models" / "target_flc.fz", *sorted(VALID.glob("*.fz"))]
 
 def _emit(model: Path, folder: Path) -> ModuleType:
     """Emit `model` through the CLI into `folder` and import the generated module."""
-    target = folder / f"gen_{model.stem}.py"
-    run = run_cli(["compile", str(model), "--emit", "python", str(target)])
-    assert run.status == 0, run.stderr
-    spec = importlib.util.spec_from_file_location(target.stem, target)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return emit_and_import(model, folder / f"gen_{model.stem}.py")
 
 
 def _inputs(compiled: fuzzydsl.CompiledController, rng: np.random.Generator, n: int

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import one_output_per_term
 from peer_support import requires_peer, run_peer
 
 import fuzzydsl
@@ -94,14 +95,7 @@ def _expected() -> np.ndarray:
 
 def _model_text(names: list[str] | None = None) -> str:
     """One output per term, `weighted_sum` of consequent 1: each output is its membership."""
-    names = list(TERMS) if names is None else names
-    terms = "\n".join(f"  {t} = {TERMS[t][0]}({', '.join(repr(v) for v in TERMS[t][1])})"
-                      for t in names)
-    outs = "\n".join(f"output y{t} [0, 1]" for t in names)
-    rules = "\n".join(f"    if x is {t} then y{t} = 1" for t in names)
-    ys = ", ".join(f"y{t}" for t in names)
-    return (f"input x [0, 10] {{\n{terms}\n}}\n{outs}\n\ncontroller c(x) -> ({ys}) {{\n"
-            f"  defuzzify weighted_sum\n  default 0\n  rules {{\n{rules}\n  }}\n}}\n")
+    return one_output_per_term({t: TERMS[t] for t in (list(TERMS) if names is None else names)})
 
 
 @pytest.fixture(scope="module")

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import one_output_per_term
 
 import fuzzydsl
 from fuzzydsl.backend import numba_available
@@ -70,13 +71,7 @@ def _by_hand(name: str, x: Array) -> Array:
 
 def _model_text() -> str:
     """One output per term, `weighted_sum` with consequent 1: each output is the membership."""
-    terms = "\n".join(f"  {t} = {s}({', '.join(repr(v) for v in p)})"
-                      for t, (s, p) in TERMS.items())
-    outs = "\n".join(f"output y{t} [0, 1]" for t in TERMS)
-    rules = "\n".join(f"    if x is {t} then y{t} = 1" for t in TERMS)
-    ys = ", ".join(f"y{t}" for t in TERMS)
-    return (f"input x [0, 10] {{\n{terms}\n}}\n{outs}\n\ncontroller c(x) -> ({ys}) {{\n"
-            f"  defuzzify weighted_sum\n  default 0\n  rules {{\n{rules}\n  }}\n}}\n")
+    return one_output_per_term(TERMS)
 
 
 @pytest.fixture(scope="module")
