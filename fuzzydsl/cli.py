@@ -189,7 +189,8 @@ def _load_plugins() -> None:
     """Import the modules that register the other subcommands."""
     import importlib
 
-    for module in ("cli_sim", "cli_tune", "cli_eval", "cli_review", "cli_formats", "cli_graph"):
+    for module in ("cli_sim", "cli_tune", "cli_eval", "cli_review", "cli_formats", "cli_graph",
+                   "cli_lsp"):
         try:
             importlib.import_module(f".{module}", __package__)
         except ModuleNotFoundError as exc:

@@ -29,6 +29,8 @@ EXIT_STATUS: dict[str, str] = {
     "plot": "0 drawn; 2 bad model or option",
     "export": "0 exported; 2 the model cannot be expressed in the format, or bad input",
     "import": "0 imported; 2 the file has an error (reported at its own line and column)",
+    "lsp": "0 the client ended the session; 2 pygls or lsprotocol is missing "
+           "(`pip install '.[lsp]'`)",
 }
 
 

@@ -1,0 +1,133 @@
+"""One model tree checked as `fuzzydsl compile` checks it, open documents read from memory.
+
+The loader reads imports from disk; an import that is open in the editor must be read
+from the editor's text instead, so `read_source` is swapped for the length of one load
+(one load at a time: `_LOCK`). A `texts` parameter on `loader.load_files` would make
+this swap unnecessary.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lark import Token, Tree
+
+from .. import api, loader
+from ..checks import check_model
+from ..compiled import LoadedModel
+from ..diagnostics import Diagnostic, DiagnosticSink, FuzzyDslError
+from ..ir import Model
+from ..lower import FileDecls, Lowerer
+from ..parser import SourceText, parse_partial
+from ..slots import SlotTable, collect_slots
+
+_LOCK = threading.Lock()
+
+
+def file_of(shown: str) -> Path:
+    """The absolute path behind a file name as diagnostics show it (relative to cwd)."""
+    return Path(os.path.abspath(shown))
+
+
+@contextmanager
+def _overlay(texts: Mapping[Path, str]) -> Iterator[None]:
+    original = loader.read_source
+
+    def read(path: Path) -> bytes:
+        text = texts.get(path)
+        return text.encode("utf-8") if text is not None else original(path)
+
+    loader.read_source = read
+    try:
+        yield
+    finally:
+        loader.read_source = original
+
+
+@dataclass
+class Analysis:
+    """What checking one root file found: diagnostics by file, and the model's parts."""
+
+    root: Path
+    diagnostics: dict[Path, list[Diagnostic]] = field(default_factory=dict)
+    unplaced: list[Diagnostic] = field(default_factory=list)  # no span: shown on the root
+    files: set[Path] = field(default_factory=set)
+    decls: dict[Path, FileDecls] = field(default_factory=dict)
+    model: Model | None = None
+    slots: SlotTable | None = None
+
+
+def clean_text(text: str) -> str:
+    """`text` with lone surrogates (JSON allows them) replaced one for one."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "replace").decode("utf-8")
+    return text
+
+
+def analyse(root: Path, texts: Mapping[Path, str]) -> Analysis:
+    """Load, check and compile `root` (as api.load and api.compile do), keeping diagnostics."""
+    sink = DiagnosticSink()
+    out = Analysis(root)
+    diags: list[Diagnostic] = []
+    with _LOCK, _overlay(texts):
+        result = loader.load_files(root, sink, text=texts.get(root))
+    out.files = {file_of(f) for f in result.sources._texts}  # every file that was read
+    out.files.add(root)
+    out.decls = {file_of(fd.path): fd for fd in result.files}
+    model = result.model
+    resolved = check_model(model, sink) if model is not None else {}
+    diags = sink.sorted()
+    if model is not None:
+        out.model = model
+        if not sink.errors:
+            slots = collect_slots(model)
+            out.slots = slots
+            loaded = LoadedModel(model, slots, sink.warnings, result.sources, resolved)
+            try:
+                api.compile(loaded)
+            except FuzzyDslError as exc:
+                diags += [d for d in exc.diagnostics if d not in diags]
+    for d in diags:
+        if d.span is None:
+            out.unplaced.append(d)
+        else:
+            out.diagnostics.setdefault(file_of(d.span.file), []).append(d)
+    return out
+
+
+@dataclass
+class FileView:
+    """One open file parsed and lowered alone: its tree and declarations, errors or not."""
+
+    text: str
+    tree: Tree[Token] | None
+    decls: FileDecls
+    # (rule, name) of each top-level declaration -> its (start, end) offsets: IR spans
+    # cover only a declaration's name.
+    extents: dict[tuple[str, str], tuple[int, int]] = field(default_factory=dict)
+
+    def extent(self, rule: str, name: str) -> tuple[int, int] | None:
+        return self.extents.get((rule, name))
+
+
+def view(path: Path, text: str) -> FileView:
+    """Parse and lower `text` alone (what parses of it), for outline, hover and completion."""
+    sink = DiagnosticSink()
+    shown = loader.display_path(path)
+    tree, _complete = parse_partial(SourceText(shown, text.removeprefix("\ufeff")), sink)
+    decls = Lowerer(shown, sink).lower(tree) if tree is not None else FileDecls(shown)
+    extents: dict[tuple[str, str], tuple[int, int]] = {}
+    for item in tree.children if tree is not None else []:
+        if isinstance(item, Tree) and not item.meta.empty:
+            name = next((c for c in item.children
+                         if isinstance(c, Token) and c.type == "NAME"), None)
+            if name is not None:
+                extents[(str(item.data), str(name))] = (item.meta.start_pos, item.meta.end_pos)
+    return FileView(text, tree, decls, extents)
