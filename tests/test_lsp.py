@@ -31,6 +31,7 @@ ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
 @pytest_lsp.fixture(scope="module", config=ClientServerConfig(
     server_command=[sys.executable, "-m", "fuzzydsl", "lsp"], server_env=ENV))
 async def client(lsp_client: LanguageClient):  # type: ignore[no-untyped-def]
+    lsp_client.protocol.fm.features[PUBLISH] = _record
     await lsp_client.initialize_session(lsp.InitializeParams(
         capabilities=lsp.ClientCapabilities(), root_uri=MODELS.as_uri()))
     yield
@@ -43,20 +44,21 @@ def uri(path: Path) -> str:
 
 async def diagnostics(client: LanguageClient, path: Path, version: int
                       ) -> list[lsp.Diagnostic]:
-    """The diagnostics published for `path` at `version` (waiting for them)."""
+    """The diagnostics published for `path` at `version` (waiting up to 30 s for them)."""
     async def wait() -> list[lsp.Diagnostic]:
-        while True:
-            got = client.diagnostics.get(uri(path))
-            if got is not None and client_versions.get(uri(path)) == version:
-                return list(got)
-            params = await client.wait_for_notification(PUBLISH)
-            client_versions[params.uri] = params.version
-            if params.uri == uri(path) and params.version == version:
-                return list(params.diagnostics)
+        while PUBLISHED.get(uri(path), (None, []))[0] != version:
+            await asyncio.sleep(0.005)
+        return PUBLISHED[uri(path)][1]
     return await asyncio.wait_for(wait(), 30)
 
 
-client_versions: dict[str, int | None] = {}
+# The last diagnostics published for each URI, with their version: recorded by our own
+# handler, since notifications arriving back to back would slip past wait_for_notification.
+PUBLISHED: dict[str, tuple[int | None, list[lsp.Diagnostic]]] = {}
+
+
+def _record(params: lsp.PublishDiagnosticsParams) -> None:
+    PUBLISHED[params.uri] = (params.version, list(params.diagnostics))
 
 
 def open_doc(client: LanguageClient, path: Path, text: str | None = None) -> str:
@@ -67,8 +69,7 @@ def open_doc(client: LanguageClient, path: Path, text: str | None = None) -> str
 
 
 def close_doc(client: LanguageClient, path: Path) -> None:
-    client.diagnostics.pop(uri(path), None)
-    client_versions.pop(uri(path), None)
+    PUBLISHED.pop(uri(path), None)
     client.text_document_did_close(lsp.DidCloseTextDocumentParams(
         lsp.TextDocumentIdentifier(uri(path))))
 
@@ -255,4 +256,52 @@ async def test_completion(client: LanguageClient) -> None:
         lsp.TextDocumentIdentifier(uri(VELOCITY)), position_of(vtext, "VS      | S", 10)))
     assert isinstance(result, lsp.CompletionList)
     assert [i.label for i in result.items] == ["Z", "S", "M", "L", "VL"]
+    close_doc(client, VELOCITY)
+
+
+SNIPPETS = ["", "}", "{", "|", " is ", "table T(d, phi) : speed {\n", "\n", "~", "tunable [",
+            "if", "é\U0001f600", "\r", "\r\n", "consts", "VS", "(", ")", "0.5", "#", '"']
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_random_edits_are_all_answered(client: LanguageClient) -> None:
+    import random
+
+    rng = random.Random(16)
+    text = open_doc(client, VELOCITY)
+    open_doc(client, HIERARCHY)
+    doc = VELOCITY
+    ident = lsp.TextDocumentIdentifier(uri(doc))
+    for version in range(2, 32):
+        a, b = sorted(rng.randrange(len(text) + 1) for _ in range(2))
+        b = min(b, a + rng.choice([0, 1, 5, 40]))
+        new = rng.choice(SNIPPETS)
+        lines = text[:b]
+        end = lsp.Position(lines.count("\n"), b - (lines.rfind("\n") + 1))
+        lines = text[:a]
+        start = lsp.Position(lines.count("\n"), a - (lines.rfind("\n") + 1))
+        if "\r" in text:  # positions above count \n only: send the whole text instead
+            text = text[:a] + new + text[b:]
+            change(client, doc, version, text)
+        else:
+            text = text[:a] + new + text[b:]
+            change(client, doc, version, new, (start.line, start.character, end.line,
+                                               end.character))
+        pos = lsp.Position(rng.randrange(40), rng.randrange(60))
+        await client.text_document_hover_async(lsp.HoverParams(ident, pos))
+        await client.text_document_completion_async(lsp.CompletionParams(ident, pos))
+        await client.text_document_definition_async(lsp.DefinitionParams(ident, pos))
+        await client.text_document_document_symbol_async(lsp.DocumentSymbolParams(ident))
+        await client.text_document_formatting_async(lsp.DocumentFormattingParams(
+            ident, lsp.FormattingOptions(2, True)))
+    # The server kept the same text as we did: its diagnostics are compile's on it.
+    change(client, doc, 100, text)
+    got = shown(await diagnostics(client, doc, 100))
+    assert got == expected(doc, text)
+    # A long paste (50 kB) is answered too.
+    pasted = "consts big {\n" + "".join(f"  c{i} = {i}\n" for i in range(4_000)) + "}\n"
+    change(client, doc, 101, VELOCITY.read_text(encoding="utf-8") + pasted)
+    assert await diagnostics(client, doc, 101) == []
+    await client.text_document_hover_async(lsp.HoverParams(ident, lsp.Position(3, 3)))
+    close_doc(client, HIERARCHY)
     close_doc(client, VELOCITY)

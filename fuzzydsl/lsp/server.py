@@ -24,11 +24,13 @@ from .. import __version__
 from ..diagnostics import Diagnostic, FuzzyDslError, Severity, Span
 from ..fmt import format_checked
 from ..loader import display_path
+from ..lower import FileDecls
 from . import features
 from .analysis import Analysis, FileView, analyse, clean_text, file_of, view
 from .positions import LineIndex
 
 log = logging.getLogger("fuzzydsl.lsp")
+SYNC_PARSE_LIMIT = 200_000  # characters a request may parse itself (a few tens of ms)
 R = TypeVar("R")
 
 
@@ -37,6 +39,7 @@ class Document:
 
     def __init__(self, uri: str, path: Path, text: str, version: int) -> None:
         self.uri, self.path, self.version = uri, path, version
+        self._last_view: FileView | None = FileView("", None, FileDecls(display_path(path)))
         self.set_text(text)
 
     def set_text(self, text: str) -> None:
@@ -54,9 +57,18 @@ class Document:
 
     @property
     def view(self) -> FileView:
+        """The parsed text; for a long text not parsed yet, the last one parsed (the worker
+        parses it: a request never waits seconds on a 10 MB paste)."""
         if self._view is None:
-            self._view = view(self.path, self.text)
+            if len(self.text) > SYNC_PARSE_LIMIT and self._last_view is not None:
+                return self._last_view
+            self.set_view(self.text, view(self.path, self.text))
+        assert self._view is not None
         return self._view
+
+    def set_view(self, text: str, parsed: FileView) -> None:
+        if text is self.text:
+            self._view = self._last_view = parsed
 
 
 class Protocol(LanguageServerProtocol):
@@ -137,6 +149,15 @@ class FzServer(LanguageServer):
                         continue
                     if root in {d.path for d in self.docs.values()}:
                         self.analyses[root] = result
+                for doc in list(self.docs.values()):
+                    if doc._view is None and not self._dirty:
+                        text = doc.text
+                        try:
+                            parsed = await loop.run_in_executor(None, view, doc.path, text)
+                        except Exception:
+                            log.exception("parsing %s failed", doc.path)
+                            continue
+                        doc.set_view(text, parsed)
                 if not self._dirty:
                     for stale in set(self.analyses) - self.roots():
                         del self.analyses[stale]
