@@ -1,0 +1,80 @@
+"""The editor packages: the VS Code manifest points at files that exist, and its TextMate
+grammar (read with a small scanner: leftmost match wins, the first pattern on a tie)
+scopes every word of every bundled model and knows every keyword of fz.lark."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+VSCODE = ROOT / "editors" / "vscode"
+GRAMMAR = json.loads((VSCODE / "syntaxes" / "fz.tmLanguage.json").read_text(encoding="utf-8"))
+MODELS = sorted([*(ROOT / "models").rglob("*.fz"), *(ROOT / "tests/fixtures/valid").rglob("*.fz")])
+
+
+def patterns() -> list[tuple[str, re.Pattern[str]]]:
+    out = []
+    for include in GRAMMAR["patterns"]:
+        rule = GRAMMAR["repository"][include["include"].lstrip("#")]
+        name = rule.get("name") or rule["captures"]["1"]["name"]
+        out.append((name, re.compile(rule["match"])))
+    return out
+
+
+def scopes(line: str) -> list[tuple[str, str]]:
+    """(text, scope) pieces of one line; unscoped text gets the scope ''."""
+    pats = patterns()
+    out: list[tuple[str, str]] = []
+    pos = 0
+    while pos < len(line):
+        best: tuple[int, int, str, re.Match[str]] | None = None
+        for order, (name, pat) in enumerate(pats):
+            m = pat.search(line, pos)
+            if m and m.end() > m.start() and (best is None or (m.start(), order) < best[:2]):
+                best = (m.start(), order, name, m)
+        if best is None:
+            out.append((line[pos:], ""))
+            break
+        start, _, name, m = best
+        if start > pos:
+            out.append((line[pos:start], ""))
+        out.append((m.group(), name))
+        pos = m.end()
+    return out
+
+
+def test_the_manifest_names_files_that_exist() -> None:
+    manifest = json.loads((VSCODE / "package.json").read_text(encoding="utf-8"))
+    (lang,) = manifest["contributes"]["languages"]
+    assert lang["id"] == "fz" and lang["extensions"] == [".fz"]
+    assert (VSCODE / lang["configuration"]).is_file()
+    (grammar,) = manifest["contributes"]["grammars"]
+    assert grammar["scopeName"] == GRAMMAR["scopeName"]
+    assert (VSCODE / grammar["path"]).resolve() == (VSCODE / "syntaxes/fz.tmLanguage.json")
+    assert (VSCODE / manifest["main"]).is_file()
+    json.loads((VSCODE / "language-configuration.json").read_text(encoding="utf-8"))
+
+
+def test_every_keyword_of_the_grammar_is_scoped_a_keyword() -> None:
+    words = set(re.findall(r'"([a-z]+)"', (ROOT / "fuzzydsl/fz.lark").read_text()))
+    for word in words:
+        ((text, scope),) = scopes(word)
+        assert scope.startswith(("keyword.", "storage.")), (word, scope)
+
+
+@pytest.mark.parametrize("path", MODELS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_only_blanks_and_brackets_are_left_unscoped(path: Path) -> None:
+    for line in path.read_text(encoding="utf-8").splitlines():
+        left = "".join(t for t, s in scopes(line) if not s)
+        assert re.fullmatch(r"[\s\[\](){},:]*", left), (line, left)
+
+
+def test_a_comment_hides_what_follows_and_numbers_are_numbers() -> None:
+    assert scopes("  S = 20  # table VR") == [
+        ("  ", ""), ("S", "variable.other.fz"), (" ", ""), ("=", "keyword.operator.fz"),
+        (" ", ""), ("20", "constant.numeric.fz"), ("  ", ""),
+        ("# table VR", "comment.line.number-sign.fz")]
