@@ -62,7 +62,7 @@ def test_the_manifest_names_files_that_exist() -> None:
 def test_every_keyword_of_the_grammar_is_scoped_a_keyword() -> None:
     words = set(re.findall(r'"([a-z]+)"', (ROOT / "fuzzydsl/fz.lark").read_text()))
     for word in words:
-        ((text, scope),) = scopes(word)
+        ((_text, scope),) = scopes(word)
         assert scope.startswith(("keyword.", "storage.")), (word, scope)
 
 

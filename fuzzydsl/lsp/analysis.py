@@ -4,6 +4,10 @@ The loader reads imports from disk; an import that is open in the editor must be
 from the editor's text instead, so `read_source` is swapped for the length of one load
 (one load at a time: `_LOCK`). A `texts` parameter on `loader.load_files` would make
 this swap unnecessary.
+
+Parsing is most of a check's time, and a keystroke changes one file of a tree: the loader's
+`parse_partial` is swapped too, for one that remembers the last trees by (file, text), with
+the diagnostics they gave (replayed on a hit). Lowering never changes a tree.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Iterator, Mapping
+from collections import OrderedDict
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,6 +39,31 @@ def file_of(shown: str) -> Path:
     return Path(os.path.abspath(shown))
 
 
+Parsed = tuple[Tree[Token] | None, bool, list[Diagnostic]]
+_PARSED: OrderedDict[tuple[str, str], Parsed] = OrderedDict()
+PARSE_CACHE_SIZE = 64
+_PARSE_LOCK = threading.Lock()
+
+
+def parse_cached(source: SourceText, sink: DiagnosticSink) -> tuple[Tree[Token] | None, bool]:
+    """`parser.parse_partial`, remembering the last PARSE_CACHE_SIZE results."""
+    key = (source.path, source.text)
+    with _PARSE_LOCK:
+        hit = _PARSED.get(key)
+        if hit is not None:
+            _PARSED.move_to_end(key)
+    if hit is None:
+        own = DiagnosticSink()
+        tree, complete = parse_partial(source, own)
+        hit = (tree, complete, own.items)
+        with _PARSE_LOCK:
+            _PARSED[key] = hit
+            while len(_PARSED) > PARSE_CACHE_SIZE:
+                _PARSED.popitem(last=False)
+    sink.extend(hit[2])
+    return hit[0], hit[1]
+
+
 @contextmanager
 def _overlay(texts: Mapping[Path, str]) -> Iterator[None]:
     original = loader.read_source
@@ -43,10 +73,12 @@ def _overlay(texts: Mapping[Path, str]) -> Iterator[None]:
         return text.encode("utf-8") if text is not None else original(path)
 
     loader.read_source = read
+    loader.parse_partial = parse_cached
     try:
         yield
     finally:
         loader.read_source = original
+        loader.parse_partial = parse_partial
 
 
 @dataclass
@@ -78,8 +110,6 @@ def analyse(root: Path, texts: Mapping[Path, str]) -> Analysis:
     diags: list[Diagnostic] = []
     with _LOCK, _overlay(texts):
         result = loader.load_files(root, sink, text=texts.get(root))
-    out.files = {file_of(f) for f in result.sources._texts}  # every file that was read
-    out.files.add(root)
     out.decls = {file_of(fd.path): fd for fd in result.files}
     model = result.model
     resolved = check_model(model, sink) if model is not None else {}
@@ -94,6 +124,8 @@ def analyse(root: Path, texts: Mapping[Path, str]) -> Analysis:
                 api.compile(loaded)
             except FuzzyDslError as exc:
                 diags += [d for d in exc.diagnostics if d not in diags]
+    # The files of the tree: those that parsed, and those that did not (they have errors).
+    out.files = {root, *out.decls, *(file_of(d.span.file) for d in diags if d.span)}
     for d in diags:
         if d.span is None:
             out.unplaced.append(d)
@@ -121,7 +153,7 @@ def view(path: Path, text: str) -> FileView:
     """Parse and lower `text` alone (what parses of it), for outline, hover and completion."""
     sink = DiagnosticSink()
     shown = loader.display_path(path)
-    tree, _complete = parse_partial(SourceText(shown, text.removeprefix("\ufeff")), sink)
+    tree, _complete = parse_cached(SourceText(shown, text.removeprefix("\ufeff")), sink)
     decls = Lowerer(shown, sink).lower(tree) if tree is not None else FileDecls(shown)
     extents: dict[tuple[str, str], tuple[int, int]] = {}
     for item in tree.children if tree is not None else []:

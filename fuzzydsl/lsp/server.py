@@ -149,19 +149,19 @@ class FzServer(LanguageServer):
                         continue
                     if root in {d.path for d in self.docs.values()}:
                         self.analyses[root] = result
-                for doc in list(self.docs.values()):
-                    if doc._view is None and not self._dirty:
-                        text = doc.text
-                        try:
-                            parsed = await loop.run_in_executor(None, view, doc.path, text)
-                        except Exception:
-                            log.exception("parsing %s failed", doc.path)
-                            continue
-                        doc.set_view(text, parsed)
                 if not self._dirty:
                     for stale in set(self.analyses) - self.roots():
                         del self.analyses[stale]
                     self.publish()
+                    for doc in list(self.docs.values()):
+                        if doc._view is None and not self._dirty:
+                            text = doc.text
+                            try:
+                                parsed = await loop.run_in_executor(None, view, doc.path, text)
+                            except Exception:
+                                log.exception("parsing %s failed", doc.path)
+                                continue
+                            doc.set_view(text, parsed)
         finally:
             self._running = False
             if self._dirty:
