@@ -305,3 +305,22 @@ async def test_random_edits_are_all_answered(client: LanguageClient) -> None:
     await client.text_document_hover_async(lsp.HoverParams(ident, lsp.Position(3, 3)))
     close_doc(client, HIERARCHY)
     close_doc(client, VELOCITY)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_a_did_you_mean_hint_is_a_quick_fix(client: LanguageClient) -> None:
+    text = ("input x [0, 1] {\n  LO HI = tri_partition()\n}\noutput y [0, 1]\n"
+            "controller c(x) -> (y) {\n  default 0\n  rules { if x is LOW then y = 1 }\n}\n")
+    path = MODELS / "scratch_fix.fz"
+    open_doc(client, path, text)
+    (diag,) = await diagnostics(client, path, 1)
+    assert diag.message == "'LOW' is not a term of 'x'"
+    actions = await client.text_document_code_action_async(lsp.CodeActionParams(
+        lsp.TextDocumentIdentifier(uri(path)), diag.range, lsp.CodeActionContext([diag])))
+    assert actions is not None
+    (action,) = actions
+    assert isinstance(action, lsp.CodeAction) and action.edit and action.edit.changes
+    (edit,) = action.edit.changes[uri(path)]
+    assert edit.new_text == "LO"
+    assert edit.range == lsp.Range(position_of(text, "LOW"), position_of(text, "LOW", 3))
+    close_doc(client, path)

@@ -315,3 +315,27 @@ def symbols(view: FileView) -> list[Symbol]:
         add(s.name, "system", s, [(i.name, "instance", i.span) for i in s.instances if i.span])
     out.sort(key=lambda s: s[2].start)
     return out
+
+
+_SUGGESTION = re.compile(r"did you mean '([A-Za-z_]\w*)'\?")
+_QUOTED = re.compile(r"'([A-Za-z_]\w*)'")
+
+
+def quick_fix(text: str, start: int, end: int, message: str, hint: str
+              ) -> tuple[int, int, str] | None:
+    """The edit a "did you mean" hint asks for: (start, end, new name) within text[start:end].
+
+    A diagnostic's span can be wider than the misspelt name (`x is LOW` for the term LOW):
+    the name is the first one quoted in the message that stands as a word in the span.
+    """
+    wanted = _SUGGESTION.search(hint)
+    if wanted is None:
+        return None
+    chunk = text[start:end]
+    for name in _QUOTED.findall(message):
+        found = [m for m in re.finditer(rf"(?<![A-Za-z_0-9]){re.escape(name)}(?![A-Za-z_0-9])",
+                                        chunk)]
+        if found and name != wanted.group(1):
+            m = found[-1]
+            return start + m.start(), start + m.end(), wanted.group(1)
+    return None

@@ -376,6 +376,30 @@ def folding(ls: FzServer, params: lsp.FoldingRangeParams) -> list[lsp.FoldingRan
     return _with_doc(params.text_document.uri, run, [])
 
 
+@server.feature(lsp.TEXT_DOCUMENT_CODE_ACTION,
+                lsp.CodeActionOptions(code_action_kinds=[lsp.CodeActionKind.QuickFix]))
+def code_action(ls: FzServer, params: lsp.CodeActionParams) -> list[lsp.CodeAction]:
+    """The "did you mean" fixes of the diagnostics under the cursor, one click each."""
+    def run(doc: Document) -> list[lsp.CodeAction]:
+        out = []
+        for diag in params.context.diagnostics:
+            for info in diag.related_information or []:
+                start = doc.lines.offset(diag.range.start.line, diag.range.start.character)
+                end = doc.lines.offset(diag.range.end.line, diag.range.end.character)
+                fix = features.quick_fix(doc.text, start, end, diag.message, info.message)
+                if fix is None:
+                    continue
+                a, b, name = fix
+                edit = lsp.TextEdit(lsp.Range(lsp.Position(*doc.lines.position(a)),
+                                              lsp.Position(*doc.lines.position(b))), name)
+                out.append(lsp.CodeAction(
+                    f"Change to '{name}'", kind=lsp.CodeActionKind.QuickFix,
+                    diagnostics=[diag], is_preferred=True,
+                    edit=lsp.WorkspaceEdit(changes={doc.uri: [edit]})))
+        return out
+    return _with_doc(params.text_document.uri, run, [])
+
+
 def run() -> None:
     """Serve over stdin and stdout until the client says exit."""
     logging.basicConfig(level=logging.WARNING, format="fuzzydsl lsp: %(message)s")
