@@ -324,3 +324,31 @@ async def test_a_did_you_mean_hint_is_a_quick_fix(client: LanguageClient) -> Non
     assert edit.new_text == "LO"
     assert edit.range == lsp.Range(position_of(text, "LOW"), position_of(text, "LOW", 3))
     close_doc(client, path)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_references_across_imports(client: LanguageClient) -> None:
+    htext = open_doc(client, HIERARCHY)
+    await diagnostics(client, HIERARCHY, 1)
+    # The variable `index` of the hierarchy: its declaration and the 8 ports typed with it.
+    found = await client.text_document_references_async(lsp.ReferenceParams(
+        text_document=lsp.TextDocumentIdentifier(uri(HIERARCHY)),
+        position=position_of(htext, "input index", 6),
+        context=lsp.ReferenceContext(include_declaration=True)))
+    assert found is not None
+    assert {f.uri for f in found} == {uri(HIERARCHY)}
+    assert len(found) == 1 + htext.count(": index,") + htext.count(": index)")
+    # The table VR: declared in rules/velocity.fz, used in target_flc.fz and the hierarchy.
+    found = await client.text_document_references_async(lsp.ReferenceParams(
+        text_document=lsp.TextDocumentIdentifier(uri(HIERARCHY)),
+        position=position_of(htext, "= table VR", 8),
+        context=lsp.ReferenceContext(include_declaration=False)))
+    assert found is not None
+    assert sorted(Path(to_path(f.uri)).name for f in found) == ["khepera_hierarchy.fz",
+                                                                  "target_flc.fz"]
+    close_doc(client, HIERARCHY)
+
+
+def to_path(u: str) -> str:
+    from urllib.parse import unquote, urlparse
+    return unquote(urlparse(u).path)

@@ -11,6 +11,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import TypeVar
 
+from lark import Token
+
 from ..diagnostics import Span
 from ..fz_print import short_number as fmt_number
 from ..ir import Cell, Const, ConstSet, Controller, Node, Num, Port, System, Table, Term, Variable
@@ -339,3 +341,27 @@ def quick_fix(text: str, start: int, end: int, message: str, hint: str
             m = found[-1]
             return start + m.start(), start + m.end(), wanted.group(1)
     return None
+
+
+def _same(a: Span | None, b: Span | None) -> bool:
+    return a is not None and b is not None and a.file == b.file and a.start == b.start
+
+
+def references(views: Iterable[FileView], names: Names, decl: Span,
+               include_declaration: bool = True) -> list[tuple[str, int, int]]:
+    """(file as shown, start, end) of every name in `views` that resolves to `decl`."""
+    out: list[tuple[str, int, int]] = []
+    for v in views:
+        if v.tree is None:
+            continue
+        for tok in v.tree.scan_values(lambda t: isinstance(t, Token) and t.type == "NAME"):
+            at = tok.start_pos or 0
+            target = target_at(v.tree, v.decls, at, v.extents)
+            if target is None:
+                continue
+            node = resolve(names, target)
+            if node is not None and _same(node.span, decl):
+                if include_declaration or not (node.span and node.span.start == at
+                                               and node.span.file == v.decls.path):
+                    out.append((v.decls.path, at, tok.end_pos or at))
+    return out

@@ -376,6 +376,34 @@ def folding(ls: FzServer, params: lsp.FoldingRangeParams) -> list[lsp.FoldingRan
     return _with_doc(params.text_document.uri, run, [])
 
 
+@server.feature(lsp.TEXT_DOCUMENT_REFERENCES)
+def references(ls: FzServer, params: lsp.ReferenceParams) -> list[lsp.Location]:
+    """Every use of the declaration under the cursor in the files of its model tree."""
+    def run(doc: Document) -> list[lsp.Location]:
+        offset = doc.lines.offset(params.position.line, params.position.character)
+        names = ls.names_for(doc)
+        decl = features.definition(doc.view, names, offset)
+        if decl is None:
+            return []
+        tree = next((a for a in ls.analyses.values() if doc.path in a.files), None)
+        paths = sorted(tree.files) if tree is not None else [doc.path]
+        views = []
+        for path in paths:
+            open_doc = ls.doc_at(path)
+            views.append(open_doc.view if open_doc is not None
+                         else view(path, ls.text_of(path)))
+        found = features.references(views, names, decl, params.context.include_declaration)
+        out = []
+        for shown, start, end in found:
+            path = file_of(shown)
+            span = Span(file=shown, line=1, column=1, end_line=1, end_column=1, start=start,
+                        end=end)
+            out.append(lsp.Location(from_fs_path(str(path)) or path.as_uri(),
+                                    ls.range_of(path, span)))
+        return out
+    return _with_doc(params.text_document.uri, run, [])
+
+
 @server.feature(lsp.TEXT_DOCUMENT_CODE_ACTION,
                 lsp.CodeActionOptions(code_action_kinds=[lsp.CodeActionKind.QuickFix]))
 def code_action(ls: FzServer, params: lsp.CodeActionParams) -> list[lsp.CodeAction]:
