@@ -360,8 +360,9 @@ def references(views: Iterable[FileView], names: Names, decl: Span,
             if target is None:
                 continue
             node = resolve(names, target)
-            if node is not None and _same(node.span, decl):
-                if include_declaration or not (node.span and node.span.start == at
-                                               and node.span.file == v.decls.path):
-                    out.append((v.decls.path, at, tok.end_pos or at))
+            is_decl = node is not None and node.span is not None \
+                and node.span.start == at and node.span.file == v.decls.path
+            if node is not None and _same(node.span, decl) and (include_declaration
+                                                                or not is_decl):
+                out.append((v.decls.path, at, tok.end_pos or at))
     return out
