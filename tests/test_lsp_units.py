@@ -64,3 +64,20 @@ def test_a_half_typed_table_gives_a_view_and_no_exception() -> None:
         hover(v, names, offset)
         completions(v, names, offset)
     assert [s[0] for s in symbols(v)] == ["s"]
+
+
+def test_hover_on_the_hierarchys_system_constant_and_instance() -> None:
+    from fuzzydsl.lsp.analysis import analyse, view
+    from fuzzydsl.lsp.features import Names, hover
+
+    root = Path(__file__).resolve().parent.parent / "models" / "khepera_hierarchy.fz"
+    tree = analyse(root, {})
+    text = root.read_text(encoding="utf-8")
+    v = view(root, text)
+    names = Names.of(tree.decls.values(), tree.slots)
+    found = hover(v, names, text.index("const k_rep") + 6)
+    assert found is not None and found[0] == "constant `khepera.k_rep` = 1, tunable [0, 2]"
+    found = hover(v, names, text.index("  back      = flc_back") + 2)
+    assert found is not None
+    assert found[0] == "instance `back` of controller `flc_back`(I7: index, I8: index) -> " \
+                       "(I: index_out), sugeno"

@@ -15,7 +15,20 @@ from lark import Token
 
 from ..diagnostics import Span
 from ..fz_print import short_number as fmt_number
-from ..ir import Cell, Const, ConstSet, Controller, Node, Num, Port, System, Table, Term, Variable
+from ..ir import (
+    Cell,
+    Const,
+    ConstSet,
+    Controller,
+    Node,
+    Num,
+    Port,
+    SysConst,
+    System,
+    Table,
+    Term,
+    Variable,
+)
 from ..lower import FileDecls
 from ..membership import PARTITIONS, SHAPES
 from ..slots import SlotTable
@@ -167,7 +180,7 @@ def resolve(names: Names, target: Target) -> Node | None:
         return names.systems.get(target.name)
     if k == "port":
         return names.port(target.scope, target.name)
-    if k == "instance":
+    if k in ("instance", "sys_const"):
         sysm = names.systems.get(target.scope or "")
         if sysm is not None:
             return next((i for i in sysm.instances if i.name == target.name), None) \
@@ -216,6 +229,10 @@ def _hover_text(names: Names, target: Target) -> str | None:
         return f"port `{node.name}`: " + (variable_hover(var) if var else f"`{node.var}`")
     if isinstance(node, System):
         return f"system `{node.name}`: {len(node.instances)} instances"
+    if isinstance(node, SysConst):
+        return f"constant `{target.scope}.{node.name}` = {_num(node.value)}" + (
+            f", tunable [{fmt_number(node.value.tunable.lo)}, "
+            f"{fmt_number(node.value.tunable.hi)}]" if node.value.tunable else "")
     inst = node
     if inst is not None and hasattr(inst, "controller"):
         ctrl = names.controllers.get(inst.controller)
