@@ -126,7 +126,7 @@ def test_a_file_with_nothing_to_run(
         ("compil", "fuzzydsl: error: unknown command 'compil'; did you mean 'compile'?"),
         ("rn", "fuzzydsl: error: unknown command 'rn'; did you mean 'run'?"),
         ("contoller", "fuzzydsl: error: unknown command 'contoller'; the commands are compile, "
-         "diff, eval, explain, export, fmt, git-diff, graph, import, plot, run, tune"),
+         "diff, eval, explain, export, fmt, git-diff, graph, import, lsp, plot, run, tune"),
     ],
 )
 def test_unknown_commands_get_a_suggestion(
