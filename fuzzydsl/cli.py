@@ -190,7 +190,7 @@ def _load_plugins() -> None:
     import importlib
 
     for module in ("cli_sim", "cli_tune", "cli_eval", "cli_review", "cli_formats", "cli_graph",
-                   "cli_check"):
+                   "cli_check", "cli_lsp"):
         try:
             importlib.import_module(f".{module}", __package__)
         except ModuleNotFoundError as exc:

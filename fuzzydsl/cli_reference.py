@@ -31,6 +31,8 @@ EXIT_STATUS: dict[str, str] = {
     "import": "0 imported; 2 the file has an error (reported at its own line and column)",
     "check": "0 analysed, whether or not there are warnings; 2 with --strict: some finding "
              "(reported as an error), or a bad model or option",
+    "lsp": "0 the client ended the session; 2 pygls or lsprotocol is missing "
+           "(`pip install '.[lsp]'`)",
 }
 
 
