@@ -12,8 +12,9 @@ import os
 import shutil
 import stat
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import TextIO
 
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 
@@ -95,6 +96,33 @@ def _stage(target: Path, data: bytes) -> str:
             os.unlink(tmp)
         raise
     return tmp
+
+
+@contextlib.contextmanager
+def open_text_atomic(path: str | os.PathLike[str]) -> Iterator[TextIO]:
+    """A text stream that becomes `path` (through its symlinks) when the block ends without
+    an exception, and leaves nothing behind when it raises: for outputs written in pieces,
+    too large to hold in memory. OS errors become WriteError."""
+    target = real_target(path)
+    try:
+        _make_folders(target.parent)
+        mode = _mode_for(target)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise WriteError(path, exc) from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, mode)  # mkstemp makes the file 0600
+        os.replace(tmp, target)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise WriteError(path, exc) from None
+        raise
 
 
 def _replace_all(staged: list[tuple[str | os.PathLike[str], Path, str]]) -> None:

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import os
-import stat
 import sys
-import tempfile
 from collections.abc import Iterator, Sequence
 from typing import TextIO
 
@@ -15,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import api
-from .atomic import WriteError
+from .atomic import open_text_atomic
 from .cli import ExitCode, command, load_or_exit, print_diagnostics
 from .columns import Evaluator, evaluator_for
 from .data import CHUNK_ROWS, Chunk, DataError, DataReader, error_sources
@@ -64,41 +61,15 @@ def _error(message: str) -> FuzzyDslError:
 
 @contextlib.contextmanager
 def _open_output(path: str, force: bool, reads: dict[PathLike, str]) -> Iterator[TextIO]:
-    """The output stream: stdout, or a temporary file renamed over `path` on success (the
-    checks and the symlink rule of `outputs`, checked before any row is read)."""
+    """The output stream: stdout, or `path` written atomically (checked by `outputs` before
+    any row is read)."""
     if path == "-":
         yield sys.stdout
         sys.stdout.flush()
         return
-    (out,) = plan_outputs([Wanted("-o", path)], reads, force)
-    target = out.target
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        mode = stat.S_IMODE(target.stat().st_mode) if out.exists else _new_file_mode()
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    except OSError as exc:
-        raise WriteError(path, exc) from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, target)
-    except OSError as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise WriteError(path, exc) from None
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def _new_file_mode() -> int:
-    umask = os.umask(0)
-    os.umask(umask)
-    return 0o666 & ~umask
+    plan_outputs([Wanted("-o", path)], reads, force)
+    with open_text_atomic(path) as out:
+        yield out
 
 
 @command("eval", _options)

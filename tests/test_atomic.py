@@ -40,3 +40,22 @@ def test_symlink_written_through_keeping_link_and_mode(tmp_path: Path) -> None:
     assert target.read_text() == "new"
     assert stat.S_IMODE(target.stat().st_mode) == 0o640
     assert sorted(p.name for p in (tmp_path / "real").iterdir()) == ["m.fz"]
+
+
+def test_a_text_stream_lands_whole_or_not_at_all(tmp_path: Path) -> None:
+    from fuzzydsl.atomic import open_text_atomic
+
+    target = tmp_path / "deep" / "out.csv"
+    with open_text_atomic(target) as fh:
+        fh.write("a,b\n")
+        assert not target.exists()  # nothing is visible before the block ends
+        fh.write("1,2\n")
+    assert target.read_text() == "a,b\n1,2\n"
+    try:
+        with open_text_atomic(target) as fh:
+            fh.write("partial")
+            raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        pass
+    assert target.read_text() == "a,b\n1,2\n"  # the old file stays, no temporary is left
+    assert sorted(p.name for p in target.parent.iterdir()) == ["out.csv"]
