@@ -9,14 +9,18 @@ from __future__ import annotations
 import errno
 import os
 import stat
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
+
+if TYPE_CHECKING:
+    from lark import Token, Tree
 
 from . import ir
 from .diagnostics import DiagnosticSink, SourceCache, Span
 from .lower import FileDecls, Lowerer
-from .parser import decode_source, parse_partial
+from .parser import SourceText, decode_source, parse_partial
 
 MAX_FILE_BYTES = 64 * 1024 * 1024
 
@@ -75,9 +79,17 @@ def read_source(path: Path) -> bytes:
     return data
 
 
+Parse = Callable[[SourceText, DiagnosticSink], "tuple[Tree[Token] | None, bool]"]
+
+
 def load_files(root: str | os.PathLike[str], sink: DiagnosticSink,
-               text: str | None = None) -> LoadResult:
-    """Parse `root` and every file it imports, reporting problems to `sink`."""
+               text: str | None = None, *, texts: Mapping[Path, str] | None = None,
+               parse: Parse = parse_partial) -> LoadResult:
+    """Parse `root` and every file it imports, reporting problems to `sink`.
+
+    `text` is the root's text, `texts` any file's (by resolved path: an editor's unsaved
+    buffers), read instead of the disk; `parse` turns a source into a tree (an editor
+    passes one that remembers trees it parsed before)."""
     resolved = _resolve(Path(root))
     if resolved is None:
         sink.error("io", f"'{os.fspath(root)}' is a symbolic link that loops", None)
@@ -125,7 +137,7 @@ def load_files(root: str | os.PathLike[str], sink: DiagnosticSink,
             failed = True
             return
         sources.add(shown, source.text)
-        tree, complete = parse_partial(source, sink)
+        tree, complete = parse(source, sink)
         if not complete:
             # Lower what parsed, for its local errors; the model is not checked as a whole.
             failed = True
@@ -149,10 +161,10 @@ def load_files(root: str | os.PathLike[str], sink: DiagnosticSink,
             if not rel.endswith(".fz"):
                 sink.error("import-missing", f"import '{rel}' is not a .fz file", span)
                 continue
-            visit(target, [*chain, path], span, None)
+            visit(target, [*chain, path], span, (texts or {}).get(target))
         order.append(path)
 
-    visit(root_path, [], None, text)
+    visit(root_path, [], None, text if text is not None else (texts or {}).get(root_path))
     files = [decls[p] for p in order]
     if failed or not files:
         return LoadResult(None, files, sources)

@@ -112,3 +112,19 @@ def test_an_error_in_an_imported_file_names_that_file(tmp_path: Path) -> None:
     assert diag.span is not None
     assert Path(diag.span.file).resolve() == (tmp_path / "lib" / "bad.fz").resolve()
     assert (diag.span.line, diag.span.column) == (1, 9)
+
+
+def test_an_imported_file_can_be_read_from_memory(tmp_path: Path) -> None:
+    """`load_files(texts=...)`: an editor's unsaved import is read instead of the disk."""
+    from fuzzydsl.diagnostics import DiagnosticSink
+    from fuzzydsl.loader import load_files
+
+    (tmp_path / "lib.fz").write_text("consts k {\n  A = 1\n}\n")
+    root = tmp_path / "m.fz"
+    root.write_text('import "lib.fz"\n')
+    sink = DiagnosticSink()
+    unsaved = {(tmp_path / "lib.fz").resolve(): "consts k {\n  A = 2\n  B = 3\n}\n"}
+    result = load_files(root, sink, texts=unsaved)
+    assert not sink.errors and result.model is not None
+    consts = result.model.const_sets["k"].consts
+    assert {c.name: c.value.value for c in consts} == {"A": 2.0, "B": 3.0}

@@ -1,13 +1,12 @@
 """One model tree checked as `fuzzydsl compile` checks it, open documents read from memory.
 
-The loader reads imports from disk; an import that is open in the editor must be read
-from the editor's text instead, so `read_source` is swapped for the length of one load
-(one load at a time: `_LOCK`). A `texts` parameter on `loader.load_files` would make
-this swap unnecessary.
+The loader reads imports from disk; an import that is open in the editor is read from the
+editor's text instead (`load_files(texts=...)`). Loads run one at a time (`_LOCK`): the
+grammar's parser object is shared.
 
-Parsing is most of a check's time, and a keystroke changes one file of a tree: the loader's
-`parse_partial` is swapped too, for one that remembers the last trees by (file, text), with
-the diagnostics they gave (replayed on a hit). Lowering never changes a tree.
+Parsing is most of a check's time, and a keystroke changes one file of a tree: the loader
+is given a parser that remembers the last trees by (file, text), with the diagnostics they
+gave (replayed on a hit). Lowering never changes a tree.
 """
 
 from __future__ import annotations
@@ -15,8 +14,7 @@ from __future__ import annotations
 import os
 import threading
 from collections import OrderedDict
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -64,23 +62,6 @@ def parse_cached(source: SourceText, sink: DiagnosticSink) -> tuple[Tree[Token] 
     return hit[0], hit[1]
 
 
-@contextmanager
-def _overlay(texts: Mapping[Path, str]) -> Iterator[None]:
-    original = loader.read_source
-
-    def read(path: Path) -> bytes:
-        text = texts.get(path)
-        return text.encode("utf-8") if text is not None else original(path)
-
-    loader.read_source = read
-    loader.parse_partial = parse_cached
-    try:
-        yield
-    finally:
-        loader.read_source = original
-        loader.parse_partial = parse_partial
-
-
 @dataclass
 class Analysis:
     """What checking one root file found: diagnostics by file, and the model's parts."""
@@ -108,8 +89,9 @@ def analyse(root: Path, texts: Mapping[Path, str]) -> Analysis:
     sink = DiagnosticSink()
     out = Analysis(root)
     diags: list[Diagnostic] = []
-    with _LOCK, _overlay(texts):
-        result = loader.load_files(root, sink, text=texts.get(root))
+    with _LOCK:
+        result = loader.load_files(root, sink, text=texts.get(root), texts=texts,
+                                   parse=parse_cached)
     out.decls = {file_of(fd.path): fd for fd in result.files}
     model = result.model
     resolved = check_model(model, sink) if model is not None else {}
