@@ -16,6 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 from peer_support import requires_peer, run_peer
+from reference_shapes import trap, tri
 
 import fuzzydsl
 from fuzzydsl.api import CompiledModel
@@ -69,22 +70,6 @@ def build(tmp_path: Path, text: str) -> CompiledModel:
 
 
 # ---- the formulas, written out again ---------------------------------------------------------
-
-
-def tri(x: float, a: float, b: float, c: float) -> float:
-    if x < a or x > c:
-        return 0.0
-    if x == b:
-        return 1.0
-    return (x - a) / (b - a) if x < b else (c - x) / (c - b)
-
-
-def trap(x: float, a: float, b: float, c: float, d: float) -> float:
-    if x < a or x > d:
-        return 0.0
-    if b <= x <= c:
-        return 1.0
-    return (x - a) / (b - a) if x < b else (d - x) / (d - c)
 
 
 def gauss(x: float, a: float, s: float) -> float:

@@ -7,28 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from reference_shapes import trap, tri
 
 import fuzzydsl
 from fuzzydsl.diagnostics import FuzzyDslError
 
 ROOT = Path(__file__).resolve().parents[1]
 SUGENO1 = ROOT / "tests" / "fixtures" / "formats" / "sugeno1.fz"
-
-
-def tri(x: float, a: float, b: float, c: float) -> float:
-    if x < a or x > c:
-        return 0.0
-    if x == b:
-        return 1.0
-    return (x - a) / (b - a) if x < b else (c - x) / (c - b)
-
-
-def trap(x: float, a: float, b: float, c: float, d: float) -> float:
-    if x < a or x > d:
-        return 0.0
-    if b <= x <= c:
-        return 1.0
-    return (x - a) / (b - a) if x < b else (d - x) / (d - c)
 
 
 def reference(x: float, y: float) -> tuple[float, float]:
