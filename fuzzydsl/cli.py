@@ -21,6 +21,7 @@ from .wording import plural
 class ExitCode(IntEnum):
     OK = 0
     DIFFERENT = 1  # diff: the models differ; fmt --check: files would change
+    FAILED = 1  # test: an expectation does not hold
     ERROR = 2  # bad input: the model, a scenario, an option
     INTERRUPTED = 130
 
@@ -190,7 +191,7 @@ def _load_plugins() -> None:
     import importlib
 
     for module in ("cli_sim", "cli_tune", "cli_eval", "cli_review", "cli_formats", "cli_graph",
-                   "cli_check", "cli_lsp"):
+                   "cli_check", "cli_lsp", "cli_test"):
         try:
             importlib.import_module(f".{module}", __package__)
         except ModuleNotFoundError as exc:

@@ -17,6 +17,7 @@ from pydantic import ValidationError
 
 from . import api
 from .atomic import write_text_atomic
+from .cli_test import refuse_tuned
 from .cli import ExitCode, command, json_text, load_or_exit
 from .cli_args import count, fraction, seconds
 from .cli_sim import require_main, resolve_backend, scenarios_for
@@ -57,6 +58,9 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--in-place", action="store_true", help="write the tuned values into the "
                    "model's own files")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.add_argument("--ignore-expectations", action="store_true", help="write the tuned model "
+                   "even where it breaks the model's `expect` statements (by default it is "
+                   "checked as `fuzzydsl test` checks it, and not written then)")
     p.add_argument("--slots", nargs="+", metavar="PATTERN",
                    help="tune only slots whose names match these globs (e.g. 'VR[*')")
     p.add_argument("--settings", help="GA settings from a YAML file (options below win)")
@@ -582,7 +586,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
         best = watch.best
     tuned = tuned_texts(slots, list(best), indices,
                         {f: model.sources.text(f) or "" for f in model.ir.files})
-    written = write_tuned(tuned, targets, only_changed=args.in_place) if targets else []
+    refused = bool(targets) and refuse_tuned(model, tuned.texts, args.ignore_expectations)
+    written = write_tuned(tuned, targets, only_changed=args.in_place) \
+        if targets and not refused else []
     # J after: simulate the values as written (rounded to 6 digits), not the GA's floats.
     rounded = np.array([written_value(float(v), slots.slots[i].lo, slots.slots[i].hi)
                         for v, i in zip(best, indices, strict=True)])
@@ -633,6 +639,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
         plot_trajectories(_paths_plot_name(args.plot), scenarios, [before, after],
                           ["before", "after"], title="before and after tuning")
         print(f"wrote {args.plot} and {_paths_plot_name(args.plot)}", file=sys.stderr)
+    if refused:
+        return ExitCode.FAILED
     return ExitCode.INTERRUPTED if result.interrupted else ExitCode.OK
 
 

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from . import api
 from .atomic import write_text_atomic
 from .cli import ExitCode, print_diagnostics
+from .cli_test import refuse_tuned
 from .columns import Evaluator, evaluator_for
 from .data import DataError, error_sources, read_all
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
@@ -207,10 +208,12 @@ def _tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
         rounded[i] = written_value(float(best[i]), slots.slots[i].lo, slots.slots[i].hi)
     rows = _report_rows(problem, observed, {"train": train, "validate": val}, values, rounded)
     written: list[Path] = []
+    refused = False
     if targets:
         tuned = tuned_texts(slots, [float(best[i]) for i in indices], indices,
                             {f: model.sources.text(f) or "" for f in model.ir.files})
-        written = write_tuned(tuned, targets, only_changed=args.in_place)
+        refused = refuse_tuned(model, tuned.texts, args.ignore_expectations)
+        written = [] if refused else write_tuned(tuned, targets, only_changed=args.in_place)
     print(_report_text(rows, args.loss))
     print(f"{method}: {len(indices)} slots in {seconds:.2f} s"
           + (f", {generations} generations" if searched else "")
@@ -224,6 +227,8 @@ def _tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
                 "seconds": seconds, "written": [display_path(p) for p in written]}
         write_text_atomic(args.report, json.dumps({**meta, "rows": rows}, indent=2) + "\n")
         print(f"wrote {args.report}", file=sys.stderr)
+    if refused:
+        return ExitCode.FAILED
     return ExitCode.INTERRUPTED if interrupted else ExitCode.OK
 
 

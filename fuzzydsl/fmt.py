@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from lark import Token, Tree
 
 from .diagnostics import DiagnosticSink, FuzzyDslError, Span
+from .fmt_expect import expect_text
 from .lines import LINE_BREAK
 from .lower import BUILTIN_FUNCTIONS, FileDecls, Lowerer
 from .parser import SourceText, parse_text
@@ -388,6 +389,9 @@ class Printer:
         for item in _trees(tree):
             getattr(self, f"_{item.data}")(item)
 
+    def _expect_stmt(self, node: Node) -> None:
+        self.emit(expect_text(node, expr_text), 0, node)
+
     def _import_stmt(self, node: Node) -> None:
         self.emit(f"import {node.children[0]}", 0, node)
 
@@ -682,6 +686,7 @@ def lowered(text: str, path: str) -> dict[str, object]:
         "tables": [t.semantic() for t in fd.tables],
         "controllers": [c.semantic() for c in fd.controllers],
         "systems": [s.semantic() for s in fd.systems],
+        "expectations": [e.semantic() for e in fd.expectations],
     }
 
 

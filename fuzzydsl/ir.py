@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
 
 from .diagnostics import Span
+from .expect_ir import Expectation
 from .operators import MAMDANI_METHODS, SUGENO_METHODS
 
 
@@ -313,3 +314,6 @@ class Model(Node):
     # Tables declared but dropped by lowering for their (reported) errors: a use of one
     # is not reported again as an undefined table.
     broken_tables: frozenset[str] = Field(default_factory=frozenset, exclude=True, repr=False)
+    # What the model says it does (`expect`, every file's): checked by `fuzzydsl test`, and
+    # no part of its meaning (left out of dumps, equality and diff).
+    expectations: list[Expectation] = Field(default_factory=list, exclude=True, repr=False)

@@ -16,6 +16,8 @@ from lark import Token, Tree
 
 from . import ir
 from .diagnostics import DiagnosticSink, Span
+from .expect_ir import Expectation
+from .lower_expect import lower_expectation
 from .membership import PARTITIONS, SHAPES, partition_params
 from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 from .wording import plural
@@ -52,6 +54,7 @@ class FileDecls:
     controllers: list[ir.Controller] = field(default_factory=list)
     systems: list[ir.System] = field(default_factory=list)
     broken_tables: set[str] = field(default_factory=set)  # declared, dropped for errors
+    expectations: list[Expectation] = field(default_factory=list)
 
 
 class NotConstant(Exception):
@@ -193,6 +196,11 @@ class Lowerer:
         tok = node.children[0]
         assert isinstance(tok, Token)
         out.imports.append((str(tok)[1:-1], self.span(tok)))
+
+    def _expect_stmt(self, node: Tree[Token], out: FileDecls) -> None:
+        expectation = lower_expectation(node, self.path, self.sink)
+        if expectation is not None:
+            out.expectations.append(expectation)
 
     # ---- units ------------------------------------------------------------------------
     def unit(self, node: Tree[Token] | Token | None) -> str | None:

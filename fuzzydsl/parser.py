@@ -64,13 +64,20 @@ TOKEN_LABELS: dict[str, str] = {
     "OUTPUT": "'output'",
     "COPY": "'copy'",
     "NOT": "'not'",
+    "EXPECT": "'expect'",
+    "WITHIN": "'within'",
+    "RUN": "'run'",
+    "LE": "'<='",
+    "LT": "'<'",
+    "GE": "'>='",
+    "GT": "'>'",
     "__ANON_0": "'->'",
     "__ANON_1": "'..'",
     "$END": "the end of the file",
 }
 
 TOP_LEVEL = re.compile(
-    r"^[ \t]*(import|consts|input|output|table|controller|system)\b", re.MULTILINE
+    r"^[ \t]*(import|consts|input|output|table|controller|system|expect)\b", re.MULTILINE
 )
 
 
@@ -202,7 +209,7 @@ def _offset_span(path: str, text: str, offset: int, length: int = 1) -> Span:
 # are not crowded out by every operator or keyword that could also follow.
 OPERATORS = frozenset({"CIRCUMFLEX", "DOT", "LSQB", "MINUS", "PLUS", "SLASH", "STAR"})
 DECLARATIONS = frozenset({"IMPORT", "CONSTS", "INPUT", "OUTPUT", "TABLE", "CONTROLLER",
-                          "SYSTEM"})
+                          "SYSTEM", "EXPECT"})
 
 
 def _accepted(exc: UnexpectedInput) -> set[str] | None:

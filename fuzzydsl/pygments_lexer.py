@@ -25,10 +25,10 @@ from pygments.token import (
 
 from .membership import PARTITIONS, SHAPES
 
-DECLARATIONS = ("consts", "input", "output", "table", "controller", "system")
+DECLARATIONS = ("consts", "input", "output", "table", "controller", "system", "expect")
 KEYWORDS = ("aggregation", "and", "bounds", "const", "copy", "default", "defuzzify", "for",
             "if", "implication", "import", "in", "is", "kind", "nan", "not", "or",
-            "resolution", "rules", "then", "tunable", "weight")
+            "resolution", "rules", "run", "then", "tunable", "weight", "within")
 NAME = r"[A-Za-z_][A-Za-z_0-9]*"
 
 
@@ -53,7 +53,7 @@ class FzLexer(RegexLexer):
             (words((*SHAPES, *PARTITIONS), suffix=r"(?=\s*\()"), Name.Builtin),
             (r"\d+(\.\d+)?([eE][+-]?\d+)?", Number),
             (NAME, Name),
-            (r"->|\.\.|[\\|~=+\-*/^%.]", Operator),
+            (r"->|\.\.|<=|>=|[\\|~=+\-*/^%.<>]", Operator),
             (r"[\[\](){},:]", Punctuation),
             (r".", Error),
         ],

@@ -130,7 +130,7 @@ def test_a_file_with_nothing_to_run(
         ("rn", "fuzzydsl: error: unknown command 'rn'; did you mean 'run'?"),
         ("contoller", "fuzzydsl: error: unknown command 'contoller'; the commands are check, "
          "compile, diff, eval, explain, export, fmt, git-diff, graph, import, lsp, plot, run, "
-         "tune"),
+         "test, tune"),
     ],
 )
 def test_unknown_commands_get_a_suggestion(

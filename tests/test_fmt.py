@@ -310,7 +310,7 @@ def test_cli_check_and_in_place_exclude_each_other(tmp_path: Path) -> None:
     assert p.read_text() == MESSY
 
 
-TOKEN = re.compile(r'"[^"\n]*"|\d+(?:\.\d+)?(?:[eE][+-]?\d+)?|\.\.|->|[A-Za-z_]\w*|\S')
+TOKEN = re.compile(r'"[^"\n]*"|\d+(?:\.\d+)?(?:[eE][+-]?\d+)?|\.\.|->|<=|>=|[A-Za-z_]\w*|\S')
 
 
 def _uncommented(text: str) -> str:

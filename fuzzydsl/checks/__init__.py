@@ -8,6 +8,7 @@ from ..ir import Model
 from .consequents import check_consequents
 from .controllers import check_controllers
 from .coverage import check_coverage
+from .expectations import check_expectations
 from .graph import check_systems
 from .tables import check_tables
 
@@ -20,6 +21,7 @@ def check_model(model: Model, sink: DiagnosticSink) -> dict[str, ResolvedSystem]
     resolved = check_systems(model, sink)
     check_coverage(model, sink)
     check_consequents(model, sink)
+    check_expectations(model, sink)
     return resolved
 
 
