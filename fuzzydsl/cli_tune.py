@@ -17,10 +17,10 @@ from pydantic import ValidationError
 
 from . import api
 from .atomic import write_text_atomic
-from .cli_test import refuse_tuned
 from .cli import ExitCode, command, json_text, load_or_exit
 from .cli_args import count, fraction, seconds
 from .cli_sim import require_main, resolve_backend, scenarios_for
+from .cli_test import refuse_tuned
 from .cli_tune_data import add_options as add_data_options
 from .cli_tune_data import misplaced_options, tune_on_data
 from .diagnostics import Diagnostic, FuzzyDslError, Severity

@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from .diagnostics import Span
 
+
 class Node(BaseModel):
     """Base of the expectation nodes: frozen, spans excluded from dumps and equality."""
 

@@ -30,9 +30,9 @@ from .input_space import Axis, Space, count, point_text, sample, space_of
 from .loader import display_path, load_files
 from .lower_expect import constant
 from .scenarios import ScenarioSet, load_scenarios
-from .slots import collect_slots
 from .sim.runner import run_scenarios
 from .sim.shortest_path import shortest_lengths
+from .slots import collect_slots
 from .wording import plural
 
 F64 = NDArray[np.float64]
@@ -312,6 +312,11 @@ def _figures(compiled: CompiledModel, scenarios: ScenarioSet) -> list[dict[str, 
     return rows
 
 
+def _on_scenario(names: list[str]) -> Callable[[int], str]:
+    """Where a run comparison fails: `on NAME` of the scenarios compared."""
+    return lambda i: f"on {names[i]}"
+
+
 def _run(e: x.RunExpectation, compiled: CompiledModel, result: Result,
          cache: dict[Path, tuple[ScenarioSet, list[dict[str, float | None]]]]) -> None:
     assert e.span is not None
@@ -333,7 +338,7 @@ def _run(e: x.RunExpectation, compiled: CompiledModel, result: Result,
                     f"{OUTCOME_FAILS[clause.what, clause.quantifier]}: {', '.join(wrong)}",
                     clause.span))
             continue
-        used = {r.name for t in clause.terms for r in t.refs() if r.op == "ref"}
+        used = {r.name or "" for t in clause.terms for r in t.refs() if r.op == "ref"}
         keep = [k for k, r in enumerate(rows) if all(r[u] is not None for u in used)]
         if not keep:
             result.failures.append(_failure(f"no scenario of {display_path(found)} has "
@@ -344,7 +349,7 @@ def _run(e: x.RunExpectation, compiled: CompiledModel, result: Result,
         space = Space("run", e.path, tuple(Axis(u, u, 0.0, 0.0) for u in sorted(used)), ())
         terms = Terms(space, lambda _v: {}, values)
         failed = compare_failure(clause, [terms.value(t) for t in clause.terms],
-                                 lambda i: f"on {names[keep[i]]}")
+                                 _on_scenario([names[k] for k in keep]))
         if failed is not None:
             result.failures.append(_failure(f"fails {failed[0]}", clause.span))
     result.checked = plural(len(names), "scenario")

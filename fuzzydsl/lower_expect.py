@@ -105,7 +105,8 @@ class ExpectLowerer:
                 self.sink.error("expect", "an expectation's call takes a list of arguments, "
                                 "not a generator", self.span(args_node))
                 return x.ExpectExpr(op="call", name=str(kids[0]), span=span)
-            args = [] if args_node is None else [self.expr(a) for a in args_node.children]
+            args = [self.expr(a) for a in args_node.children] \
+                if isinstance(args_node, Tree) else []
             return x.ExpectExpr(op="call", name=str(kids[0]), args=args, span=span)
         self.sink.error("expect", "an expectation compares numbers, inputs and outputs "
                         "(no '.' or '[...]' here)", span)
@@ -191,7 +192,7 @@ class ExpectLowerer:
             word = DIRECTIONS[0]
         return x.MonotoneExpectation(
             target=str(target), target_span=self.span(target), output=str(output),
-            output_span=self.span(output), direction=word,  # type: ignore[arg-type]
+            output_span=self.span(output), direction=word,
             input=str(input_), input_span=self.span(input_), span=span)
 
     def run(self, node: Tree[Token], span: Span) -> x.RunExpectation:
@@ -214,7 +215,7 @@ class ExpectLowerer:
                                     "'collided none'")
                     ok = False
             if ok:
-                items.append(x.RunOutcome(what=what, quantifier=quantifier,  # type: ignore[arg-type]
+                items.append(x.RunOutcome(what=what, quantifier=quantifier,
                                           span=self.span(clause)))
         path = str(path_tok)[1:-1]
         return x.RunExpectation(path=path, path_span=self.span(path_tok), clauses=items,

@@ -10,14 +10,13 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from conftest import FIXTURES, ROOT, run_cli
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
 from fuzzydsl.expectations import evaluate_expectations
 from fuzzydsl.fmt import format_checked
-
-from conftest import FIXTURES, ROOT, run_cli
 
 EXPECT = FIXTURES / "expect"
 
