@@ -15,6 +15,7 @@ from . import api, ir
 from .atomic import write_files_atomic
 from .cli import ExitCode, command, load_or_exit, print_diagnostics
 from .cli_args import fraction
+from .cli_behaviour import add_behaviour_options, behaviour_of, misused, rendered
 from .diagnostics import DiagnosticSink, FuzzyDslError, render_all
 from .diff import RENDERERS, diff_models
 from .outputs import Wanted, model_reads, plan_outputs
@@ -94,16 +95,24 @@ def _diff_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("new", help="the new model")
     p.add_argument("--format", choices=["text", "markdown", "json"], default="text",
                    help="how to print the changes (default: text)")
+    add_behaviour_options(p)
 
 
 @command("diff", _diff_options)
 def cmd_diff(args: argparse.Namespace) -> int:
     """Semantic diff of two models; exit 0 if they mean the same, 1 if they differ."""
+    if misused(args):
+        print(f"fuzzydsl: error: {misused(args)}", file=sys.stderr)
+        return ExitCode.ERROR
     old = load_or_exit(args.old)
     new = load_or_exit(args.new)
     result = diff_models(old.ir, new.ir)
-    sys.stdout.write(RENDERERS[args.format](result))
-    return ExitCode.OK if result.same else ExitCode.DIFFERENT
+    if not args.behaviour:
+        sys.stdout.write(RENDERERS[args.format](result))
+        return ExitCode.OK if result.same else ExitCode.DIFFERENT
+    behaviour = behaviour_of(args, old, new)
+    sys.stdout.write(rendered(args.format, RENDERERS[args.format](result), behaviour))
+    return ExitCode.OK if result.same and behaviour.same else ExitCode.DIFFERENT
 
 
 def _git_diff_options(p: argparse.ArgumentParser) -> None:

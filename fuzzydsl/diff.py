@@ -18,6 +18,7 @@ from . import ir
 from .diagnostics import Span
 from .fmt import align_grid
 from .fz_print import SHORT, grid_segments
+from .notation import Notation, notation_markdown, notation_text, same_notation
 from .wording import plural
 
 Kind = Literal["add", "remove", "change"]
@@ -56,6 +57,8 @@ class ModelDiff:
     new_root: str
     changes: list[Change] = field(default_factory=list)
     grids: dict[str, TableGrid] = field(default_factory=dict)
+    # Declarations written differently that mean the same (fuzzydsl/notation.py): no change.
+    notations: list[Notation] = field(default_factory=list)
 
     @property
     def same(self) -> bool:
@@ -101,7 +104,8 @@ def _value(path: tuple[str, ...], old: str, new: str, a: ir.Node | None,
 
 def diff_models(old: ir.Model, new: ir.Model) -> ModelDiff:
     """Every semantic difference between two models."""
-    result = ModelDiff(old.root, new.root)
+    new, notes = same_notation(old, new)
+    result = ModelDiff(old.root, new.root, notations=notes)
     out = result.changes
     if old == new:
         return result
@@ -436,8 +440,8 @@ def _count(n: int, what: str) -> str:
 def render_text(d: ModelDiff) -> str:
     """Plain text: grids of changed cells, then one line per other change."""
     if d.same:
-        return NO_CHANGE + "\n"
-    lines: list[str] = [f"--- {d.old_root}", f"+++ {d.new_root}"]
+        return "\n".join([NO_CHANGE, *notation_text(d.notations)]) + "\n"
+    lines: list[str] = [f"--- {d.old_root}", f"+++ {d.new_root}", *notation_text(d.notations)]
     cells = _cells_by_table(d)
     for name, grid in d.grids.items():
         where = _where(grid.old_at, grid.new_at)
@@ -455,8 +459,10 @@ def _md(text: str | None) -> str:
 def render_markdown(d: ModelDiff) -> str:
     """Markdown for a review: a table per grid, a bullet per other change."""
     if d.same:
-        return NO_CHANGE + "\n"
+        return "\n".join([NO_CHANGE, *notation_markdown(d.notations)]) + "\n"
     out: list[str] = [f"**{d.old_root}** -> **{d.new_root}**", ""]
+    if d.notations:
+        out.extend([*notation_markdown(d.notations), ""])
     cells = _cells_by_table(d)
     for name, grid in d.grids.items():
         out.append(f"#### table `{name}`: {_count(len(cells[name]), 'cell')} changed")
@@ -498,6 +504,8 @@ def render_json(d: ModelDiff) -> str:
         "changes": [asdict(c) for c in d.changes],
         "tables": {k: asdict(g) for k, g in d.grids.items()},
     }
+    if d.notations:
+        doc["same_notation"] = [asdict(n) for n in d.notations]
     return json.dumps(doc, indent=2) + "\n"
 
 
