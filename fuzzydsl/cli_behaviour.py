@@ -10,6 +10,7 @@ from . import api
 from .behaviour_diff import TOLERANCE, BehaviourDiff, as_json, behaviour_diff, plot_changes
 from .behaviour_diff import render_markdown as behaviour_markdown
 from .behaviour_diff import render_text as behaviour_text
+from .cli import json_text
 from .cli_args import count
 from .cli_sim import scenarios_for
 from .outputs import PathLike, Wanted, model_reads, plan_outputs
@@ -73,6 +74,6 @@ def rendered(fmt: str, semantic: str, result: BehaviourDiff) -> str:
     if fmt == "json":
         doc = json.loads(semantic)
         doc["behaviour"] = as_json(result)
-        return json.dumps(doc, indent=2, allow_nan=False, default=str) + "\n"
+        return json_text(doc) + "\n"
     section = behaviour_markdown(result) if fmt == "markdown" else behaviour_text(result)
     return semantic + section
