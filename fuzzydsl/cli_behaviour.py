@@ -32,7 +32,7 @@ def add_behaviour_options(p: argparse.ArgumentParser) -> None:
                    "and system's input space (a grid plus seeded random points) and report "
                    "each output's largest change")
     p.add_argument("--tolerance", type=_tolerance, default=TOLERANCE, metavar="X",
-                   help=f"with --behaviour: a change above X counts (default {TOLERANCE:g})")
+                   help="with --behaviour: a change above X counts")
     p.add_argument("--seed", type=count(0), default=0, metavar="N",
                    help="with --behaviour: seed of the random points (default 0)")
     p.add_argument("--scenarios", metavar="FILE", help="with --behaviour: run both models on "

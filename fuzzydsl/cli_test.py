@@ -29,8 +29,7 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=count(0), default=0, metavar="N",
                    help="seed of the random points a property is checked at (default 0)")
     p.add_argument("--samples", type=count(0), default=Settings.random, metavar="N",
-                   help="random points per property, beside the grid (default "
-                   f"{Settings.random})")
+                   help="random points per property, beside the grid")
 
 
 @dataclass
