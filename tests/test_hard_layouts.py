@@ -13,6 +13,8 @@ from fuzzydsl.sim.layouts import HARD_RULES, generate_layouts, main
 from fuzzydsl.sim.robot import KHEPERA_II
 from fuzzydsl.sim.shortest_path import scenario_shortest_path
 
+ROOT_MODELS = Path(__file__).resolve().parents[1] / "models"
+
 BODY = KHEPERA_II.body_radius
 
 
@@ -89,3 +91,27 @@ def test_the_grid_check_sees_a_closed_ring() -> None:
     sc = Scenario(name="ring", target=(200, 0), obstacles=ring)
     assert not grid_passable(sc)
     assert not scenario_shortest_path(sc).feasible
+
+
+def test_prepend_puts_another_files_scenarios_first(tmp_path: Path) -> None:
+    paper = ROOT_MODELS / "scenarios" / "paper.yaml"
+    out = tmp_path / "train.yaml"
+    assert main([str(out), "--count", "3", "--seed", "7", "--hard", "--prepend", str(paper)]) == 0
+    got = load_scenarios(out).scenarios
+    fixed = load_scenarios(paper).scenarios
+    assert [s.name for s in got[:len(fixed)]] == [s.name for s in fixed]
+    for g, f in zip(got, fixed, strict=False):
+        assert (g.start, g.heading, g.target, g.obstacles) == (f.start, f.heading, f.target,
+                                                                f.obstacles)
+        assert g.paper is None  # a layout file holds no paper values
+    assert got[len(fixed):] == tuple(generate_layouts(3, 7, rules=HARD_RULES))
+
+
+def test_prepend_refuses_obstacles_of_another_radius(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    other = tmp_path / "big.yaml"
+    other.write_text("scenarios:\n  - {name: a, target: [300, 0], obstacles: [[150, 0, 40]]}\n")
+    assert main([str(tmp_path / "o.yaml"), "--count", "2", "--seed", "1",
+                 "--prepend", str(other)]) == 2
+    err = capsys.readouterr().err
+    assert "only disc obstacles of radius 15 mm" in err and "(a)" in err
+    assert not (tmp_path / "o.yaml").exists()

@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from fuzzydsl.atomic import write_text_atomic
-from fuzzydsl.diagnostics import FuzzyDslError
+from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity
 from fuzzydsl.outputs import Wanted, plan_outputs
-from fuzzydsl.scenarios import Obstacle, Scenario, parse_scenarios
+from fuzzydsl.scenarios import Obstacle, Scenario, load_scenarios, parse_scenarios
 from fuzzydsl.sim.robot import KHEPERA_II
 from fuzzydsl.sim.shortest_path import scenario_shortest_path
 
@@ -188,11 +188,28 @@ def layouts_yaml(layouts: Sequence[Scenario], command: str, rules: LayoutRules) 
     return "\n".join(lines) + "\n"
 
 
+def fixed_scenarios(path: str | Path, rules: LayoutRules) -> list[Scenario]:
+    """The scenarios of another file, to put before generated layouts: without walls, with
+    obstacles of the rules' radius, their paper values dropped (a layout file has none)."""
+    loaded = load_scenarios(path)
+    bad = [s.name for s in loaded.scenarios
+           if s.walls or any(o.r not in (None, rules.obstacle_radius) for o in s.obstacles)]
+    if bad or loaded.defaults.obstacle_radius != rules.obstacle_radius:
+        raise FuzzyDslError([Diagnostic(
+            Severity.ERROR, "layouts", f"--prepend {path}: only disc obstacles of radius "
+            f"{_num(rules.obstacle_radius)} mm can join generated layouts"
+            + (f" ({', '.join(bad)})" if bad else ""), None)])
+    return [s.model_copy(update={"paper": None}) for s in loaded.scenarios]
+
+
 def write_layouts(
-    path: str | Path, count: int, seed: int, *, rules: LayoutRules = LayoutRules()
+    path: str | Path, count: int, seed: int, *, rules: LayoutRules = LayoutRules(),
+    prepend: str | Path | None = None,
 ) -> list[Scenario]:
-    """Generate layouts, write them atomically to `path` and check the file reads back equal."""
-    layouts = generate_layouts(count, seed, rules=rules)
+    """Generate layouts, write them atomically to `path` and check the file reads back equal;
+    the scenarios of `prepend` come first."""
+    first = fixed_scenarios(prepend, rules) if prepend is not None else []
+    layouts = first + generate_layouts(count, seed, rules=rules)
     command = shlex.join(
         [
             "python",
@@ -204,6 +221,7 @@ def write_layouts(
             "--seed",
             str(seed),
             *(["--hard"] if rules == HARD_RULES else []),
+            *(["--prepend", str(prepend)] if prepend is not None else []),
         ]
     )
     text = layouts_yaml(layouts, command, rules)
@@ -227,6 +245,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--hard", action="store_true", help="the hard cases: obstacles on "
                         "the line, headings up to 135 degrees off the target, passable with "
                         "a 10 mm margin")
+    parser.add_argument("--prepend", type=Path, metavar="FILE", help="a scenario file whose "
+                        "scenarios come first (e.g. the paper's: a training set of both)")
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse exits 2 on bad options, 0 on --help
@@ -243,7 +263,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not problems:
         try:
             write_layouts(args.out, args.count, args.seed,
-                          rules=HARD_RULES if args.hard else LayoutRules())
+                          rules=HARD_RULES if args.hard else LayoutRules(),
+                          prepend=args.prepend)
             return 0
         except FuzzyDslError as exc:
             problems += [d.message for d in exc.diagnostics]

@@ -10,8 +10,10 @@ are each computed per robot (individual x scenario) from a `SimResult`:
 - `match`: the squared relative error of J to a given value per scenario.
 
 An individual whose every scenario succeeds costs the weighted sum over terms and scenarios;
-collisions and misses (`failures: ranked`, the only mode) rank below every success as
-`penalised_cost` does, whatever the terms. The default declaration, `J: 1`, is the paper's
+collisions and misses rank below every success as `penalised_cost` does, whatever the terms
+(`failures: ranked`, the default: fewer failures first, then fewer collisions), or with
+`failures: collisions_last` every individual with a collision ranks below every one without
+(fewer collisions first, then as `ranked`), so no count of misses can buy a collision. The default declaration, `J: 1`, is the paper's
 cost and gives the same floats as `penalised_cost(J, ...)` alone: the weight 1 multiplies
 exactly and the terms at weight 0 are not computed at all.
 """
@@ -81,8 +83,9 @@ class Objective(BaseModel):
     smoothness: float = Field(0.0, ge=0.0, description="weight of the mean squared "
                               "wheel-speed change, per (mm/s)^2")
     match: MatchTerm | None = None
-    failures: Literal["ranked"] = Field(
-        "ranked", description="collisions and misses rank below every success")
+    failures: Literal["ranked", "collisions_last"] = Field(
+        "ranked", description="collisions and misses rank below every success; "
+        "collisions_last: a collision also below every miss")
 
     @model_validator(mode="after")
     def _something_to_minimise(self) -> Objective:
@@ -199,8 +202,22 @@ def objective_cost(objective: Objective, res: SimResult, targets: F64,
     """Cost per individual, (P,): the weighted terms summed over scenarios when all succeed,
     else ranked below every success by failures (`penalised_cost`)."""
     per = scenario_cost(objective, term_values(objective, res, targets))
-    return penalised_cost(per, res.reached & ~res.collided, res.collided,
+    cost = penalised_cost(per, res.reached & ~res.collided, res.collided,
                           remaining=None, j_bound=bound)
+    if objective.failures == "collisions_last":
+        cost = cost + collision_tier(res.collided, bound)
+    return cost
+
+
+def collision_tier(collided: NDArray[np.bool_], bound: float) -> F64:
+    """What `collisions_last` adds per individual, (P,): whole collision tiers above every
+    penalised cost without a collision. `penalised_cost` puts a failed individual at most
+    `unit * (S * 2 (S + 1) + 2 S + 1)` above `bound` over S scenarios (unit = max(|bound|,
+    1)); one tier is a unit more than that, so a collision outweighs any number of misses."""
+    n = collided.shape[1]
+    unit = max(abs(float(bound)), 1.0)
+    tier = unit * (2.0 * n * (n + 1) + 2.0 * n + 2.0)
+    return tier * np.count_nonzero(collided, axis=1).astype(np.float64)
 
 
 def term_totals(objective: Objective, res: SimResult, targets: F64, row: int = 0
