@@ -13,9 +13,10 @@ An individual whose every scenario succeeds costs the weighted sum over terms an
 collisions and misses rank below every success as `penalised_cost` does, whatever the terms
 (`failures: ranked`, the default: fewer failures first, then fewer collisions), or with
 `failures: collisions_last` every individual with a collision ranks below every one without
-(fewer collisions first, then as `ranked`), so no count of misses can buy a collision. The default declaration, `J: 1`, is the paper's
-cost and gives the same floats as `penalised_cost(J, ...)` alone: the weight 1 multiplies
-exactly and the terms at weight 0 are not computed at all.
+(fewer collisions first, then as `ranked`), so no count of misses can buy a collision.
+The default declaration, `J: 1`, is the paper's cost and gives the same floats as
+`penalised_cost(J, ...)` alone: the weight 1 multiplies exactly and the terms at weight 0
+are not computed at all.
 """
 
 from __future__ import annotations
