@@ -29,3 +29,24 @@ def test_the_calibrated_model_reproduces_its_documented_J_within_3_percent() -> 
         assert r["J"] == pytest.approx(CALIBRATED[name], abs=1e-9), name
         before = r["paper_J_before"]
         assert abs(r["J"] - before) / before < 0.03, name  # the calibration's goal
+
+
+# models/variants/best, the same way (docs/reproduction.md, section 7).
+BEST = {"ix-1": 392.82814277402287, "ix-2": 436.91791979553045, "ix-3": 330.24800080233393,
+        "x-1": 443.19623460305695, "x-2": 458.425235653415, "x-3": 400.2158864926683,
+        "x-4": 441.36034223599694}
+
+
+def test_the_best_model_reproduces_its_documented_J_and_its_claims_hold() -> None:
+    rows = _run("models/variants/best/khepera_calibrated.fz")
+    assert rows.keys() == BEST.keys()
+    for name, r in rows.items():
+        assert r["reached"] and not r["collided"], name
+        assert r["J"] == pytest.approx(BEST[name], abs=1e-9), name
+        assert r["min_clearance"] >= 5.0, name
+    # The claims of the docs: the paper's "after" beaten on six of seven (all but IX-1),
+    # and a mean J / shortest of at most 1.03 (the ratio recomputed from J and the yardstick).
+    below = {n for n, r in rows.items() if r["J"] <= r["paper_J_after"]}
+    assert below == set(BEST) - {"ix-1"}
+    ratios = [r["J"] / r["J_shortest"] for r in rows.values()]
+    assert sum(ratios) / len(ratios) <= 1.03
