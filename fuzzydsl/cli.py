@@ -8,10 +8,12 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 from enum import IntEnum
+from pathlib import Path
 from typing import Any, NoReturn
 
 from . import __version__, api
-from .atomic import write_text_atomic
+from .atomic import write_files_atomic, write_text_atomic
+from .compiled import LoadedModel
 from .diagnostics import Diagnostic, FuzzyDslError, SourceCache, did_you_mean, render_all
 from .graph_compiler import InstanceStage
 from .outputs import Wanted, model_reads, plan_outputs
@@ -75,7 +77,15 @@ def _compile_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--emit", nargs="+", metavar=("KIND", "FILE"),
                    help="write generated source: `--emit python [FILE]` (stdout without "
-                   "FILE); with --backend numba, the numba kernels of the main evaluator")
+                   "FILE; with --backend numba, the numba kernels of the main evaluator), "
+                   "or `--emit c DIR`: NAME.h and NAME.c in DIR (docs/deploy.md)")
+    p.add_argument("--controller", metavar="NAME",
+                   help="with --emit c: this controller instead of the main system")
+    precision = p.add_mutually_exclusive_group()
+    precision.add_argument("--float", dest="precision", action="store_const", const="float",
+                           help="with --emit c: float and expf throughout (no double hardware)")
+    precision.add_argument("--double", dest="precision", action="store_const",
+                           const="double", help="with --emit c: double (the default)")
     p.add_argument("--force", action="store_true", help="overwrite an existing --emit file")
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="numpy",
                    help="the evaluator backend (numba needs `pip install '.[fast]'`)")
@@ -146,11 +156,17 @@ def cmd_compile(args: argparse.Namespace) -> int:
 
     backend = choose(args.backend)
     compiled = api.compile(model)
+    if args.emit and args.emit[0] == "c":
+        return _emit_c(args, model, compiled)
+    if args.controller is not None or args.precision is not None:
+        print("fuzzydsl: error: --controller, --float and --double go with `--emit c DIR`",
+              file=sys.stderr)
+        return ExitCode.ERROR
     if args.emit:
         kind, *rest = args.emit
         if kind != "python" or len(rest) > 1:
-            print("fuzzydsl: error: --emit takes `python` and at most one FILE",
-                  file=sys.stderr)
+            print("fuzzydsl: error: --emit takes `python` and at most one FILE, or `c` and "
+                  "one DIR", file=sys.stderr)
             return ExitCode.ERROR
         args.output = rest[0] if rest else None
         if args.output not in (None, "-"):
@@ -179,6 +195,38 @@ def cmd_compile(args: argparse.Namespace) -> int:
         print(json.dumps(s, indent=2))
     else:
         _print_summary(s)
+    return ExitCode.OK
+
+
+def _emit_c(args: argparse.Namespace, model: LoadedModel,
+            compiled: api.CompiledModel) -> int:
+    """`compile MODEL --emit c DIR`: NAME.h and NAME.c of the main system or a controller."""
+    from .emit_c import DOUBLE, FLOAT, c_ident, emit_c
+
+    if len(args.emit) != 2:
+        print("fuzzydsl: error: --emit c takes one DIR", file=sys.stderr)
+        return ExitCode.ERROR
+    folder = Path(args.emit[1])
+    if args.controller is not None:
+        if args.controller not in compiled.controllers:
+            known = ", ".join(compiled.controllers) or "none"
+            print(f"fuzzydsl: error: --controller: no controller '{args.controller}' "
+                  f"(controllers: {known})", file=sys.stderr)
+            return ExitCode.ERROR
+        target: Any = compiled.controllers[args.controller].plan
+    else:
+        main = compiled.main_evaluator()
+        target = main.plan if isinstance(main, api.CompiledController) else main
+    files = [folder / f"{c_ident(target.name)}.h", folder / f"{c_ident(target.name)}.c"]
+    plan_outputs([Wanted("--emit", f) for f in files],
+                 model_reads(model.ir.files, model.path), args.force)
+    source = emit_c(model.ir, model.path, target, model.slots.names,
+                    [s.value for s in model.slots.slots],
+                    precision=FLOAT if args.precision == "float" else DOUBLE)
+    write_files_atomic([(files[0], source.header.encode("utf-8")),
+                        (files[1], source.source.encode("utf-8"))])
+    for f in files:
+        print(f"wrote {f}", file=sys.stderr)
     return ExitCode.OK
 
 

@@ -5,8 +5,8 @@ Convention in docs/*.md and README.md:
   output it prints (stdout and stderr together). `$ echo $?` prints the previous exit
   status. A line `...` in an expected output matches any run of lines; a line ending in
   ` ...` matches any line that starts with the text before it (for timings).
-- a fenced block opened with ```fz file=NAME (or ```yaml or ```csv file=NAME) is written to NAME
-  in the working folder before the commands of that document run.
+- a fenced block opened with ```fz file=NAME (or ```yaml, ```csv or ```c file=NAME) is written
+  to NAME in the working folder before the commands of that document run.
 Commands run in a temporary copy of the repository's models/ and docs/ folders, with
 `fuzzydsl` meaning this checkout's CLI.
 """
@@ -40,7 +40,7 @@ def _blocks(text: str) -> tuple[dict[str, str], list[list[Step]]]:
     sessions: list[list[Step]] = []
     for lang, info, body in FENCE.findall(text):
         m = re.search(r"file=(\S+)", info)
-        if lang in ("fz", "yaml", "csv") and m:
+        if lang in ("fz", "yaml", "csv", "c") and m:
             files[m.group(1)] = body
         elif lang == "console":
             steps: list[Step] = []

@@ -2,7 +2,7 @@
 
 Each norm against its formula written here and against pyfuzzylite's own `norm.py` on a
 dense grid; the Mamdani controller of tests/fixtures/formats/mamdani.fz with every new
-norm in each role on NumPy, emitted Python and numba (one system holding them all, so
+norm in each role on NumPy, emitted Python, numba and C (one system holding them all, so
 numba compiles one kernel), and exported to FLL, evaluated by pyfuzzylite.
 """
 
@@ -163,6 +163,38 @@ def test_numba(model: fuzzydsl.CompiledModel) -> None:
     got = system_evaluator_for(model.systems["all"], "numba")(None, **inputs)
     for out in want:
         np.testing.assert_allclose(got[out], want[out], rtol=1e-12, atol=1e-12, err_msg=out)
+
+
+def test_c(model: fuzzydsl.CompiledModel, tmp_path: Path) -> None:
+    """The C target (`emit_c`, double): the same system through ctypes."""
+    import ctypes
+    import shutil
+
+    from fuzzydsl.emit_c import emit_c
+
+    cc = next((c for c in ("cc", "gcc", "clang") if shutil.which(c)), None)
+    if cc is None:
+        pytest.skip("no C compiler (cc, gcc or clang) on PATH")
+    graph = model.systems["all"]
+    src = emit_c(model.model.ir, "norms.fz", graph, list(model.slots.names),
+                 [float(v) for v in model.slots.values], name="norms")
+    (tmp_path / "norms.h").write_text(src.header, encoding="utf-8")
+    (tmp_path / "norms.c").write_text(src.source, encoding="utf-8")
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O1",
+                    "-shared", "-fPIC", "-o", "norms.so", "norms.c", "-lm"], cwd=tmp_path,
+                   check=True)
+    lib = ctypes.CDLL(str(tmp_path / "norms.so"))
+    inputs = _inputs()
+    want = model.systems["all"].evaluate(None, **inputs)
+    out = np.zeros(len(graph.outputs))
+    got = np.zeros((inputs["t"].size, len(graph.outputs)))
+    for i, row in enumerate(np.stack([inputs["t"], inputs["h"]], axis=1)):
+        x = np.ascontiguousarray(row)
+        assert lib.norms_eval(x.ctypes.data_as(ctypes.c_void_p),
+                              out.ctypes.data_as(ctypes.c_void_p)) == 0
+        got[i] = out
+    for k, name in enumerate(graph.outputs):
+        np.testing.assert_allclose(got[:, k], want[name], rtol=1e-12, atol=1e-12, err_msg=name)
 
 
 def test_fll_round_trip_and_refusals(model: fuzzydsl.CompiledModel, tmp_path: Path) -> None:

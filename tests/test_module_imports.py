@@ -19,7 +19,8 @@ PACKAGE = Path(fuzzydsl.__file__).parent
 # The stages below the public API: they may use the compiled objects, never `fuzzydsl.api`.
 LOWER = ("sim", "numba_backend", "tune", "checks", "parser", "lower", "loader", "ir",
          "slots", "diagnostics", "membership", "operators", "plan", "compiler",
-         "graph_compiler", "graph", "evaluate", "mamdani", "emit_python", "compiled",
+         "graph_compiler", "graph", "evaluate", "mamdani", "codewriter", "emit_python",
+         "emit_c", "compiled",
          "backend", "batch", "scenarios", "atomic", "progress")
 
 

@@ -138,3 +138,33 @@ def test_operator_codes_are_enums(ramp_first: fuzzydsl.CompiledController) -> No
     assert plan.defuzz_code is Defuzzifier.WEIGHTED_SUM and plan.and_code is TNorm.PRODUCT
     assert [d.spelling for d in Defuzzifier][:2] == ["weighted_average", "weighted_sum"]
     assert math.isclose(SHAPES["gauss_sd"].exp_scale or 0.0, -0.5)
+
+
+def test_c(ramp_first: fuzzydsl.CompiledController, tmp_path: Path) -> None:
+    """The C target spells each entry's scalar form (translated), whatever its position."""
+    import ctypes
+    import shutil
+    import subprocess
+
+    from fuzzydsl.emit_c import emit_c
+
+    cc = next((c for c in ("cc", "gcc", "clang") if shutil.which(c)), None)
+    if cc is None:
+        pytest.skip("no C compiler (cc, gcc or clang) on PATH")
+    model = fuzzydsl.load("shapes.fz", text=_model_text())
+    src = emit_c(model.ir, "shapes.fz", ramp_first.plan, [], [], name="shapes")
+    (tmp_path / "shapes.h").write_text(src.header, encoding="utf-8")
+    (tmp_path / "shapes.c").write_text(src.source, encoding="utf-8")
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-shared",
+                    "-fPIC", "-o", "shapes.so", "shapes.c", "-lm"], cwd=tmp_path, check=True)
+    lib = ctypes.CDLL(str(tmp_path / "shapes.so"))
+    out = np.zeros(len(TERMS))
+    got = []
+    for x in XS:
+        xin = np.array([x])
+        assert lib.shapes_eval(xin.ctypes.data_as(ctypes.c_void_p),
+                               out.ctypes.data_as(ctypes.c_void_p)) == 0
+        got.append(out.copy())
+    np.testing.assert_allclose(np.array(got), ramp_first.evaluate_array(XS[:, None]),
+                               rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(np.array(got), _expected(), rtol=1e-12, atol=1e-300)
