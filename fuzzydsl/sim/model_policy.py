@@ -110,6 +110,24 @@ def robot_for(iface: RobotInterface, base: RobotSpec = KHEPERA_II) -> RobotSpec:
     return replace(base, no_detection_distance=iface.d_obs_far, sensor_range=iface.d_obs_far)
 
 
+# Any, not F64: mypy would match the unpacked dict against evaluate's keyword parameters.
+def model_inputs(iface: RobotInterface, obs: Observation) -> dict[str, Any]:
+    """The model's inputs by name from one step's readings (the nearest obstacle reading
+    when `d_o` is scalar)."""
+    values = {iface.d_t: obs.d_t, iface.phi_t: obs.phi_t}
+    if iface.d_o is not None and iface.phi_o is not None:
+        if iface.per_sensor:
+            values[iface.d_o] = obs.d_o
+            values[iface.phi_o] = obs.phi_o
+        else:
+            # The nearest reading of each row, by flat index: cheaper than obs.d_o[rows, k].
+            n, width = obs.d_o.shape
+            flat = np.argmin(obs.d_o, axis=1) + np.arange(0, n * width, width)
+            values[iface.d_o] = np.take(obs.d_o, flat)
+            values[iface.phi_o] = np.take(obs.phi_o, flat)
+    return values
+
+
 def make_policy(
     compiled: CompiledModel, slots: F64 | None, n_scenarios: int
 ) -> Callable[[Observation], tuple[F64, F64]]:
@@ -121,20 +139,8 @@ def make_policy(
         s = np.asarray(slots, dtype=np.float64)
         rows = s if s.ndim == 1 else np.repeat(s, n_scenarios, axis=0)
 
-    # Any, not F64: mypy would match the unpacked dict against evaluate's keyword parameters.
     def inputs(obs: Observation) -> dict[str, Any]:
-        values = {iface.d_t: obs.d_t, iface.phi_t: obs.phi_t}
-        if iface.d_o is not None and iface.phi_o is not None:
-            if iface.per_sensor:
-                values[iface.d_o] = obs.d_o
-                values[iface.phi_o] = obs.phi_o
-            else:
-                # The nearest reading of each row, by flat index: cheaper than obs.d_o[rows, k].
-                n, width = obs.d_o.shape
-                flat = np.argmin(obs.d_o, axis=1) + np.arange(0, n * width, width)
-                values[iface.d_o] = np.take(obs.d_o, flat)
-                values[iface.phi_o] = np.take(obs.phi_o, flat)
-        return values
+        return model_inputs(iface, obs)
 
     if isinstance(main, GraphPlan):
         graph = main
