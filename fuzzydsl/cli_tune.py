@@ -22,6 +22,8 @@ from .cli_args import count, fraction, seconds
 from .cli_sim import require_main, resolve_backend, scenarios_for
 from .cli_tune_data import add_options as add_data_options
 from .cli_tune_data import misplaced_options, tune_on_data
+from .cli_tune_plant import add_options as add_plant_options
+from .cli_tune_plant import episodes_for, plant_for, tune_with_plant
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .loader import display_path
 from .outputs import PathLike, Wanted, model_reads, plan_outputs
@@ -29,6 +31,7 @@ from .progress import Progress
 from .scenarios import DEFAULT_DT, DEFAULT_T_MAX, ScenarioSet
 from .sim.closed_loop import SimResult
 from .sim.model_policy import interface_of, robot_for
+from .sim.plant import read_plant_scenarios
 from .sim.robot import KHEPERA_II
 from .tune.ga import GAResult, GenerationStats, run_ga
 from .tune.objectives import (
@@ -43,6 +46,7 @@ from .tune.objectives import (
 )
 from .tune.settings import GASettings, load_settings
 from .tune.splice import output_paths, same_file, tuned_texts, write_tuned, written_value
+from .tune_plot import paths_plot_name, plot_convergence
 from .wording import plural
 
 F64 = NDArray[np.float64]
@@ -96,6 +100,7 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="auto",
                    help="evaluator backend; auto: numba when installed (pip install '.[fast]') "
                    "and the GA is long enough to repay compiling it")
+    add_plant_options(p)
     add_data_options(p)
 
 
@@ -163,7 +168,8 @@ def settings_from(args: argparse.Namespace) -> GASettings:
     if not update:
         return base
     try:
-        return GASettings.model_validate({**base.model_dump(), **update})
+        # `plant` is excluded from dumps (see GASettings): carried over by hand.
+        return GASettings.model_validate({**base.model_dump(), "plant": base.plant, **update})
     except ValidationError as exc:
         # Our own words, one line per problem: never pydantic's dump with its errors URL.
         raise FuzzyDslError([Diagnostic(Severity.ERROR, "tune-settings",
@@ -392,71 +398,6 @@ def report_text(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def convergence_figure(result: GAResult, title: str,
-                       validate: dict[int, float] | None = None) -> Any:
-    """Best and mean cost per generation, both lines whole, generations as whole numbers;
-    with `validate`, the validation cost of each generation's best beside them."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
-
-    gens = [h.generation for h in result.history]
-    best = [h.best_cost if math.isfinite(h.best_cost) else np.nan for h in result.history]
-    means = [h.mean_cost if math.isfinite(h.mean_cost) else np.nan for h in result.history]
-    fig, ax = plt.subplots(figsize=(6, 3.6))
-    ax.plot(gens, best, label="best", color="#2563eb", marker="o" if len(gens) < 3 else None)
-    ax.plot(gens, means, label="mean", color="#9ca3af", marker="o" if len(gens) < 3 else None)
-    checked: list[float] = []
-    if validate is not None:
-        checked = [validate.get(g, np.nan) for g in gens]
-        checked = [v if math.isfinite(v) else np.nan for v in checked]
-        ax.plot(gens, checked, label="best, on validation", color="#dc2626", ls="--",
-                marker="o" if len(gens) < 3 else None)
-    ax.set_xlabel("generation")
-    ax.set_ylabel("cost (sum of J, mm; failures penalised)")
-    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    shown = np.array([v for v in [*best, *means, *checked] if v > 0 and math.isfinite(v)])
-    if shown.size:
-        lo, hi = float(shown.min()), float(shown.max())
-        # Penalised failures put the mean decades above the best: a log axis shows both.
-        if hi > 20 * lo:
-            ax.set_yscale("log")
-            ax.set_ylim(lo / 1.1, hi * 1.1)
-        else:
-            pad = 0.04 * (hi - lo) if hi > lo else 0.02 * hi
-            ax.set_ylim(lo - pad, hi + pad)
-    if len(gens) == 1:
-        ax.set_xlim(gens[0] - 1, gens[0] + 1)
-    ax.legend()
-    ax.grid(True, lw=0.3)
-    ax.set_title(title)
-    fig.tight_layout()
-    return fig
-
-
-def plot_convergence(path: str, result: GAResult, title: str,
-                     validate: dict[int, float] | None = None) -> None:
-    """`convergence_figure` written to a .png or .svg file (atomically)."""
-    import io
-
-    import matplotlib.pyplot as plt
-
-    fig = convergence_figure(result, title, validate)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="svg" if path.lower().endswith(".svg") else "png", dpi=130)
-    plt.close(fig)
-    from .atomic import write_bytes_atomic
-
-    write_bytes_atomic(path, buf.getvalue())
-
-
-def _paths_plot_name(path: str) -> str:
-    p = Path(path)
-    return str(p.with_name(f"{p.stem}-paths{p.suffix}"))
-
-
 def planned_outputs(args: argparse.Namespace, model: api.LoadedModel, indices: list[int],
                     inputs: dict[PathLike, str]) -> dict[str, Path] | None:
     """Check every file tune will write; the model files' targets (None without -o/--in-place).
@@ -488,7 +429,7 @@ def planned_outputs(args: argparse.Namespace, model: api.LoadedModel, indices: l
         if path:
             wanted.append(Wanted(option, path))
     if args.plot:
-        wanted.append(Wanted("--plot", _paths_plot_name(args.plot)))
+        wanted.append(Wanted("--plot", paths_plot_name(args.plot)))
     reads: dict[PathLike, str] = {**model_reads(model.ir.files, model.path), **inputs}
     if args.settings:
         reads[args.settings] = "the settings file"
@@ -520,6 +461,24 @@ def cmd_tune(args: argparse.Namespace) -> int:
         what = f"matching {' '.join(args.slots)}" if args.slots else "marked tunable"
         print(f"fuzzydsl: error: no slots {what} in {model.path}", file=sys.stderr)
         return ExitCode.ERROR
+    plant = plant_for(args, settings)
+    if plant is not None and args.data:
+        print(f"fuzzydsl: error: {args.settings}: 'plant' applies to tuning on scenarios; "
+              "--data fits to data", file=sys.stderr)
+        return ExitCode.ERROR
+    if plant is not None:
+        if args.select_on == "validate" and not args.validate:
+            print("fuzzydsl: error: --select-on validate needs --validate SCENARIOS.yaml",
+                  file=sys.stderr)
+            return ExitCode.ERROR
+        episodes = episodes_for(args, plant)
+        validation_episodes = read_plant_scenarios(args.validate) if args.validate else None
+        plant_inputs: dict[PathLike, str] = {args.scenarios: "the scenario file"}
+        if args.validate:
+            plant_inputs[args.validate] = "the --validate scenario file"
+        targets = planned_outputs(args, model, indices, plant_inputs)
+        return tune_with_plant(args, model, compiled, indices, targets, settings, search,
+                               plant, episodes, validation_episodes)
     if args.data and settings.objective != DEFAULT_OBJECTIVE:
         print(f"fuzzydsl: error: {args.settings}: 'objective' applies to tuning on scenarios; "
               "--data fits with --loss", file=sys.stderr)
@@ -630,9 +589,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
         plot_convergence(args.plot, result, f"GA on {Path(model.path).name}",
                          watch.history if check else None)
-        plot_trajectories(_paths_plot_name(args.plot), scenarios, [before, after],
+        plot_trajectories(paths_plot_name(args.plot), scenarios, [before, after],
                           ["before", "after"], title="before and after tuning")
-        print(f"wrote {args.plot} and {_paths_plot_name(args.plot)}", file=sys.stderr)
+        print(f"wrote {args.plot} and {paths_plot_name(args.plot)}", file=sys.stderr)
     return ExitCode.INTERRUPTED if result.interrupted else ExitCode.OK
 
 

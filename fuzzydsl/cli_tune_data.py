@@ -128,7 +128,7 @@ def tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
 
 
 SCENARIO_ONLY = ("scenarios", "dt", "t_max", "plot", "objective", "clearance_margin",
-                 "select_on")
+                 "select_on", "plant")
 DATA_ONLY = ("controller", "ridge", "output_weight")  # --validate serves both
 
 

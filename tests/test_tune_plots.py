@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fuzzydsl.cli_tune import convergence_figure
 from fuzzydsl.tune.ga import GAResult, HistoryEntry
+from fuzzydsl.tune_plot import convergence_figure
 
 
 def _result(best: list[float], mean: list[float]) -> GAResult:

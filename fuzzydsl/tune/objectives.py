@@ -158,17 +158,19 @@ def term_values(objective: Objective, res: SimResult, targets: F64,
 
 
 def cost_bound(objective: Objective, n_scenarios: int, max_speed: float, t_max: float,
-               targets: F64) -> float:
+               targets: F64, *, j_max: float | None = None) -> float:
     """An upper bound on a success's cost over `n_scenarios`, for `penalised_cost`'s tiers.
 
-    J is at most max_speed * t_max per scenario (the bound the GA always used), time t_max,
+    J is at most `j_max` per scenario (a plant's bound on its episode cost; by default
+    max_speed * t_max, the bound the GA always used), time t_max,
     the clearance penalty its margin (a success never touched), the mean squared change
     (2 max_speed)^2 per wheel, the squared relative error that of J's farthest value.
     """
     parts: list[float] = []
     w = objective.weights()
+    farthest = max_speed * t_max if j_max is None else j_max
     if w["J"]:
-        parts.append(w["J"] * (max_speed * t_max * n_scenarios))
+        parts.append(w["J"] * (farthest * n_scenarios))
     if w["time"]:
         parts.append(w["time"] * (t_max * n_scenarios))
     if w["clearance"] and objective.clearance is not None:
@@ -176,9 +178,8 @@ def cost_bound(objective: Objective, n_scenarios: int, max_speed: float, t_max: 
     if w["smoothness"]:
         parts.append(w["smoothness"] * (8.0 * max_speed * max_speed * n_scenarios))
     if w["match"]:
-        j_max = max_speed * t_max
         given = targets[~np.isnan(targets)]
-        worst = np.maximum(given, j_max - given) / given
+        worst = np.maximum(given, farthest - given) / given
         parts.append(w["match"] * float(np.sum(worst * worst)))
     return sum(parts) * BOUND_SLACK
 

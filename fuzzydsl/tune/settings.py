@@ -41,6 +41,12 @@ class GASettings(BaseModel):
         DEFAULT_OBJECTIVE, description="the cost's weighted terms (default: J: 1, the paper's)"
     )
 
+    # The closed loop's plant, MODULE.py:NAME inside the model's folder (docs/plants.md).
+    # Excluded from dumps (checkpoints compare them) as the scenario file is: it says what
+    # is tuned on, not how the search runs; `dump_settings` writes it when given.
+    plant: str | None = Field(None, exclude=True, description="the plant to tune in closed "
+                              "loop with, MODULE.py:NAME in the model's folder")
+
     @model_validator(mode="after")
     def _fits_population(self) -> GASettings:
         if self.tournament_size > self.population:
@@ -56,7 +62,10 @@ class GASettings(BaseModel):
 
 def dump_settings(settings: GASettings) -> str:
     """The settings as YAML text, in field order, that `load_settings` reads back equal."""
-    return yaml.safe_dump(settings.model_dump(), sort_keys=False)
+    doc = settings.model_dump()
+    if settings.plant is not None:
+        doc["plant"] = settings.plant
+    return yaml.safe_dump(doc, sort_keys=False)
 
 
 def save_settings(path: str | os.PathLike[str], settings: GASettings) -> None:
