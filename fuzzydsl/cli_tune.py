@@ -74,9 +74,11 @@ def _options(p: argparse.ArgumentParser) -> None:
         field = GASettings.model_fields[flag[2:].replace("-", "_")]
         p.add_argument(flag, type=parse, metavar=metavar, help=f"{field.description} "
                        f"(default: {field.default}, or the --settings file's)")
-    p.add_argument("--method", choices=["ga", "cmaes"], default="ga",
+    p.add_argument("--method", choices=["ga", "cmaes", "anfis"], default="ga",
                    help="the search: the paper's GA (default) or CMA-ES (pip install "
-                   "'.[cmaes]'); both take --population, --generations and --seed")
+                   "'.[cmaes]'), both taking --population, --generations and --seed; or, "
+                   "with --data, anfis: least squares and Levenberg-Marquardt on Gaussian "
+                   "memberships (deterministic; see docs/data.md)")
     p.add_argument("--init", choices=["random", "current"],
                    help="generation 0: all random, or seeded with the model's own values "
                    "(default: current)")
@@ -443,6 +445,8 @@ def planned_outputs(args: argparse.Namespace, model: api.LoadedModel, indices: l
 def cmd_tune(args: argparse.Namespace) -> int:
     """Tune the model's tunable slots with a GA; write the tuned model and a report."""
     wrong = misplaced_options(args)
+    if args.method == "anfis" and not args.data:
+        wrong = "--method anfis fits to data: give --data TRAIN"
     if wrong:
         print(f"fuzzydsl: error: {wrong}", file=sys.stderr)
         return ExitCode.ERROR

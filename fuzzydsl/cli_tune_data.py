@@ -167,10 +167,13 @@ def _tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
     observed = tuple(ev.outputs[i] for i in train.outputs)
     values = slots.values.astype(np.float64)
     lower, upper = slots.lower.astype(np.float64), slots.upper.astype(np.float64)
-    linear, searched = split_linear(ev.run, train, values, lower, upper, indices)
+    linear, searched = split_linear(ev.run, train, values, lower, upper, indices, ev.plan)
     problem = FitProblem(ev.run, train, values, lower, upper, tuple(linear), tuple(searched),
                          args.loss, _weights(args.output_weight, observed), args.ridge,
                          ev.plan)
+    if args.method == "anfis" and searched:
+        return _fit_anfis(args, model, problem, indices, targets, observed, linear, searched,
+                          train, val)
     searcher = "CMA-ES" if args.method == "cmaes" else "the GA"
     method = f"{searcher} with least squares inside" if searched else "least squares"
     print(f"fitting {len(indices)} of {len(slots)} slots of {model.path} to "
@@ -252,3 +255,51 @@ def _report_text(rows: list[dict[str, Any]], loss_name: str) -> str:
         out.append(f"{r['set']:<9} {r['rows']:>7}  {r['loss_before']:>14.6g} "
                    f"{r['loss_after']:>14.6g}  {rmse}")
     return "\n".join(out)
+
+
+def _fit_anfis(args: argparse.Namespace, model: api.LoadedModel, problem: FitProblem,
+               indices: list[int], targets: dict[str, Path] | None, observed: tuple[str, ...],
+               linear: list[int], searched: list[int], train: DataSet,
+               val: DataSet | None) -> int:
+    """`--method anfis`: the hybrid of `fuzzydsl.tune.anfis`, reported as the GA's fit is."""
+    from .tune.anfis import MAX_ITERATIONS, NotAnfis, fit_anfis
+
+    slots = model.slots
+    values = slots.values.astype(np.float64)
+    print(f"fitting {len(indices)} of {len(slots)} slots of {model.path} to "
+          f"{len(train.x)} rows of {args.data}: {len(linear)} by least squares, "
+          f"{len(searched)} by Levenberg-Marquardt (anfis)", file=sys.stderr)
+    started = time.monotonic()
+    with Progress(MAX_ITERATIONS, "it") as bar:
+        try:
+            result = fit_anfis(problem, on_iteration=lambda it: bar.update(it.iteration,
+                                                                            loss=it.loss))
+        except NotAnfis as exc:
+            raise _error(f"--method anfis: {exc}") from None
+    seconds = time.monotonic() - started
+    rounded = values.copy()
+    for i in indices:
+        rounded[i] = written_value(float(result.slots[i]), slots.slots[i].lo, slots.slots[i].hi)
+    rows = _report_rows(problem, observed, {"train": train, "validate": val}, values, rounded)
+    written: list[Path] = []
+    if targets:
+        tuned = tuned_texts(slots, [float(result.slots[i]) for i in indices], indices,
+                            {f: model.sources.text(f) or "" for f in model.ir.files})
+        written = write_tuned(tuned, targets, only_changed=args.in_place)
+    iterations = result.history[-1].iteration
+    method = "least squares and Levenberg-Marquardt (anfis)"
+    print(_report_text(rows, args.loss))
+    print(f"{method}: {len(indices)} slots in {seconds:.2f} s, {iterations} iterations"
+          + (" - interrupted" if result.interrupted else ""))
+    for p in written:
+        print(f"wrote {display_path(p)}", file=sys.stderr)
+    if args.report:
+        meta = {"model": model.path, "data": args.data, "validate": args.validate,
+                "loss": args.loss, "method": method, "slots": len(indices),
+                "linear_slots": len(linear), "searched_slots": len(searched),
+                "seconds": seconds, "iterations": iterations,
+                "evaluations": result.evaluations,
+                "written": [display_path(p) for p in written]}
+        write_text_atomic(args.report, json.dumps({**meta, "rows": rows}, indent=2) + "\n")
+        print(f"wrote {args.report}", file=sys.stderr)
+    return ExitCode.INTERRUPTED if result.interrupted else ExitCode.OK

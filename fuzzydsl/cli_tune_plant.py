@@ -209,6 +209,8 @@ def term_rows(problem: PlantProblem, before: PlantRun, after: PlantRun
         res = outcome(problem.plant, run)
         t = term_totals(problem.objective, res, problem.targets)
         t["failures"] = t.pop("collisions")
+        if not problem.plant.must_finish:  # nothing can miss: every held-out run succeeds
+            del t["misses"]
         t["cost"] = float(objective_cost(problem.objective, res, problem.targets,
                                          problem.j_bound)[0])
         totals.append(t)
@@ -340,7 +342,8 @@ def tune_with_plant(args: argparse.Namespace, model: api.LoadedModel,
         from .sim.plant_plot import plot_traces
 
         plot_convergence(args.plot, result, f"{searcher} on {Path(model.path).name} with "
-                         f"plant {plant.name}", watch.history if check else None)
+                         f"plant {plant.name}", watch.history if check else None,
+                         "cost (summed over scenarios; failures penalised)")
         plot_traces(paths_plot_name(args.plot), [before, after], ["before", "after"],
                     title=f"plant {plant.name}: before and after tuning")
         print(f"wrote {args.plot} and {paths_plot_name(args.plot)}", file=sys.stderr)

@@ -12,7 +12,8 @@ from .tune.ga import GAResult
 
 
 def convergence_figure(result: GAResult, title: str,
-                       validate: dict[int, float] | None = None) -> Any:
+                       validate: dict[int, float] | None = None,
+                       ylabel: str = "cost (sum of J, mm; failures penalised)") -> Any:
     """Best and mean cost per generation, both lines whole, generations as whole numbers;
     with `validate`, the validation cost of each generation's best beside them."""
     import matplotlib
@@ -34,7 +35,7 @@ def convergence_figure(result: GAResult, title: str,
         ax.plot(gens, checked, label="best, on validation", color="#dc2626", ls="--",
                 marker="o" if len(gens) < 3 else None)
     ax.set_xlabel("generation")
-    ax.set_ylabel("cost (sum of J, mm; failures penalised)")
+    ax.set_ylabel(ylabel)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     shown = np.array([v for v in [*best, *means, *checked] if v > 0 and math.isfinite(v)])
     if shown.size:
@@ -56,13 +57,14 @@ def convergence_figure(result: GAResult, title: str,
 
 
 def plot_convergence(path: str, result: GAResult, title: str,
-                     validate: dict[int, float] | None = None) -> None:
+                     validate: dict[int, float] | None = None,
+                     ylabel: str = "cost (sum of J, mm; failures penalised)") -> None:
     """`convergence_figure` written to a .png or .svg file (atomically)."""
     import io
 
     import matplotlib.pyplot as plt
 
-    fig = convergence_figure(result, title, validate)
+    fig = convergence_figure(result, title, validate, ylabel)
     buf = io.BytesIO()
     fig.savefig(buf, format="svg" if path.lower().endswith(".svg") else "png", dpi=130)
     plt.close(fig)

@@ -104,7 +104,7 @@ def protocol_problem(obj: object) -> str | None:
         if isinstance(value, str) or not isinstance(value, Sequence) or not all(
                 isinstance(v, str) for v in value):
             return f"'{attr}' is not a sequence of names"
-    if not isinstance(obj.must_finish, bool):
+    if not isinstance(getattr(obj, "must_finish"), bool):  # noqa: B009 (obj: object)
         return "'must_finish' is not True or False"
     return None
 

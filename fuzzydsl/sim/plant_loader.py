@@ -88,7 +88,7 @@ def _plant_in(module: ModuleType, name: str, shown: str) -> Plant:
     problem = protocol_problem(obj)
     if problem is not None:
         raise _fail(f"'{shown}:{name}' is not a plant: {problem} (see docs/plants.md)")
-    return obj  # type: ignore[no-any-return]
+    return obj
 
 
 def load_plant(spec: str, *, where: str = "--plant", confine_to: str | Path | None = None

@@ -97,8 +97,17 @@ class FitProblem:
 
 
 def split_linear(run: Callable[[F64, F64 | None], F64], data: DataSet, values: F64,
-                 lower: F64, upper: F64, indices: Sequence[int]) -> tuple[list[int], list[int]]:
-    """(slots the outputs are linear in, the others) among `indices`."""
+                 lower: F64, upper: F64, indices: Sequence[int],
+                 plan: ControllerPlan | None = None) -> tuple[list[int], list[int]]:
+    """(slots the outputs are linear in, the others) among `indices`.
+
+    With a controller's `plan`, read off it when every slot is a consequent or default
+    (linear in a zero-order weighted Sugeno controller) or a membership parameter (never
+    linear); otherwise, or for another plan, each slot is probed through `run`.
+    """
+    known = _split_by_plan(plan, data, values, indices) if plan is not None else None
+    if known is not None:
+        return known
     linear = list(indices)
     while linear:
         try:
@@ -109,3 +118,21 @@ def split_linear(run: Callable[[F64, F64 | None], F64], data: DataSet, values: F
             bent = set(exc.slots)
             linear = [i for i in linear if i not in bent]
     return linear, [i for i in indices if i not in linear]
+
+
+def _split_by_plan(plan: ControllerPlan, data: DataSet, values: F64, indices: Sequence[int]
+                   ) -> tuple[list[int], list[int]] | None:
+    """`split_linear` read off the plan's slot targets, or None when it cannot tell."""
+    tgt = plan.slot_target
+    if tgt is None:
+        return None
+    outputs = set(tgt.cons_slot.tolist()) | set(tgt.default_slot.tolist())
+    params = set(tgt.param_slot.tolist())
+    # A slot that lands on a consequent and on a membership parameter is neither.
+    if any((i in outputs) == (i in params) for i in indices):
+        return None
+    linear = [i for i in indices if i in outputs]
+    # The plan is a zero-order weighted Sugeno one exactly when it gives the map.
+    if linear and sugeno_linear_map(plan, data.x[:1], values, linear) is None:
+        return None
+    return linear, [i for i in indices if i not in outputs]

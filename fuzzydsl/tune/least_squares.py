@@ -113,6 +113,28 @@ def _check(m: LinearMap, evaluate: Callable[[F64], F64], origin: F64, far: F64,
     raise NotLinear(bent or [int(j) for j in idx])
 
 
+# OpenBLAS runs a product on one thread when m * n * k is at most 65536 * 4 (its
+# GEMM_MULTITHREAD_THRESHOLD). On a busy machine its threads wait on each other: a.T @ a
+# for a (20000, 70) took 2.2 s on the 2 shared cores of the bench machine, against 0.09 s
+# in blocks of rows that each stay under the threshold. Python's loop over the blocks
+# costs microseconds each.
+SINGLE_THREAD_WORK = 65536 * 4
+
+
+def cross(a: F64, b: F64) -> F64:
+    """a.T @ b for tall a (N, K) and b (N, M), summed over blocks of rows small enough
+    for one BLAS thread (see SINGLE_THREAD_WORK)."""
+    n, k = a.shape
+    m = b.shape[1]
+    rows = max(1, SINGLE_THREAD_WORK // max(1, k * m))
+    if rows >= n:
+        return a.T @ b
+    out = np.zeros((k, m))
+    for start in range(0, n, rows):
+        out += a[start:start + rows].T @ b[start:start + rows]
+    return out
+
+
 def bounded_lstsq(a: F64, y: F64, lo: F64, hi: F64, *, ridge: float = 0.0,
                   prior: F64 | None = None, weights: F64 | None = None,
                   max_iterations: int | None = None) -> F64:
@@ -133,8 +155,8 @@ def bounded_lstsq(a: F64, y: F64, lo: F64, hi: F64, *, ridge: float = 0.0,
     if weights is not None:
         w = np.sqrt(np.asarray(weights, dtype=np.float64))
         a, y = a * w[:, None], y * w
-    gram = a.T @ a
-    rhs = a.T @ y
+    gram = cross(a, a)
+    rhs = a.T @ y  # a matrix-vector product: BLAS runs it on one thread
     if ridge > 0:
         p = np.zeros(n) if prior is None else np.asarray(prior, dtype=np.float64)
         gram = gram + ridge * np.eye(n)

@@ -23,19 +23,19 @@ class Tank:
     name = "tank"
     inputs = ("e", "rate")
     outputs = ("q",)
-    recorded = ("level",)
+    recorded = ("level", "error")
     must_finish = False  # a regulator: holding the level until t_max is a success
 
     def initial_state(self, scenarios, n_variants):
         level = np.array([float(s["level"]) for s in scenarios.rows])
         setpoint = np.array([float(s["setpoint"]) for s in scenarios.rows])
         batch = n_variants * len(scenarios.rows)
-        return {"level": np.tile(level, n_variants), "setpoint": np.tile(setpoint, n_variants),
+        level, setpoint = np.tile(level, n_variants), np.tile(setpoint, n_variants)
+        return {"level": level, "setpoint": setpoint, "error": setpoint - level,
                 "rate": np.zeros(batch), "cost": np.zeros(batch)}
 
     def observe(self, state):
-        e = state["setpoint"] - state["level"]
-        return {"e": np.clip(e, -MAX_ERROR, MAX_ERROR),
+        return {"e": np.clip(state["error"], -MAX_ERROR, MAX_ERROR),
                 "rate": np.clip(state["rate"], -MAX_RATE, MAX_RATE)}
 
     def step(self, state, commands, dt):
@@ -43,7 +43,8 @@ class Tank:
         rate = (q - OUTFLOW * np.sqrt(state["level"])) / AREA
         level = np.maximum(state["level"] + rate * dt, 0.0)
         e = state["setpoint"] - level
-        return {**state, "level": level, "rate": rate, "cost": state["cost"] + e * e * dt}
+        return {**state, "level": level, "error": e, "rate": rate,
+                "cost": state["cost"] + e * e * dt}
 
     def status(self, state):
         return np.zeros(state["level"].shape, dtype=bool), state["level"] > HEIGHT
