@@ -8,7 +8,10 @@ VR, VL from the same controller with its memberships moved (centres by up to a f
 step, widths by up to 30 %) and its cells drawn anew in [0, 120], plus Gaussian noise of
 standard deviation `--noise`: the noise floor is that RMSE. Two fits, timed in one process:
 - the 70 cells alone, by one least-squares solve (the memberships left as written);
-- all 94 slots: the GA over the 24 membership parameters with the solve inside.
+- all 94 slots: the GA over the 24 membership parameters with the solve inside;
+- all 94 slots by `--method anfis`: the solve and Levenberg-Marquardt steps on the 24.
+On a machine whose cores are shared, OpenBLAS's threads can wait on each other for
+seconds: `OPENBLAS_NUM_THREADS=1 python bench/bench_fit.py` measures the methods alone.
 The goal (issue: tune and evaluate any system): within 1.05x the noise floor, under 5 s.
 """
 
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -55,12 +59,17 @@ def write_data(path: Path, rows: int, noise: float, seed: int) -> None:
             [x, y]).tolist())
 
 
-def fit(data: Path, report: Path, extra: list[str]) -> tuple[float, dict]:
+def fit(data: Path, report: Path, extra: list[str]) -> tuple[float, float, dict]:
+    """Wall seconds, CPU seconds (the child's user + system) and the report of one tune."""
     t = time.perf_counter()
+    before = os.times()
     subprocess.run([sys.executable, "-m", "fuzzydsl", "tune", str(MODEL), "--data", str(data),
                     "--report", str(report), "--force", *extra], check=True, cwd=ROOT,
                    capture_output=True)
-    return time.perf_counter() - t, json.loads(report.read_text())
+    after = os.times()
+    cpu = (after.children_user - before.children_user
+           + after.children_system - before.children_system)
+    return time.perf_counter() - t, cpu, json.loads(report.read_text())
 
 
 def main() -> None:
@@ -70,6 +79,7 @@ def main() -> None:
     ap.add_argument("--generations", type=int, default=10)
     ap.add_argument("--population", type=int, default=10)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--skip-ga", action="store_true", help="leave out the GA's run (minutes)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "train.csv"
@@ -77,17 +87,20 @@ def main() -> None:
         runs = {"cells alone": ["--slots", "VR[*", "VL[*"],
                 "cells and memberships": ["--generations", str(args.generations),
                                           "--population", str(args.population),
-                                          "--seed", str(args.seed)]}
+                                          "--seed", str(args.seed)],
+                "same, --method anfis": ["--method", "anfis"]}
+        if args.skip_ga:
+            del runs["cells and memberships"]
         print(f"{args.rows} rows, noise {args.noise} (the RMSE floor)")
         for name, extra in runs.items():
-            seconds, rep = fit(data, Path(tmp) / "r.json", extra)
+            seconds, cpu, rep = fit(data, Path(tmp) / "r.json", extra)
             (train,) = rep["rows"]
             rmse = train["rmse_after"]
             ratio = max(rmse.values()) / args.noise
             print(f"  {name:<22} {rep['linear_slots']:>3} solved, {rep['searched_slots']:>3} "
                   f"searched: RMSE {', '.join(f'{k} {v:.3f}' for k, v in rmse.items())} "
-                  f"({ratio:.3f}x the floor) in {seconds:.1f} s (whole command), "
-                  f"{rep['seconds']:.1f} s fitting")
+                  f"({ratio:.3f}x the floor) in {seconds:.1f} s (whole command, "
+                  f"{cpu:.1f} s CPU), {rep['seconds']:.1f} s fitting")
 
 
 if __name__ == "__main__":
