@@ -158,7 +158,10 @@ def _tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
                   search: Search) -> int:
     from .backend import choose
 
-    ev = evaluator_for(compiled, args.controller, choose(args.backend))
+    # anfis evaluates the model a few dozen times, mostly through the plan's linear map:
+    # compiling numba for it would cost more than it saves.
+    auto_numpy = args.method == "anfis" and args.backend == "auto"
+    ev = evaluator_for(compiled, args.controller, "numpy" if auto_numpy else choose(args.backend))
     slots = model.slots
     train = _read(args.data, ev)
     val = _read(args.validate, ev) if args.validate else None
