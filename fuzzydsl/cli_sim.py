@@ -10,6 +10,7 @@ from typing import Any
 from . import api
 from .cli import ExitCode, command, json_text, load_or_exit
 from .cli_args import seconds
+from .cli_tune_plant import add_options as add_plant_option
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .outputs import Wanted, model_reads, plan_outputs
 from .progress import Progress
@@ -130,6 +131,7 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--backend", choices=["numpy", "numba", "auto"], default="auto",
                    help="evaluator backend; auto: numba when installed (pip install '.[fast]') "
                    "and the simulation is long enough to repay compiling it")
+    add_plant_option(p)
 
 
 def resolve_backend(backend: str, scenarios: ScenarioSet, dt: float | None,
@@ -173,6 +175,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     model = load_or_exit(args.model)
     compiled = api.compile(model)
     require_main(compiled)
+    if args.plant:
+        from .cli_run_plant import run_with_plant
+        from .sim.plant_loader import load_plant
+
+        return run_with_plant(args, model, compiled, load_plant(args.plant))
     scenarios, source = scenarios_for(args.model, args.scenarios)
     if args.plot:
         plan_outputs([Wanted("--plot", args.plot)],

@@ -243,3 +243,16 @@ def test_plant_scenario_errors_are_positioned(tmp_path: Path) -> None:
     (diag,) = err.value.diagnostics
     assert diag.message == "scenario 2 must be a mapping with a 'name'"
     assert diag.span is not None and diag.span.line == 3
+
+
+def test_run_with_the_robot_as_plant_prints_the_built_in_J(robot_dir: Path) -> None:
+    common = [str(robot_dir / "khepera_flat.fz"), "--scenarios", str(robot_dir / "scen.yaml"),
+              "--json"]
+    built_in = run_cli(["run", *common, "--backend", "numpy"])
+    plant = run_cli(["run", *common, "--plant", f"{robot_dir / 'robot_plant.py'}:robot"])
+    assert built_in.status == 0 and plant.status == 0, plant.stderr
+    a, b = json.loads(built_in.stdout)["scenarios"], json.loads(plant.stdout)["scenarios"]
+    assert [r["J"] for r in a] == [r["cost"] for r in b]
+    word = {(True, False): "ok", (False, True): "failed", (False, False): "missed"}
+    assert [word[(r["reached"] and not r["collided"], r["collided"])] for r in a] == \
+        [r["outcome"] for r in b]
