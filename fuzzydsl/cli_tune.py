@@ -465,11 +465,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
         what = f"matching {' '.join(args.slots)}" if args.slots else "marked tunable"
         print(f"fuzzydsl: error: no slots {what} in {model.path}", file=sys.stderr)
         return ExitCode.ERROR
-    plant = plant_for(args, settings)
-    if plant is not None and args.data:
+    if settings.plant is not None and args.data:
         print(f"fuzzydsl: error: {args.settings}: 'plant' applies to tuning on scenarios; "
               "--data fits to data", file=sys.stderr)
         return ExitCode.ERROR
+    plant = None if args.data else plant_for(args, settings)
     if plant is not None:
         if args.select_on == "validate" and not args.validate:
             print("fuzzydsl: error: --select-on validate needs --validate SCENARIOS.yaml",
