@@ -22,6 +22,7 @@ from .cli_args import count, fraction, seconds
 from .cli_sim import require_main, resolve_backend, scenarios_for
 from .cli_tune_data import add_options as add_data_options
 from .cli_tune_data import misplaced_options, tune_on_data
+from .constraints import slot_constraints
 from .diagnostics import Diagnostic, FuzzyDslError, Severity
 from .loader import display_path
 from .outputs import PathLike, Wanted, model_reads, plan_outputs
@@ -31,6 +32,7 @@ from .sim.closed_loop import SimResult
 from .sim.model_policy import interface_of, robot_for
 from .sim.robot import KHEPERA_II
 from .tune.ga import GAResult, GenerationStats, run_ga
+from .tune.genome import search_space
 from .tune.objectives import (
     DEFAULT_OBJECTIVE,
     TERMS,
@@ -520,6 +522,14 @@ def cmd_tune(args: argparse.Namespace) -> int:
         what = f"matching {' '.join(args.slots)}" if args.slots else "marked tunable"
         print(f"fuzzydsl: error: no slots {what} in {model.path}", file=sys.stderr)
         return ExitCode.ERROR
+    # Tied slots join the selection; the search works in the constraints' genes (if any).
+    space = search_space(slot_constraints(model.ir, slots), slots, indices)
+    if args.data and space.genome is not None:
+        print(f"fuzzydsl: error: {model.path}: tune --data does not keep tuning constraints "
+              "(tie, monotone) yet; tune on scenarios, or select unconstrained slots with "
+              "--slots", file=sys.stderr)
+        return ExitCode.ERROR
+    indices = space.indices
     if args.data and settings.objective != DEFAULT_OBJECTIVE:
         print(f"fuzzydsl: error: {args.settings}: 'objective' applies to tuning on scenarios; "
               "--data fits with --loss", file=sys.stderr)
@@ -556,6 +566,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
           f"{plural(settings.generations, 'generation')}, seed {settings.seed}"
           + (f"; validating on {plural(len(validation.scenarios), 'scenario')}"
              if validation else ""), file=sys.stderr)
+    if space.genome is not None:
+        print(f"constraints: the optimiser searches {plural(space.genome.size, 'gene')} for "
+              f"these {plural(len(indices), 'slot')}", file=sys.stderr)
     # Trajectories only for the picture: the report needs J and the outcome flags alone.
     drawn = bool(args.plot)
     current = slots.values[indices]
@@ -566,18 +579,23 @@ def cmd_tune(args: argparse.Namespace) -> int:
         def on_generation(stats: GenerationStats) -> None:
             fields: dict[str, object] = {"best": stats.best_cost, "mean": stats.mean_cost}
             if check is not None:
-                fields["validate"] = watch.score(stats.generation, stats.best_individual)
+                fields["validate"] = watch.score(stats.generation,
+                                                 space.value(stats.best_individual))
             bar.update(stats.generation, **fields)
 
-        result = search(problem.cost, slots.lower[indices], slots.upper[indices], settings,
-                        current=current, checkpoint=args.checkpoint,
-                        resume=args.resume, on_generation=on_generation)
+        def cost(genes: F64) -> F64:
+            return problem.cost(space.values(genes))
+
+        result = search(problem.cost if space.genome is None else cost, space.lower,
+                        space.upper, settings, current=space.genes(current),
+                        checkpoint=args.checkpoint, resume=args.resume,
+                        on_generation=on_generation)
     seconds = time.monotonic() - started
     if not result.evaluated:
         print("fuzzydsl: interrupted before the first generation was scored; nothing written",
               file=sys.stderr)
         return ExitCode.INTERRUPTED
-    best = result.best
+    best = space.value(result.best)
     if args.select_on == "validate" and watch.best is not None:
         best = watch.best
     tuned = tuned_texts(slots, list(best), indices,

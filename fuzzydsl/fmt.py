@@ -447,6 +447,12 @@ class Printer:
         items = [Item(t, line) for t, (_, line) in zip(texts, rows, strict=True)]
         self.block(header, node, 0, items)
 
+    def _tie_decl(self, node: Node) -> None:
+        self.emit(tie_text(node), 0, node)
+
+    def _monotone_decl(self, node: Node) -> None:
+        self.emit(monotone_text(node), 0, node)
+
     def _controller_decl(self, node: Node) -> None:
         name, ins, outs, *rest = node.children
         assert isinstance(ins, Tree) and isinstance(outs, Tree)
@@ -510,6 +516,31 @@ class Printer:
         target, idx, expr, var, lo, hi = node.children
         return Item(f"{expr_text(expr)} for {var} in {lo}..{hi}", node, lhs=f"{target}[{idx}]",
                     group="instance")
+
+
+def tie_text(node: Node) -> str:
+    """`tie VL(d, phi) = VR(d, -phi)` or `tie speed.S = speed.M`."""
+    sides = []
+    for side in _trees(node):
+        if side.data == "tie_table":
+            name = side.children[0]
+            axes = [("-" if a.data == "axis_reversed" else "") + str(a.children[-1])
+                    for a in _trees(side)]
+            sides.append(f"{name}({', '.join(axes)})")
+        else:
+            path = side.children[0]
+            text = ".".join(str(t) for t in path.children if isinstance(t, Token))
+            key = next((c for c in path.children if isinstance(c, Tree)), None)
+            if key is not None:
+                text += "[" + ",".join(str(t) for t in key.children) + "]"
+            sides.append(text)
+    return "tie " + " = ".join(sides)
+
+
+def monotone_text(node: Node) -> str:
+    """`monotone VR along d nondecreasing, phi nonincreasing`."""
+    axes = ", ".join(" ".join(str(t) for t in a.children) for a in _trees(node))
+    return f"monotone {node.children[1]} along {axes}"
 
 
 def _is_instance(expr: Node | Token) -> bool:
@@ -682,6 +713,7 @@ def lowered(text: str, path: str) -> dict[str, object]:
         "tables": [t.semantic() for t in fd.tables],
         "controllers": [c.semantic() for c in fd.controllers],
         "systems": [s.semantic() for s in fd.systems],
+        "constraints": [c.semantic() for c in fd.constraints],
     }
 
 

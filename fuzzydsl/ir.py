@@ -295,6 +295,55 @@ class System(Node):
     assigns: list[Assign] = Field(default_factory=list)
 
 
+# ---- tuning constraints (docs/language.md, "Tuning constraints") --------------------------
+
+
+class TieTable(Node):
+    """One side of a cell-by-cell tie: a table with a name for each axis, in signature order.
+
+    Sides are matched by these names; an axis in `reversed` is read back to front (the
+    paper's VL(d, phi) = VR(d, -phi)). `axis_spans` point at each name, for messages.
+    """
+
+    table: str
+    axes: list[str]
+    reversed: list[bool]
+    axis_spans: list[Span] = Field(default_factory=list, exclude=True, repr=False)
+
+
+class TieSlot(Node):
+    """One side of a tie of single slots, by slot name (`speed.S`, `VR[VS,NL]`)."""
+
+    name: str
+
+
+class Tie(Node):
+    """`tie A = B = ...`: every side holds the same values; one gene drives them all."""
+
+    kind: Literal["tie"] = "tie"
+    sides: list[TieTable | TieSlot]
+
+
+MONOTONE_DIRECTIONS = ("nondecreasing", "nonincreasing")
+
+
+class MonotoneAxis(Node):
+    axis: str
+    direction: Literal["nondecreasing", "nonincreasing"]
+
+
+class Monotone(Node):
+    """`monotone T along AXIS DIRECTION, ...`: every line of cells along each axis is
+    monotone (equal neighbours allowed)."""
+
+    kind: Literal["monotone"] = "monotone"
+    table: str
+    axes: list[MonotoneAxis]
+
+
+Constraint = Tie | Monotone
+
+
 # ---- the whole model ---------------------------------------------------------------------
 
 
@@ -313,3 +362,13 @@ class Model(Node):
     # Tables declared but dropped by lowering for their (reported) errors: a use of one
     # is not reported again as an undefined table.
     broken_tables: frozenset[str] = Field(default_factory=frozenset, exclude=True, repr=False)
+    # Tuning constraints, in file order; left out of dumps when there are none, so models
+    # without them dump as before the statements existed.
+    constraints: list[Constraint] = Field(default_factory=list)
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        data: dict[str, Any] = handler(self)
+        if not self.constraints:
+            data.pop("constraints", None)
+        return data

@@ -218,4 +218,5 @@ def merge(files: list[FileDecls], root: str, sink: DiagnosticSink) -> ir.Model:
         root=root, files=[fd.path for fd in files], variables=variables,
         const_sets=const_sets, tables=tables, controllers=controllers, systems=systems,
         main=main, broken_tables=frozenset(n for fd in files for n in fd.broken_tables),
+        constraints=[c for fd in files for c in fd.constraints],
     )

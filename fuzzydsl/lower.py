@@ -16,6 +16,7 @@ from lark import Token, Tree
 
 from . import ir
 from .diagnostics import DiagnosticSink, Span
+from .lower_constraints import CONSTRAINT_RULES, lower_constraint
 from .membership import PARTITIONS, SHAPES, partition_params
 from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 from .wording import plural
@@ -52,6 +53,7 @@ class FileDecls:
     controllers: list[ir.Controller] = field(default_factory=list)
     systems: list[ir.System] = field(default_factory=list)
     broken_tables: set[str] = field(default_factory=set)  # declared, dropped for errors
+    constraints: list[ir.Constraint] = field(default_factory=list)
 
 
 class NotConstant(Exception):
@@ -91,6 +93,11 @@ class Lowerer:
         out = FileDecls(self.path)
         for item in tree.children:
             if not isinstance(item, Tree):
+                continue
+            if item.data in CONSTRAINT_RULES:  # lowered in lower_constraints.py
+                constraint = lower_constraint(item, self.span, self.sink)
+                if constraint is not None:
+                    out.constraints.append(constraint)
                 continue
             handler = getattr(self, f"_{item.data}", None)
             if handler is None:  # pragma: no cover - grammar and lowerer out of step

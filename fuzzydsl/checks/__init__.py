@@ -6,6 +6,7 @@ from ..diagnostics import DiagnosticSink
 from ..graph import ResolvedSystem
 from ..ir import Model
 from .consequents import check_consequents
+from .constraints import check_constraints
 from .controllers import check_controllers
 from .coverage import check_coverage
 from .graph import check_systems
@@ -20,6 +21,7 @@ def check_model(model: Model, sink: DiagnosticSink) -> dict[str, ResolvedSystem]
     resolved = check_systems(model, sink)
     check_coverage(model, sink)
     check_consequents(model, sink)
+    check_constraints(model, sink)
     return resolved
 
 
