@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 from itertools import product
+from math import log, sqrt
 
 from . import ir
 from .diagnostics import Diagnostic, DiagnosticSink, FuzzyDslError, Span, did_you_mean
@@ -51,8 +52,10 @@ def resolve_constraints(model: ir.Model, slots: SlotTable
     for constraint in model.constraints:
         if isinstance(constraint, ir.Tie):
             pairs += _tie(model, slots, constraint, sink)
-        else:
+        elif isinstance(constraint, ir.Monotone):
             order += _monotone(model, slots, constraint, sink)
+        else:
+            order += _ordered(model, slots, constraint, sink)
     groups = _groups(pairs)
     if not sink.errors:
         _check_acyclic(groups, order, slots, sink)
@@ -287,6 +290,92 @@ def _neighbours(table: ir.Table, axis: str) -> Iterator[tuple[ir.Cell, ir.Cell]]
             if cell is not None and not cell.empty:
                 line.append(cell)
         yield from zip(line, line[1:], strict=False)
+
+
+# ---- ordered partitions --------------------------------------------------------------------
+
+# The coverage check's level (checks/coverage.THRESHOLD, equal by a test; not imported, as
+# the checks import this module).
+THRESHOLD = 1e-3
+# How far from its centre, in widths, a term's membership stays at or above the coverage
+# check's level: exp(-(x/sigma)^2) >= T and exp(-x^2 / (2 sd^2)) >= T.
+GAUSSIAN_REACH = {"gauss": sqrt(-log(THRESHOLD)), "gauss_sd": sqrt(-2.0 * log(THRESHOLD))}
+
+
+def _ordered(model: ir.Model, slots: SlotTable, c: ir.Ordered, sink: DiagnosticSink
+             ) -> list[Order]:
+    var = model.variables.get(c.variable)
+    if var is None:
+        sink.error("undefined", f"undefined variable '{c.variable}'", c.span,
+                   did_you_mean(c.variable, model.variables))
+        return []
+    other = next((t for t in var.terms if t.shape not in GAUSSIAN_REACH), None)
+    if other is not None or not var.terms:
+        what = f"term '{other.name}' is {other.shape}" if other else "it has no terms"
+        sink.error("ordered", f"'ordered' keeps Gaussian partitions (gauss, gauss_sd) in "
+                   f"order; {what}", c.span)
+        return []
+
+    def end(num: ir.Num) -> int | float:
+        i = slots.of(num)
+        return num.value if i is None else i
+
+    def reach(num: ir.Num) -> tuple[float, float]:
+        i = slots.of(num)
+        return (num.value, num.value) if i is None else (slots.slots[i].lo, slots.slots[i].hi)
+
+    for t in var.terms:
+        lo, _ = reach(t.params[1])
+        if lo <= 0:
+            sink.error("ordered", f"the width of term '{t.name}' may reach {lo:g}: "
+                       f"'ordered {var.name}' keeps widths positive", c.span,
+                       "give the width bounds above 0")
+            return []
+    centres = [t.params[0] for t in var.terms]
+    out: list[Order] = []
+    broken = []
+    for (ta, a), (tb, b) in zip(zip(var.terms, centres, strict=True),
+                                list(zip(var.terms, centres, strict=True))[1:], strict=False):
+        if a.value > b.value:
+            broken.append(f"{ta.name} at {a.value:g} > {tb.name} at {b.value:g}")
+        if slots.of(a) is not None or slots.of(b) is not None:
+            out.append(Order(end(a), end(b), c.span))
+    if broken:
+        sink.error("ordered", f"the terms of '{var.name}' are out of order as written: "
+                   f"{_listed(broken)}", c.span, "declare the terms left to right")
+        return []
+    _check_cover(var, [reach(a) for a in centres],
+                 [GAUSSIAN_REACH[t.shape] * reach(t.params[1])[0] for t in var.terms],
+                 c.span, sink)
+    return out
+
+
+def _check_cover(var: ir.Variable, centres: list[tuple[float, float]], reaches: list[float],
+                 span: Span | None, sink: DiagnosticSink) -> None:
+    """Refuse bounds that let a tuned partition leave part of the universe uncovered.
+
+    In order, centre i can rise no higher than any centre after it, nor fall below any
+    before it; the terms cover the universe for every such placement when each end and each
+    gap between neighbours is within the reach of their narrowest widths.
+    """
+    n = len(centres)
+    high = [min(h for _, h in centres[i:]) for i in range(n)]
+    low = [max(lo for lo, _ in centres[: i + 1]) for i in range(n)]
+    lo, hi = var.lo.value, var.hi.value
+    names = var.term_names()
+    problems = []
+    if high[0] - lo > reaches[0]:
+        problems.append(f"below term '{names[0]}' (its centre may reach {high[0]:g})")
+    for i in range(n - 1):
+        if high[i + 1] - low[i] > reaches[i] + reaches[i + 1]:
+            problems.append(f"between '{names[i]}' and '{names[i + 1]}' (centres up to "
+                            f"{high[i + 1] - low[i]:g} apart)")
+    if hi - low[-1] > reaches[-1]:
+        problems.append(f"above term '{names[-1]}' (its centre may fall to {low[-1]:g})")
+    if problems:
+        sink.error("ordered", f"the bounds of '{var.name}' let a gap open that no term covers "
+                   f"at membership {THRESHOLD:g}: {_listed(problems)}", span,
+                   "narrow the centres' bounds or raise the widths' lower bounds")
 
 
 def _check_acyclic(groups: tuple[tuple[int, ...], ...], order: list[Order], slots: SlotTable,

@@ -453,6 +453,9 @@ class Printer:
     def _monotone_decl(self, node: Node) -> None:
         self.emit(monotone_text(node), 0, node)
 
+    def _ordered_decl(self, node: Node) -> None:
+        self.emit(f"ordered {node.children[1]}", 0, node)
+
     def _controller_decl(self, node: Node) -> None:
         name, ins, outs, *rest = node.children
         assert isinstance(ins, Tree) and isinstance(outs, Tree)

@@ -341,7 +341,16 @@ class Monotone(Node):
     axes: list[MonotoneAxis]
 
 
-Constraint = Tie | Monotone
+class Ordered(Node):
+    """`ordered VAR`: the variable's Gaussian terms keep their declared order, positive
+    widths, and a cover of the universe (no point where every membership falls below the
+    coverage check's level)."""
+
+    kind: Literal["ordered"] = "ordered"
+    variable: str
+
+
+Constraint = Tie | Monotone | Ordered
 
 
 # ---- the whole model ---------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Tree to IR for the tuning constraints: `tie ...` and `monotone ...` statements.
+"""Tree to IR for the tuning constraints: `tie`, `monotone` and `ordered` statements.
 
 What one statement can check on its own is checked here (its direction words, that every
 side of a tie names the same axes); what needs the model (the tables, their shapes, the
@@ -17,7 +17,7 @@ from .diagnostics import DiagnosticSink, Span, did_you_mean
 SpanOf = Callable[[Tree[Token] | Token], Span]
 
 # The grammar rules (fz.lark) this module lowers: top-level items, one IR node each.
-CONSTRAINT_RULES = frozenset({"tie_decl", "monotone_decl"})
+CONSTRAINT_RULES = frozenset({"tie_decl", "monotone_decl", "ordered_decl"})
 
 
 def lower_constraint(node: Tree[Token], span: SpanOf, sink: DiagnosticSink
@@ -25,6 +25,8 @@ def lower_constraint(node: Tree[Token], span: SpanOf, sink: DiagnosticSink
     """The IR of one constraint statement; None (with the errors in `sink`) if malformed."""
     if node.data == "tie_decl":
         return _tie(node, span, sink)
+    if node.data == "ordered_decl":
+        return ir.Ordered(variable=str(node.children[1]), span=span(node))
     return _monotone(node, span, sink)
 
 

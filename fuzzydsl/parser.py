@@ -70,7 +70,8 @@ TOKEN_LABELS: dict[str, str] = {
 }
 
 TOP_LEVEL = re.compile(
-    r"^[ \t]*(import|consts|input|output|table|controller|system)\b", re.MULTILINE
+    r"^[ \t]*(import|consts|input|output|table|controller|system|tie|monotone|ordered)\b",
+    re.MULTILINE,
 )
 
 
@@ -202,7 +203,7 @@ def _offset_span(path: str, text: str, offset: int, length: int = 1) -> Span:
 # are not crowded out by every operator or keyword that could also follow.
 OPERATORS = frozenset({"CIRCUMFLEX", "DOT", "LSQB", "MINUS", "PLUS", "SLASH", "STAR"})
 DECLARATIONS = frozenset({"IMPORT", "CONSTS", "INPUT", "OUTPUT", "TABLE", "CONTROLLER",
-                          "SYSTEM"})
+                          "SYSTEM", "TIE", "MONOTONE", "ORDERED"})
 
 
 def _accepted(exc: UnexpectedInput) -> set[str] | None:

@@ -26,9 +26,9 @@ from pygments.token import (
 from .membership import PARTITIONS, SHAPES
 
 DECLARATIONS = ("consts", "input", "output", "table", "controller", "system")
-KEYWORDS = ("aggregation", "and", "bounds", "const", "copy", "default", "defuzzify", "for",
-            "if", "implication", "import", "in", "is", "kind", "nan", "not", "or",
-            "resolution", "rules", "then", "tunable", "weight")
+KEYWORDS = ("aggregation", "along", "and", "bounds", "const", "copy", "default", "defuzzify",
+            "for", "if", "implication", "import", "in", "is", "kind", "monotone", "nan", "not",
+            "or", "ordered", "resolution", "rules", "then", "tie", "tunable", "weight")
 NAME = r"[A-Za-z_][A-Za-z_0-9]*"
 
 
