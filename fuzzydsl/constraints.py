@@ -201,9 +201,9 @@ def _tie_tables(model: ir.Model, slots: SlotTable, first: ir.TieTable, first_tab
             what = {True: "empty", False: "a tunable slot"}
             ka = what[True] if cell.empty else what[False] if a is not None else "fixed"
             kb = what[True] if other.empty else what[False] if b is not None else "fixed"
-            kinds.append(f"{names[0]} is {ka}, {names[1]} {kb}")
+            kinds.append(f"{names[0]} is {ka} but {names[1]} {kb}")
         elif not cell.empty and va != vb:
-            apart.append(f"{names[0]} = {_shown(va)}, {names[1]} = {_shown(vb)}")
+            apart.append(f"{names[0]} = {_shown(va)} but {names[1]} = {_shown(vb)}")
         elif a is not None and b is not None:
             pairs.append((a, b))
     if kinds:
@@ -430,5 +430,5 @@ def _shown(value: float | None) -> str:
 
 
 def _listed(items: list[str]) -> str:
-    shown = ", ".join(items[:SHOWN])
+    shown = "; ".join(items[:SHOWN])
     return shown + (f" (and {len(items) - SHOWN} more)" if len(items) > SHOWN else "")
