@@ -70,6 +70,22 @@ def slot_constraints(model: ir.Model, slots: SlotTable) -> SlotConstraints:
     return resolved
 
 
+def constraint_text(c: ir.Constraint) -> str:
+    """A constraint as its statement reads in canonical .fz (as `fmt` prints it)."""
+    if isinstance(c, ir.Tie):
+        sides = [s.name if isinstance(s, ir.TieSlot) else _side_text(s) for s in c.sides]
+        return "tie " + " = ".join(sides)
+    if isinstance(c, ir.Monotone):
+        return (f"monotone {c.table} along "
+                + ", ".join(f"{a.axis} {a.direction}" for a in c.axes))
+    return f"ordered {c.variable}"
+
+
+def _side_text(side: ir.TieTable) -> str:
+    axes = [("-" if r else "") + a for a, r in zip(side.axes, side.reversed, strict=True)]
+    return f"{side.table}({', '.join(axes)})"
+
+
 # ---- ties ----------------------------------------------------------------------------------
 
 

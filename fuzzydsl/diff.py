@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Literal, TypeVar
 
 from . import ir
+from .constraints import constraint_text
 from .diagnostics import Span
 from .fmt import align_grid
 from .fz_print import SHORT, grid_segments
@@ -118,9 +119,20 @@ def diff_models(old: ir.Model, new: ir.Model) -> ModelDiff:
         out.extend(_controller(name, ca, cb))
     for name, ya, yb in _keyed(old.systems, new.systems):
         out.extend(_system(name, ya, yb))
+    out.extend(_constraints(old.constraints, new.constraints))
     if old.main != new.main:
         out.append(Change("change", ("model", "main"), old.main, new.main))
     return result
+
+
+def _constraints(old: list[ir.Constraint], new: list[ir.Constraint]) -> list[Change]:
+    """Tuning constraints added or removed, each by its statement."""
+    before = {constraint_text(c): c for c in old}
+    after = {constraint_text(c): c for c in new}
+    return [*(Change("remove", ("constraint",), t, None, _at(c.span), None)
+              for t, c in before.items() if t not in after),
+            *(Change("add", ("constraint",), None, t, None, _at(c.span))
+              for t, c in after.items() if t not in before)]
 
 
 def _added_removed(kind: str, name: str, a: N | None, b: N | None,

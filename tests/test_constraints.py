@@ -231,3 +231,11 @@ def test_tune_searches_the_genes_and_writes_every_tied_cell(tmp_path: Path) -> N
     assert np.array_equal(vl, vr[:, ::-1])
     assert (np.diff(vr, axis=0) >= 0).all()
     assert "tie VL(d, phi) = VR(d, -phi)" in (tmp_path / "rules" / "velocity.fz").read_text()
+
+
+def test_diff_shows_the_constraints_a_model_adds() -> None:
+    run = run_cli(["diff", str(ROOT / "models" / "khepera_hierarchy.fz"), str(TIED)])
+    added = [line.split("  (")[0] for line in run.stdout.splitlines() if line.startswith("+ ")]
+    assert added == ["+ constraint: tie VL(d, phi) = VR(d, -phi)",
+                     "+ constraint: monotone VR along d nondecreasing",
+                     "+ constraint: monotone VL along d nondecreasing"]
