@@ -526,8 +526,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
     space = search_space(slot_constraints(model.ir, slots), slots, indices)
     if args.data and space.genome is not None:
         print(f"fuzzydsl: error: {model.path}: tune --data does not keep tuning constraints "
-              "(tie, monotone) yet; tune on scenarios, or select unconstrained slots with "
-              "--slots", file=sys.stderr)
+              "(tie, monotone, ordered) yet; tune on scenarios, or select unconstrained "
+              "slots with --slots", file=sys.stderr)
         return ExitCode.ERROR
     indices = space.indices
     if args.data and settings.objective != DEFAULT_OBJECTIVE:

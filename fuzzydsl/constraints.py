@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
-from itertools import product
+from itertools import pairwise, product
 from math import log, sqrt
 
 from . import ir
@@ -305,7 +305,7 @@ def _neighbours(table: ir.Table, axis: str) -> Iterator[tuple[ir.Cell, ir.Cell]]
             cell = cells.get(at)
             if cell is not None and not cell.empty:
                 line.append(cell)
-        yield from zip(line, line[1:], strict=False)
+        yield from pairwise(line)
 
 
 # ---- ordered partitions --------------------------------------------------------------------
@@ -325,7 +325,8 @@ def _ordered(model: ir.Model, slots: SlotTable, c: ir.Ordered, sink: DiagnosticS
         sink.error("undefined", f"undefined variable '{c.variable}'", c.span,
                    did_you_mean(c.variable, model.variables))
         return []
-    other = next((t for t in var.terms if t.shape not in GAUSSIAN_REACH), None)
+    other = next((t for t in var.terms
+                  if t.shape not in GAUSSIAN_REACH or len(t.params) != 2), None)
     if other is not None or not var.terms:
         what = f"term '{other.name}' is {other.shape}" if other else "it has no terms"
         sink.error("ordered", f"'ordered' keeps Gaussian partitions (gauss, gauss_sd) in "
@@ -350,8 +351,7 @@ def _ordered(model: ir.Model, slots: SlotTable, c: ir.Ordered, sink: DiagnosticS
     centres = [t.params[0] for t in var.terms]
     out: list[Order] = []
     broken = []
-    for (ta, a), (tb, b) in zip(zip(var.terms, centres, strict=True),
-                                list(zip(var.terms, centres, strict=True))[1:], strict=False):
+    for (ta, a), (tb, b) in pairwise(zip(var.terms, centres, strict=True)):
         if a.value > b.value:
             broken.append(f"{ta.name} at {a.value:g} > {tb.name} at {b.value:g}")
         if slots.of(a) is not None or slots.of(b) is not None:

@@ -531,7 +531,7 @@ def tie_text(node: Node) -> str:
                     for a in _trees(side)]
             sides.append(f"{name}({', '.join(axes)})")
         else:
-            path = side.children[0]
+            path = _trees(side)[0]
             text = ".".join(str(t) for t in path.children if isinstance(t, Token))
             key = next((c for c in path.children if isinstance(c, Tree)), None)
             if key is not None:

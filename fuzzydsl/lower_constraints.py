@@ -110,7 +110,7 @@ def _monotone(node: Tree[Token], span: SpanOf, sink: DiagnosticSink) -> ir.Monot
             sink.error("constraint", f"axis '{axis}' is given twice", span(axis))
             ok = False
             continue
-        axes.append(ir.MonotoneAxis(axis=str(axis), direction=str(direction),  # type: ignore[arg-type]
+        axes.append(ir.MonotoneAxis(axis=str(axis), direction=str(direction),
                                     span=span(item)))
     if not ok:
         return None
