@@ -14,6 +14,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from . import ir
+from .constraints import constraint_text
 from .fmt import align_grid
 from .membership import PARTITIONS, partition_params
 
@@ -308,6 +309,8 @@ class FzPrinter:
         blocks += [self.table(t) for t in m.tables.values()]
         blocks += [self.controller(c) for c in m.controllers.values()]
         blocks += [self.system(s) for s in m.systems.values()]
+        if m.constraints:
+            blocks.append([constraint_text(c) for c in m.constraints])
         return "\n".join("\n".join(b) + "\n" for b in blocks)
 
 
