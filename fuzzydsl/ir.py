@@ -296,6 +296,64 @@ class System(Node):
     assigns: list[Assign] = Field(default_factory=list)
 
 
+# ---- tuning constraints (docs/language.md, "Tuning constraints") --------------------------
+
+
+class TieTable(Node):
+    """One side of a cell-by-cell tie: a table with a name for each axis, in signature order.
+
+    Sides are matched by these names; an axis in `reversed` is read back to front (the
+    paper's VL(d, phi) = VR(d, -phi)). `axis_spans` point at each name, for messages.
+    """
+
+    table: str
+    axes: list[str]
+    reversed: list[bool]
+    axis_spans: list[Span] = Field(default_factory=list, exclude=True, repr=False)
+
+
+class TieSlot(Node):
+    """One side of a tie of single slots, by slot name (`speed.S`, `VR[VS,NL]`)."""
+
+    name: str
+
+
+class Tie(Node):
+    """`tie A = B = ...`: every side holds the same values; one gene drives them all."""
+
+    kind: Literal["tie"] = "tie"
+    sides: list[TieTable | TieSlot]
+
+
+MONOTONE_DIRECTIONS = ("nondecreasing", "nonincreasing")
+
+
+class MonotoneAxis(Node):
+    axis: str
+    direction: Literal["nondecreasing", "nonincreasing"]
+
+
+class Monotone(Node):
+    """`monotone T along AXIS DIRECTION, ...`: every line of cells along each axis is
+    monotone (equal neighbours allowed)."""
+
+    kind: Literal["monotone"] = "monotone"
+    table: str
+    axes: list[MonotoneAxis]
+
+
+class Ordered(Node):
+    """`ordered VAR`: the variable's Gaussian terms keep their declared order, positive
+    widths, and a cover of the universe (no point where every membership falls below the
+    coverage check's level)."""
+
+    kind: Literal["ordered"] = "ordered"
+    variable: str
+
+
+Constraint = Tie | Monotone | Ordered
+
+
 # ---- the whole model ---------------------------------------------------------------------
 
 
@@ -317,3 +375,13 @@ class Model(Node):
     # What the model says it does (`expect`, every file's): checked by `fuzzydsl test`, and
     # no part of its meaning (left out of dumps, equality and diff).
     expectations: list[Expectation] = Field(default_factory=list, exclude=True, repr=False)
+    # Tuning constraints, in file order; left out of dumps when there are none, so models
+    # without them dump as before the statements existed.
+    constraints: list[Constraint] = Field(default_factory=list)
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        data: dict[str, Any] = handler(self)
+        if not self.constraints:
+            data.pop("constraints", None)
+        return data

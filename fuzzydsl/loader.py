@@ -219,4 +219,5 @@ def merge(files: list[FileDecls], root: str, sink: DiagnosticSink) -> ir.Model:
         const_sets=const_sets, tables=tables, controllers=controllers, systems=systems,
         main=main, broken_tables=frozenset(n for fd in files for n in fd.broken_tables),
         expectations=[e for fd in files for e in fd.expectations],
+        constraints=[c for fd in files for c in fd.constraints],
     )

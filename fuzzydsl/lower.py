@@ -18,6 +18,7 @@ from . import ir
 from .diagnostics import DiagnosticSink, Span
 from .expect_ir import Expectation
 from .lower_expect import lower_expectation
+from .lower_constraints import CONSTRAINT_RULES, lower_constraint
 from .membership import PARTITIONS, SHAPES, partition_params
 from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 from .wording import plural
@@ -55,6 +56,7 @@ class FileDecls:
     systems: list[ir.System] = field(default_factory=list)
     broken_tables: set[str] = field(default_factory=set)  # declared, dropped for errors
     expectations: list[Expectation] = field(default_factory=list)
+    constraints: list[ir.Constraint] = field(default_factory=list)
 
 
 class NotConstant(Exception):
@@ -94,6 +96,11 @@ class Lowerer:
         out = FileDecls(self.path)
         for item in tree.children:
             if not isinstance(item, Tree):
+                continue
+            if item.data in CONSTRAINT_RULES:  # lowered in lower_constraints.py
+                constraint = lower_constraint(item, self.span, self.sink)
+                if constraint is not None:
+                    out.constraints.append(constraint)
                 continue
             handler = getattr(self, f"_{item.data}", None)
             if handler is None:  # pragma: no cover - grammar and lowerer out of step

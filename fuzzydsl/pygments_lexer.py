@@ -26,9 +26,10 @@ from pygments.token import (
 from .membership import PARTITIONS, SHAPES
 
 DECLARATIONS = ("consts", "input", "output", "table", "controller", "system", "expect")
-KEYWORDS = ("aggregation", "and", "bounds", "const", "copy", "default", "defuzzify", "for",
-            "if", "implication", "import", "in", "is", "kind", "nan", "not", "or",
-            "resolution", "rules", "run", "then", "tunable", "weight", "within")
+KEYWORDS = ("aggregation", "along", "and", "bounds", "const", "copy", "default", "defuzzify",
+            "for", "if", "implication", "import", "in", "is", "kind", "monotone", "nan", "not",
+            "or", "ordered", "resolution", "rules", "run", "then", "tie", "tunable", "weight",
+            "within")
 NAME = r"[A-Za-z_][A-Za-z_0-9]*"
 
 

@@ -6,6 +6,7 @@ from ..diagnostics import DiagnosticSink
 from ..graph import ResolvedSystem
 from ..ir import Model
 from .consequents import check_consequents
+from .constraints import check_constraints
 from .controllers import check_controllers
 from .coverage import check_coverage
 from .expectations import check_expectations
@@ -22,6 +23,7 @@ def check_model(model: Model, sink: DiagnosticSink) -> dict[str, ResolvedSystem]
     check_coverage(model, sink)
     check_consequents(model, sink)
     check_expectations(model, sink)
+    check_constraints(model, sink)
     return resolved
 
 
