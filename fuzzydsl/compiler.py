@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field
+from typing import assert_never
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from .membership import SHAPES, evaluate
 from .operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 from .plan import MAX_PARAMS, ControllerPlan, GridBlock, SlotTarget, frozen
 from .slots import SlotTable, cell_value
+from .visitor import NodeVisitor
 
 MAX_CLAUSES_PER_RULE = 4096
 
@@ -42,37 +44,54 @@ class _Rule:
     text: str = ""
 
 
-def _dnf(cond: ir.Condition, ports: dict[str, tuple[int, list[str]]], ctrl: ir.Controller,
-         negate: bool = False) -> list[Clause]:
-    """Clauses whose disjunction equals `cond` under the controller's operators."""
-    if cond.op == "is":
-        assert cond.port is not None and cond.term is not None
-        j, terms = ports[cond.port]
+@dataclass(frozen=True)
+class _Dnf(NodeVisitor[list[Clause]]):
+    """Clauses whose disjunction equals a condition under the controller's operators."""
+
+    ports: dict[str, tuple[int, list[str]]]
+    ctrl: ir.Controller
+    visits = ir.CONDITIONS
+
+    def visit_IsCond(self, cond: ir.IsCond, negate: bool) -> list[Clause]:
+        j, terms = self.ports[cond.port]
         return [((j, terms.index(cond.term), negate),)]
-    if cond.op == "not":
+
+    def visit_NotCond(self, cond: ir.NotCond, negate: bool) -> list[Clause]:
         inner = cond.args[0]
-        if inner.op not in ("is", "not") and (ctrl.and_op, ctrl.or_op) not in (
-            ("min", "max"), ("product", "probor")
-        ):
+        if not isinstance(inner, ir.IsCond | ir.NotCond) and (
+            self.ctrl.and_op, self.ctrl.or_op) not in (("min", "max"), ("product", "probor")):
             raise CompileError("`not` over a compound condition needs dual operators "
                                "(and min with or max, or and product with or probor)",
                                cond.span)
-        return _dnf(inner, ports, ctrl, not negate)
-    op = cond.op
-    if negate:
-        op = "or" if op == "and" else "and"
-    parts = [_dnf(a, ports, ctrl, negate) for a in cond.args]
-    if op == "or":
-        return [c for p in parts for c in p]
-    if any(len(p) > 1 for p in parts) and ctrl.or_op != "max":
-        raise CompileError("an `and` over an `or` expands exactly only with `or max`",
-                           cond.span)
-    out: list[Clause] = [()]
-    for p in parts:
-        out = [a + b for a in out for b in p]
-        if len(out) > MAX_CLAUSES_PER_RULE:
-            raise CompileError("the condition expands into too many clauses", cond.span)
-    return out
+        return self.visit(inner, not negate)
+
+    def visit_OrCond(self, cond: ir.OrCond, negate: bool) -> list[Clause]:
+        # De Morgan: not (a or b) is (not a) and (not b).
+        return self._and(cond, negate) if negate else self._or(cond, negate)
+
+    def visit_AndCond(self, cond: ir.AndCond, negate: bool) -> list[Clause]:
+        return self._or(cond, negate) if negate else self._and(cond, negate)
+
+    def _or(self, cond: ir.AndCond | ir.OrCond, negate: bool) -> list[Clause]:
+        return [c for a in cond.args for c in self.visit(a, negate)]
+
+    def _and(self, cond: ir.AndCond | ir.OrCond, negate: bool) -> list[Clause]:
+        parts = [self.visit(a, negate) for a in cond.args]
+        if any(len(p) > 1 for p in parts) and self.ctrl.or_op != "max":
+            raise CompileError("an `and` over an `or` expands exactly only with `or max`",
+                               cond.span)
+        out: list[Clause] = [()]
+        for p in parts:
+            out = [a + b for a in out for b in p]
+            if len(out) > MAX_CLAUSES_PER_RULE:
+                raise CompileError("the condition expands into too many clauses", cond.span)
+        return out
+
+
+def _dnf(cond: ir.Condition, ports: dict[str, tuple[int, list[str]]], ctrl: ir.Controller
+         ) -> list[Clause]:
+    """Clauses whose disjunction equals `cond` under the controller's operators."""
+    return _Dnf(ports, ctrl).visit(cond, False)
 
 
 class _ControllerCompiler:
@@ -176,25 +195,27 @@ class _ControllerCompiler:
                 r.weight_slot = self.slots.of(rule.weight)
             for c in rule.consequents:
                 o = self.out_index[c.output]
-                if c.term is not None:
+                if isinstance(c, ir.TermConsequent):
                     var = self.model.variables[self.ctrl.outputs[o].var]
                     r.terms[o] = var.term_names().index(c.term)
-                elif c.label is not None:
+                elif isinstance(c, ir.LabelConsequent):
                     value, slot = self._const_slot(block.value_set, c.label)
                     r.values[o] = value
                     if slot is not None:
                         r.value_slots[o] = slot
-                elif c.value is not None:
+                elif isinstance(c, ir.LinearConsequent):
                     r.values[o] = c.value.value
-                    if c.linear is not None:
-                        coeffs = [0.0] * len(self.ctrl.inputs)
-                        for name, num in c.linear.items():
-                            coeffs[self.ports[name][0]] = num.value
-                        r.linear[o] = coeffs
-                    else:
-                        slot = self.slots.of(c.value)
-                        if slot is not None:
-                            r.value_slots[o] = slot
+                    coeffs = [0.0] * len(self.ctrl.inputs)
+                    for name, num in c.linear.items():
+                        coeffs[self.ports[name][0]] = num.value
+                    r.linear[o] = coeffs
+                elif isinstance(c, ir.ValueConsequent):
+                    r.values[o] = c.value.value
+                    slot = self.slots.of(c.value)
+                    if slot is not None:
+                        r.value_slots[o] = slot
+                else:
+                    assert_never(c)
             self.rules.append(r)
         return k
 

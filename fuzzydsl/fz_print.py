@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from . import ir
 from .fmt import align_grid
 from .membership import PARTITIONS, partition_params
+from .visitor import NodeVisitor
 
 Segments = list[list[str]]
 
@@ -39,6 +40,8 @@ def exact_number(value: float) -> str:
 # Binding strength of system-expression operators; atoms (numbers, names, calls) bind tightest.
 EXPR_PREC = {"+": 1, "-": 1, "*": 2, "/": 2, "neg": 3, "^": 4, "attr": 5, "index": 5}
 ATOM = 6
+# Of conditions: `or` < `and` < `not` and `is`.
+COND_OR, COND_AND, COND_ATOM = 1, 2, 3
 
 
 def grid_segments(name: str, axes: Sequence[str], layout: Sequence[str],
@@ -183,16 +186,16 @@ class FzPrinter:
 
     # ---- controllers -----------------------------------------------------------------
 
-    def linear(self, c: ir.Consequent) -> str:
+    def linear(self, c: ir.LinearConsequent) -> str:
         """A first-order consequent's right side, `2*a - b + 1`: zero terms left out."""
         parts: list[str] = []
-        for name, coef in (c.linear or {}).items():
+        for name, coef in c.linear.items():
             if coef.value == 0.0:
                 continue
             mag = abs(coef.value)
             piece = name if mag == 1.0 else f"{self.number(mag)}*{name}"
             parts.append(("- " if coef.value < 0 else "+ ") + piece)
-        const = c.value.value if c.value is not None else 0.0
+        const = c.value.value
         if const != 0.0 or not parts:
             parts.append(("- " if const < 0 else "+ ") + self.number(abs(const)))
         text = " ".join(parts)
@@ -200,17 +203,11 @@ class FzPrinter:
 
     def consequent(self, c: ir.Consequent) -> str:
         """`VR = S`, `VR = 20`, `V is fast`, or a first-order `VR = 2*d + 1`."""
-        if c.term is not None:
-            return f"{c.output} is {c.term}"
-        if c.label is not None:
-            return f"{c.output} = {c.label}"
-        if c.linear:
-            return f"{c.output} = {self.linear(c)}"
-        return f"{c.output} = {self.num(c.value)}"
+        return _ConsequentText(self).visit(c)
 
     def rule(self, r: ir.Rule, value_set: str | None = None) -> str:
         """A rule as written in a `rules` block (`[set] ` before it when `value_set`)."""
-        text = f"if {r.condition.text()} then "
+        text = f"if {condition_text(r.condition)} then "
         text += ", ".join(self.consequent(c) for c in r.consequents)
         if r.weight is not None:
             text += f" weight {self.num(r.weight)}"
@@ -248,35 +245,7 @@ class FzPrinter:
 
     def expr(self, e: ir.Expr) -> str:
         """A system expression with the parentheses precedence needs, no more."""
-        return self._expr(e)[0]
-
-    def _expr(self, e: ir.Expr) -> tuple[str, int]:
-        def paren(text: str, prec: int, need: int) -> str:
-            return f"({text})" if prec < need else text
-
-        if e.op == "num":
-            return self.num(e.num), ATOM
-        if e.op == "ref":
-            return str(e.name), ATOM
-        if e.op in ("+", "-", "*", "/"):
-            prec = EXPR_PREC[e.op]
-            (a, ap), (b, bp) = self._expr(e.args[0]), self._expr(e.args[1])
-            return f"{paren(a, ap, prec)} {e.op} {paren(b, bp, prec + 1)}", prec
-        if e.op == "neg":
-            a, ap = self._expr(e.args[0])
-            return f"-{paren(a, ap, 3)}", 3
-        if e.op == "^":  # right-associative, and binds tighter than unary minus on its left
-            (a, ap), (b, bp) = self._expr(e.args[0]), self._expr(e.args[1])
-            return f"{paren(a, ap, 5)}^{paren(b, bp, 3)}", 4
-        if e.op == "attr":
-            a, ap = self._expr(e.args[0])
-            return f"{paren(a, ap, 5)}.{e.name}", 5
-        if e.op == "index":
-            a, ap = self._expr(e.args[0])
-            return f"{paren(a, ap, 5)}[{self.expr(e.args[1])}]", 5
-        if e.op == "sum":
-            return f"sum({self.expr(e.args[0])} for {e.name} in {e.lo}..{e.hi})", ATOM
-        return f"{e.name}({', '.join(self.expr(a) for a in e.args)})", ATOM
+        return _ExprText(self).visit(e)[0]
 
     def sys_ports(self, ports: Sequence[ir.SysPort]) -> str:
         """`d_t: d, d_o[1..8]: d_obs`."""
@@ -309,6 +278,102 @@ class FzPrinter:
         blocks += [self.controller(c) for c in m.controllers.values()]
         blocks += [self.system(s) for s in m.systems.values()]
         return "\n".join("\n".join(b) + "\n" for b in blocks)
+
+
+def _paren(text: str, prec: int, need: int) -> str:
+    return f"({text})" if prec < need else text
+
+
+class _ConditionText(NodeVisitor[tuple[str, int]]):
+    """A condition's text and binding strength."""
+
+    visits = ir.CONDITIONS
+
+    def visit_IsCond(self, c: ir.IsCond) -> tuple[str, int]:
+        return f"{c.port} is {c.term}", COND_ATOM
+
+    def visit_NotCond(self, c: ir.NotCond) -> tuple[str, int]:
+        inner = c.args[0]
+        if isinstance(inner, ir.IsCond):
+            return f"{inner.port} is not {inner.term}", COND_ATOM
+        return f"not ({self.visit(inner)[0]})", COND_ATOM
+
+    def _chain(self, c: ir.AndCond | ir.OrCond, prec: int) -> tuple[str, int]:
+        # Nested and-in-and or or-in-or are written flat, which is how lowering reads them.
+        return f" {c.op} ".join(_paren(*self.visit(a), prec) for a in c.args), prec
+
+    def visit_AndCond(self, c: ir.AndCond) -> tuple[str, int]:
+        return self._chain(c, COND_AND)
+
+    def visit_OrCond(self, c: ir.OrCond) -> tuple[str, int]:
+        return self._chain(c, COND_OR)
+
+
+def condition_text(cond: ir.Condition) -> str:
+    """The condition as .fz source, with parentheses only where needed (or < and < not)."""
+    return _ConditionText().visit(cond)[0]
+
+
+@dataclass(frozen=True)
+class _ConsequentText(NodeVisitor[str]):
+    printer: FzPrinter
+    visits = ir.CONSEQUENTS
+
+    def visit_TermConsequent(self, c: ir.TermConsequent) -> str:
+        return f"{c.output} is {c.term}"
+
+    def visit_LabelConsequent(self, c: ir.LabelConsequent) -> str:
+        return f"{c.output} = {c.label}"
+
+    def visit_ValueConsequent(self, c: ir.ValueConsequent) -> str:
+        return f"{c.output} = {self.printer.num(c.value)}"
+
+    def visit_LinearConsequent(self, c: ir.LinearConsequent) -> str:
+        if not c.linear:
+            return f"{c.output} = {self.printer.num(c.value)}"
+        return f"{c.output} = {self.printer.linear(c)}"
+
+
+@dataclass(frozen=True)
+class _ExprText(NodeVisitor[tuple[str, int]]):
+    """An expression's text and binding strength, with the parentheses precedence needs."""
+
+    printer: FzPrinter
+    visits = ir.EXPRS
+
+    def visit_NumExpr(self, e: ir.NumExpr) -> tuple[str, int]:
+        return self.printer.num(e.num), ATOM
+
+    def visit_RefExpr(self, e: ir.RefExpr) -> tuple[str, int]:
+        return e.name, ATOM
+
+    def visit_BinaryExpr(self, e: ir.BinaryExpr) -> tuple[str, int]:
+        prec = EXPR_PREC[e.op]
+        (a, ap), (b, bp) = self.visit(e.args[0]), self.visit(e.args[1])
+        return f"{_paren(a, ap, prec)} {e.op} {_paren(b, bp, prec + 1)}", prec
+
+    def visit_PowExpr(self, e: ir.PowExpr) -> tuple[str, int]:
+        # Right-associative, and binds tighter than unary minus on its left.
+        (a, ap), (b, bp) = self.visit(e.args[0]), self.visit(e.args[1])
+        return f"{_paren(a, ap, 5)}^{_paren(b, bp, 3)}", 4
+
+    def visit_NegExpr(self, e: ir.NegExpr) -> tuple[str, int]:
+        a, ap = self.visit(e.args[0])
+        return f"-{_paren(a, ap, 3)}", 3
+
+    def visit_AttrExpr(self, e: ir.AttrExpr) -> tuple[str, int]:
+        a, ap = self.visit(e.args[0])
+        return f"{_paren(a, ap, 5)}.{e.name}", 5
+
+    def visit_IndexExpr(self, e: ir.IndexExpr) -> tuple[str, int]:
+        a, ap = self.visit(e.args[0])
+        return f"{_paren(a, ap, 5)}[{self.visit(e.args[1])[0]}]", 5
+
+    def visit_SumExpr(self, e: ir.SumExpr) -> tuple[str, int]:
+        return f"sum({self.visit(e.args[0])[0]} for {e.name} in {e.lo}..{e.hi})", ATOM
+
+    def visit_CallExpr(self, e: ir.CallExpr) -> tuple[str, int]:
+        return f"{e.name}({', '.join(self.visit(a)[0] for a in e.args)})", ATOM
 
 
 SHORT = FzPrinter(short_number)

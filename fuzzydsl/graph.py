@@ -7,11 +7,29 @@ compiler (which needs the topological order); it never raises.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from .diagnostics import DiagnosticSink, Span, did_you_mean
-from .ir import Expr, Instance, Model, SysPort, System, Variable
+from .ir import (
+    EXPRS,
+    AttrExpr,
+    BinaryExpr,
+    CallExpr,
+    Expr,
+    IndexExpr,
+    Instance,
+    Model,
+    NegExpr,
+    NumExpr,
+    RefExpr,
+    SumExpr,
+    SysPort,
+    System,
+    Variable,
+)
 from .lower import BUILTIN_FUNCTIONS
+from .visitor import NodeVisitor
 
 FUNCTION_ARITY = {"min": (2, 99), "max": (2, 99), "clip": (3, 3), "abs": (1, 1)}
 
@@ -44,7 +62,11 @@ def _var_info(var: Variable | None) -> SignalInfo | None:
     return SignalInfo(var.unit, var.lo.value, var.hi.value, var.name)
 
 
-class _Resolver:
+class _Resolver(NodeVisitor[set[str]]):
+    """Resolves a system's names; as a visitor, gives the nodes an expression reads."""
+
+    visits = EXPRS
+
     def __init__(self, model: Model, system: System, sink: DiagnosticSink) -> None:
         self.model = model
         self.sys = system
@@ -105,51 +127,19 @@ class _Resolver:
     # ---- expressions ------------------------------------------------------------------
     def deps(self, e: Expr, loop: dict[str, tuple[int, int]]) -> set[str]:
         """Nodes `e` reads; reports every unresolved name."""
-        if e.op == "num":
-            return set()
-        if e.op == "ref":
-            assert e.name is not None
-            return self._ref(e, loop)
-        if e.op == "attr":
-            return self._attr(e, loop)
-        if e.op == "index":
-            base, idx = e.args
-            self._index_value(idx, loop)
-            if base.op != "ref" or base.name not in self.inputs:
-                self.error("index", "only an indexed system input (like d_o[i]) or an "
-                           "instance array (like sensor[i].I0) takes an index", e.span)
-                return set()
-            port = self.inputs[base.name]
-            self.used_inputs.add(port.name)
-            if port.count is None:
-                self.error("index", f"system input '{port.name}' is not indexed", e.span)
-            else:
-                self._check_range(idx, port.count, loop, port.name)
-            return set()
-        if e.op == "sum":
-            assert e.name is not None and e.lo is not None and e.hi is not None
-            if e.lo > e.hi:
-                self.error("index", f"sum over the empty range {e.lo}..{e.hi}", e.span)
-            return self.deps(e.args[0], {**loop, e.name: (e.lo, e.hi)})
-        if e.op == "call":
-            assert e.name is not None
-            if e.name not in FUNCTION_ARITY:
-                self.error("call", f"unknown function '{e.name}'", e.span,
-                           did_you_mean(e.name, [*FUNCTION_ARITY, "sum"]))
-            else:
-                lo, hi = FUNCTION_ARITY[e.name]
-                if not lo <= len(e.args) <= hi:
-                    want = str(lo) if lo == hi else f"at least {lo}"
-                    self.error("arity", f"{e.name}() takes {want} arguments, got "
-                               f"{len(e.args)}", e.span)
+        return self.visit(e, loop)
+
+    def _args_deps(self, args: Sequence[Expr], loop: dict[str, tuple[int, int]]) -> set[str]:
         out: set[str] = set()
-        for a in e.args:
+        for a in args:
             out |= self.deps(a, loop)
         return out
 
-    def _ref(self, e: Expr, loop: dict[str, tuple[int, int]]) -> set[str]:
+    def visit_NumExpr(self, e: NumExpr, loop: dict[str, tuple[int, int]]) -> set[str]:
+        return set()
+
+    def visit_RefExpr(self, e: RefExpr, loop: dict[str, tuple[int, int]]) -> set[str]:
         name = e.name
-        assert name is not None
         if name in loop:
             self.error("index", f"the loop variable '{name}' is an index, not a value",
                        e.span)
@@ -174,13 +164,51 @@ class _Resolver:
                    did_you_mean(name, self.names()))
         return set()
 
-    def _attr(self, e: Expr, loop: dict[str, tuple[int, int]]) -> set[str]:
+    def visit_IndexExpr(self, e: IndexExpr, loop: dict[str, tuple[int, int]]) -> set[str]:
+        base, idx = e.args
+        self._index_value(idx, loop)
+        if not isinstance(base, RefExpr) or base.name not in self.inputs:
+            self.error("index", "only an indexed system input (like d_o[i]) or an "
+                       "instance array (like sensor[i].I0) takes an index", e.span)
+            return set()
+        port = self.inputs[base.name]
+        self.used_inputs.add(port.name)
+        if port.count is None:
+            self.error("index", f"system input '{port.name}' is not indexed", e.span)
+        else:
+            self._check_range(idx, port.count, loop, port.name)
+        return set()
+
+    def visit_SumExpr(self, e: SumExpr, loop: dict[str, tuple[int, int]]) -> set[str]:
+        if e.lo > e.hi:
+            self.error("index", f"sum over the empty range {e.lo}..{e.hi}", e.span)
+        return self.deps(e.args[0], {**loop, e.name: (e.lo, e.hi)})
+
+    def visit_CallExpr(self, e: CallExpr, loop: dict[str, tuple[int, int]]) -> set[str]:
+        if e.name not in FUNCTION_ARITY:
+            self.error("call", f"unknown function '{e.name}'", e.span,
+                       did_you_mean(e.name, [*FUNCTION_ARITY, "sum"]))
+        else:
+            lo, hi = FUNCTION_ARITY[e.name]
+            if not lo <= len(e.args) <= hi:
+                want = str(lo) if lo == hi else f"at least {lo}"
+                self.error("arity", f"{e.name}() takes {want} arguments, got "
+                           f"{len(e.args)}", e.span)
+        return self._args_deps(e.args, loop)
+
+    def visit_NegExpr(self, e: NegExpr, loop: dict[str, tuple[int, int]]) -> set[str]:
+        return self._args_deps(e.args, loop)
+
+    def visit_BinaryExpr(self, e: BinaryExpr, loop: dict[str, tuple[int, int]]) -> set[str]:
+        return self._args_deps(e.args, loop)
+
+    def visit_AttrExpr(self, e: AttrExpr, loop: dict[str, tuple[int, int]]) -> set[str]:
         base = e.args[0]
         inst_name: str | None = None
-        if base.op == "ref":
+        indexed = False
+        if isinstance(base, RefExpr):
             inst_name = base.name
-            indexed = False
-        elif base.op == "index" and base.args[0].op == "ref":
+        elif isinstance(base, IndexExpr) and isinstance(base.args[0], RefExpr):
             inst_name = base.args[0].name
             indexed = True
         if inst_name is None or inst_name not in self.instances:
@@ -196,35 +224,35 @@ class _Resolver:
             self.error("index", f"'{inst_name}' is a single instance and takes no index",
                        base.span)
         if indexed and is_array:
-            assert inst.lo is not None and inst.hi is not None
+            assert isinstance(base, IndexExpr) and inst.lo is not None and inst.hi is not None
             self._index_value(base.args[1], loop)
             self._check_range(base.args[1], (inst.lo, inst.hi), loop, inst_name)
         ctrl = self.model.controllers.get(inst.controller)
-        if ctrl is not None and ctrl.output_port(e.name or "") is None:
+        if ctrl is not None and ctrl.output_port(e.name) is None:
             self.error("undefined", f"controller '{ctrl.name}' has no output '{e.name}'",
-                       e.span, did_you_mean(e.name or "", [p.name for p in ctrl.outputs]))
+                       e.span, did_you_mean(e.name, [p.name for p in ctrl.outputs]))
         return {f"inst:{inst_name}"}
 
     def _index_value(self, idx: Expr, loop: dict[str, tuple[int, int]]) -> None:
-        if idx.op == "num" and idx.num is not None and (
+        if isinstance(idx, NumExpr) and (
             _whole(idx.num.value) or not math.isfinite(idx.num.value)
         ):
             return  # a non-finite number is reported where it is lowered
-        if idx.op == "ref" and idx.name in loop:
+        if isinstance(idx, RefExpr) and idx.name in loop:
             return
         self.error("index", "an index is a whole number or a loop variable", idx.span)
 
     def _check_range(self, idx: Expr, rng: tuple[int, int], loop: dict[str, tuple[int, int]],
                      what: str) -> None:
         lo, hi = rng
-        if idx.op == "num" and idx.num is not None:
+        if isinstance(idx, NumExpr):
             if not _whole(idx.num.value):
                 return  # `_index_value` reports it: 0.5 is no index, not "index 0"
             i = int(idx.num.value)
             if not lo <= i <= hi:
                 self.error("index", f"index {i} is out of range for '{what}' ({lo}..{hi})",
                            idx.span)
-        elif idx.op == "ref" and idx.name in loop:
+        elif isinstance(idx, RefExpr) and idx.name in loop:
             a, b = loop[idx.name]
             if a < lo or b > hi:
                 self.error("index", f"'{idx.name}' runs over {a}..{b}, outside the range of "
@@ -261,16 +289,14 @@ class _Resolver:
         return deps
 
     def signal_info(self, e: Expr) -> SignalInfo | None:
-        if e.op == "index":
+        if isinstance(e, IndexExpr):
             e = e.args[0]
-        if e.op == "ref" and e.name in self.inputs:
+        if isinstance(e, RefExpr) and e.name in self.inputs:
             return _var_info(self.model.variables.get(self.inputs[e.name].var))
-        if e.op == "attr":
-            base = e.args[0]
-            inst_name = base.name if base.op == "ref" else base.args[0].name
-            inst = self.instances.get(inst_name or "")
+        if isinstance(e, AttrExpr):
+            inst = self.instances.get(_instance_name(e))
             ctrl = self.model.controllers.get(inst.controller) if inst else None
-            port = ctrl.output_port(e.name or "") if ctrl else None
+            port = ctrl.output_port(e.name) if ctrl else None
             if port is not None:
                 return _var_info(self.model.variables.get(port.var))
         return None
@@ -289,6 +315,14 @@ class _Resolver:
             self.sink.warning("range", f"'{src.var}' ranges over [{src.lo:g}, {src.hi:g}], "
                               f"outside the universe [{dst.lo:g}, {dst.hi:g}] of "
                               f"'{dst.var}' (values are clamped)", arg.span)
+
+
+def _instance_name(e: AttrExpr) -> str:
+    """The instance an output is read from: `a` of `a.y` and of `a[i].y` ("" otherwise)."""
+    base = e.args[0]
+    if isinstance(base, IndexExpr):
+        base = base.args[0]
+    return base.name if isinstance(base, RefExpr) else ""
 
 
 def _whole(value: float) -> bool:

@@ -23,6 +23,7 @@ from .graph import ResolvedSystem, resolve_system
 from .nan_policy import NanInputError, node_error
 from .plan import ControllerPlan
 from .slots import SlotTable
+from .visitor import NodeVisitor
 from .wording import plural
 
 F64 = NDArray[np.float64]
@@ -185,7 +186,22 @@ def _as_batch(v: Any, n: int) -> F64:
 # ---- expressions ---------------------------------------------------------------------------
 
 
-class _ExprCompiler:
+def _divide(a: Any, b: Any) -> Any:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.divide(a, b)
+
+
+# The NumPy function of each arithmetic operator.
+BINARY_FNS: dict[str, Callable[[Any, Any], Any]] = {
+    "+": np.add, "-": np.subtract, "*": np.multiply, "/": _divide, "^": np.power,
+}
+
+
+class _ExprCompiler(NodeVisitor[Compiled]):
+    """Each expression to a closure over an `Env` (compiled once, run on every batch)."""
+
+    visits = ir.EXPRS
+
     def __init__(self, plan_outputs: dict[str, tuple[str, ...]], inputs: dict[str, InputSpec],
                  instance_lo: dict[str, int], sink: DiagnosticSink) -> None:
         self.plan_outputs = plan_outputs  # instance -> its controller's outputs
@@ -195,92 +211,94 @@ class _ExprCompiler:
         self.loop_depth = 0
 
     def compile(self, e: ir.Expr) -> Compiled:
-        op = e.op
-        if op == "num":
-            value = e.num.value if e.num is not None else float("nan")
-            return lambda env: value
-        if op == "ref":
-            ref_name = e.name
-            assert ref_name is not None
+        return self.visit(e)
 
-            def ref(env: Env) -> Any:
-                if ref_name in env.signals:
-                    return env.signals[ref_name]
-                if ref_name in env.consts:
-                    return env.consts[ref_name]
-                return env.inputs[ref_name]
+    def visit_NumExpr(self, e: ir.NumExpr) -> Compiled:
+        value = e.num.value
+        return lambda env: value
 
-            return ref
-        if op == "index":
-            base, idx = e.args
-            assert base.name is not None
-            lo = self.inputs[base.name].lo or 0
-            bname = base.name
-            col = _offset_index(self._index(idx), lo)
-            return lambda env: (a := env.inputs[bname])[:, col(env, a.shape[1])]
-        if op == "attr":
-            base = e.args[0]
-            assert e.name is not None
-            if base.op == "ref":
-                inst = base.name
-                assert inst is not None
-                o = self.plan_outputs[inst].index(e.name)
-                return lambda env: env.instances[inst][:, 0, o]
-            group = base.args[0].name
-            assert group is not None
-            o = self.plan_outputs[group].index(e.name)
-            lo = self.instance_lo[group]
-            member = _offset_index(self._index(base.args[1]), lo)
-            return lambda env: (a := env.instances[group])[:, member(env, a.shape[1]), o]
-        if op == "neg":
-            f = self.compile(e.args[0])
-            return lambda env: -f(env)
-        if op in ("+", "-", "*", "/", "^"):
-            a, b = (self.compile(x) for x in e.args)
-            fns: dict[str, Callable[[Any, Any], Any]] = {
-                "+": np.add, "-": np.subtract, "*": np.multiply, "/": _divide, "^": np.power,
-            }
-            fn = fns[op]
-            return lambda env: fn(a(env), b(env))
-        if op == "sum":
-            if self.loop_depth:
-                self.sink.error("compile", "nested sums are not supported", e.span)
-            assert e.name is not None and e.lo is not None and e.hi is not None
-            self.loop_depth += 1
-            body = self.compile(e.args[0])
-            self.loop_depth -= 1
-            var, indices = e.name, np.arange(e.lo, e.hi + 1)
-            count = indices.size
+    def visit_RefExpr(self, e: ir.RefExpr) -> Compiled:
+        ref_name = e.name
 
-            def total(env: Env) -> Any:
-                env.loop[var] = indices
-                v = np.asarray(body(env))
-                del env.loop[var]
-                # A body that does not use the index adds the same value `count` times.
-                return np.add.reduce(v, axis=-1) if v.ndim == 2 else v * count
+        def ref(env: Env) -> Any:
+            if ref_name in env.signals:
+                return env.signals[ref_name]
+            if ref_name in env.consts:
+                return env.consts[ref_name]
+            return env.inputs[ref_name]
 
-            return total
-        if op == "call":
-            args = [self.compile(a) for a in e.args]
-            name = e.name
-            if name == "min":
-                return lambda env: np.minimum.reduce(_broadcast(args, env))
-            if name == "max":
-                return lambda env: np.maximum.reduce(_broadcast(args, env))
-            if name == "clip":
-                x, x_lo, x_hi = args
-                return lambda env: np.clip(x(env), x_lo(env), x_hi(env))
-            if name == "abs":
-                return lambda env: np.abs(args[0](env))
-        self.sink.error("compile", f"cannot compile expression '{op}'", e.span)
+        return ref
+
+    def visit_IndexExpr(self, e: ir.IndexExpr) -> Compiled:
+        base, idx = e.args
+        assert isinstance(base, ir.RefExpr)  # resolve_system refused any other base
+        bname = base.name
+        lo = self.inputs[bname].lo or 0
+        col = _offset_index(self._index(idx), lo)
+        return lambda env: (a := env.inputs[bname])[:, col(env, a.shape[1])]
+
+    def visit_AttrExpr(self, e: ir.AttrExpr) -> Compiled:
+        base = e.args[0]
+        if isinstance(base, ir.RefExpr):
+            inst = base.name
+            o = self.plan_outputs[inst].index(e.name)
+            return lambda env: env.instances[inst][:, 0, o]
+        # resolve_system allows no other base than `inst` and `group[index]`
+        assert isinstance(base, ir.IndexExpr) and isinstance(base.args[0], ir.RefExpr)
+        group = base.args[0].name
+        o = self.plan_outputs[group].index(e.name)
+        lo = self.instance_lo[group]
+        member = _offset_index(self._index(base.args[1]), lo)
+        return lambda env: (a := env.instances[group])[:, member(env, a.shape[1]), o]
+
+    def visit_NegExpr(self, e: ir.NegExpr) -> Compiled:
+        f = self.compile(e.args[0])
+        return lambda env: -f(env)
+
+    def visit_BinaryExpr(self, e: ir.BinaryExpr) -> Compiled:
+        a, b = (self.compile(x) for x in e.args)
+        fn = BINARY_FNS[e.op]
+        return lambda env: fn(a(env), b(env))
+
+    def visit_SumExpr(self, e: ir.SumExpr) -> Compiled:
+        if self.loop_depth:
+            self.sink.error("compile", "nested sums are not supported", e.span)
+        self.loop_depth += 1
+        body = self.compile(e.args[0])
+        self.loop_depth -= 1
+        var, indices = e.name, np.arange(e.lo, e.hi + 1)
+        count = indices.size
+
+        def total(env: Env) -> Any:
+            env.loop[var] = indices
+            v = np.asarray(body(env))
+            del env.loop[var]
+            # A body that does not use the index adds the same value `count` times.
+            return np.add.reduce(v, axis=-1) if v.ndim == 2 else v * count
+
+        return total
+
+    def visit_CallExpr(self, e: ir.CallExpr) -> Compiled:
+        args = [self.compile(a) for a in e.args]
+        name = e.name
+        if name == "min":
+            return lambda env: np.minimum.reduce(_broadcast(args, env))
+        if name == "max":
+            return lambda env: np.maximum.reduce(_broadcast(args, env))
+        if name == "clip":
+            x, x_lo, x_hi = args
+            return lambda env: np.clip(x(env), x_lo(env), x_hi(env))
+        if name == "abs":
+            return lambda env: np.abs(args[0](env))
+        self.sink.error("compile", f"cannot compile expression '{e.op}'", e.span)
         return lambda env: float("nan")
 
     def _index(self, idx: ir.Expr) -> Callable[[Env], Any]:
-        if idx.op == "num" and idx.num is not None:
+        if isinstance(idx, ir.NumExpr):
             i = int(idx.num.value)
             return lambda env: i
+        assert isinstance(idx, ir.RefExpr)  # resolve_system allows a number or a loop variable
         var = idx.name
-        assert var is not None
         return lambda env: env.loop[var]
 
 
@@ -316,11 +334,6 @@ def _offset_index(idx_fn: Callable[[Env], Any], lo: int) -> Callable[[Env, int],
 def _broadcast(args: list[Compiled], env: Env) -> list[Any]:
     """Arguments of min/max broadcast together (a number beside a signal is allowed)."""
     return list(np.broadcast_arrays(*[np.asarray(f(env)) for f in args]))
-
-
-def _divide(a: Any, b: Any) -> Any:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.divide(a, b)
 
 
 def compile_system(model: ir.Model, name: str, plans: dict[str, ControllerPlan],

@@ -7,11 +7,13 @@ outputs; an edge says which node reads which. An instance array (`sensor[i] ... 
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from . import ir
 from .atomic import write_bytes_atomic
+from .visitor import NodeVisitor
 
 
 @dataclass
@@ -31,49 +33,82 @@ def _members(lo: int | None, hi: int | None) -> list[int]:
     return list(range(lo, hi + 1)) if lo is not None and hi is not None else []
 
 
-def _sources(e: ir.Expr, env: dict[str, int], expand: bool, system: ir.System
-             ) -> list[tuple[str, str]]:
-    """(node id, label) of everything `e` reads, with loop variables bound in `env`."""
-    if e.op == "ref":
-        if e.name in {p.name for p in system.inputs}:
-            return [(f"in:{e.name}", e.name or "")]
-        if e.name in {c.name for c in system.consts}:
-            return [(f"const:{e.name}", e.name or "")]
-        return [(f"sig:{e.name}", e.name or "")]
-    if e.op == "index" and e.args[0].op == "ref":
-        name = e.args[0].name or ""
-        idx = _index_value(e.args[1], env)
-        if expand and idx is not None:
-            return [(f"in:{name}[{idx}]", f"{name}[{idx}]")]
-        return [(f"in:{name}", name)]
-    if e.op == "attr":
-        base = e.args[0]
-        if base.op == "ref":
-            return [(f"inst:{base.name}", e.name or "")]
-        inst = base.args[0].name or ""
-        idx = _index_value(base.args[1], env)
-        if expand and idx is not None:
-            return [(f"inst:{inst}[{idx}]", e.name or "")]
-        return [(f"inst:{inst}", e.name or "")]
-    if e.op == "sum" and e.name is not None:
-        out: list[tuple[str, str]] = []
-        for i in _members(e.lo, e.hi):
-            for s in _sources(e.args[0], {**env, e.name: i}, expand, system):
-                if s not in out:
-                    out.append(s)
-        return out
-    out = []
-    for a in e.args:
-        for s in _sources(a, env, expand, system):
+Sources = list[tuple[str, str]]
+
+
+def _union(parts: Iterable[Sources]) -> Sources:
+    out: Sources = []
+    for part in parts:
+        for s in part:
             if s not in out:
                 out.append(s)
     return out
 
 
+@dataclass(frozen=True)
+class _Sources(NodeVisitor[Sources]):
+    """(node id, label) of everything an expression reads, loop variables bound in `env`."""
+
+    system: ir.System
+    expand: bool
+    visits = ir.EXPRS
+
+    def visit_NumExpr(self, e: ir.NumExpr, env: dict[str, int]) -> Sources:
+        return []
+
+    def visit_RefExpr(self, e: ir.RefExpr, env: dict[str, int]) -> Sources:
+        if e.name in {p.name for p in self.system.inputs}:
+            return [(f"in:{e.name}", e.name)]
+        if e.name in {c.name for c in self.system.consts}:
+            return [(f"const:{e.name}", e.name)]
+        return [(f"sig:{e.name}", e.name)]
+
+    def visit_IndexExpr(self, e: ir.IndexExpr, env: dict[str, int]) -> Sources:
+        base, idx = e.args
+        if not isinstance(base, ir.RefExpr):
+            return self._args(e.args, env)
+        i = _index_value(idx, env)
+        if self.expand and i is not None:
+            return [(f"in:{base.name}[{i}]", f"{base.name}[{i}]")]
+        return [(f"in:{base.name}", base.name)]
+
+    def visit_AttrExpr(self, e: ir.AttrExpr, env: dict[str, int]) -> Sources:
+        base = e.args[0]
+        if isinstance(base, ir.RefExpr):
+            return [(f"inst:{base.name}", e.name)]
+        if not isinstance(base, ir.IndexExpr) or not isinstance(base.args[0], ir.RefExpr):
+            return []  # not a controller output: the checks report it
+        inst = base.args[0].name
+        i = _index_value(base.args[1], env)
+        if self.expand and i is not None:
+            return [(f"inst:{inst}[{i}]", e.name)]
+        return [(f"inst:{inst}", e.name)]
+
+    def visit_SumExpr(self, e: ir.SumExpr, env: dict[str, int]) -> Sources:
+        return _union(self.visit(e.args[0], {**env, e.name: i}) for i in _members(e.lo, e.hi))
+
+    def visit_CallExpr(self, e: ir.CallExpr, env: dict[str, int]) -> Sources:
+        return self._args(e.args, env)
+
+    def visit_NegExpr(self, e: ir.NegExpr, env: dict[str, int]) -> Sources:
+        return self._args(e.args, env)
+
+    def visit_BinaryExpr(self, e: ir.BinaryExpr, env: dict[str, int]) -> Sources:
+        return self._args(e.args, env)
+
+    def _args(self, args: Sequence[ir.Expr], env: dict[str, int]) -> Sources:
+        return _union(self.visit(a, env) for a in args)
+
+
+def _sources(e: ir.Expr, env: dict[str, int], expand: bool, system: ir.System) -> Sources:
+    """(node id, label) of everything `e` reads, with loop variables bound in `env`."""
+    return _Sources(system, expand).visit(e, env)
+
+
 def _index_value(idx: ir.Expr, env: dict[str, int]) -> int | None:
-    if idx.op == "num" and idx.num is not None:
+    if isinstance(idx, ir.NumExpr):
         return int(idx.num.value)
-    if idx.op == "ref" and idx.name in env:
+    if isinstance(idx, ir.RefExpr) and idx.name in env:
         return env[idx.name]
     return None
 

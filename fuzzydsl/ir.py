@@ -3,12 +3,17 @@
 Every node keeps the span it came from. Spans (and the raw text of numbers) are left
 out of `model_dump()` and so out of equality: two models are equal when they mean the
 same, however they are laid out. That is what `fuzzydsl diff` and `fmt` rely on.
+
+Conditions, consequents and system expressions are families of one class per operation
+(`IsCond`, `AndCond`, ...; `NumExpr`, `AddExpr`, ...), pydantic discriminated unions on
+`op` (consequents, which dump no tag, by their required fields). Their consumers are
+`visitor.NodeVisitor`s with one `visit_<Class>` method per class.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, Literal
+from collections.abc import Iterator
+from typing import Annotated, Any, ClassVar, Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
 
@@ -35,6 +40,23 @@ class Node(BaseModel):
     def semantic(self) -> dict[str, Any]:
         """The node's meaning as plain data: spans and source formatting left out."""
         return self.model_dump()
+
+    def walk(self) -> Iterator[Node]:
+        """This node and every node below it, depth first, left to right."""
+        yield self
+        for name in type(self).model_fields:
+            yield from _walk(getattr(self, name))
+
+
+def _walk(value: object) -> Iterator[Node]:
+    if isinstance(value, Node):
+        yield from value.walk()
+    elif isinstance(value, list | tuple):
+        for v in value:
+            yield from _walk(v)
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from _walk(v)
 
 
 class Bounds(Node):
@@ -135,40 +157,101 @@ class Table(Node):
 # ---- rules and controllers --------------------------------------------------------------
 
 
-class Condition(Node):
-    """An antecedent tree: `is` leaves joined by and/or/not."""
+class _DumpedAsOne(Node):
+    """A node of a family dumped in one shape: every field of the family appears in each
+    member's dump (None, or [] for `args`, where the class has no such field), so IR dumps
+    read as they did when the family was one class with optional fields."""
 
-    op: Literal["is", "and", "or", "not"]
-    port: str | None = None
-    term: str | None = None
-    args: list[Condition] = Field(default_factory=list)
+    dump_fields: ClassVar[tuple[str, ...]] = ()
 
-    def text(self, name: Callable[[str], str] = str, within: int = 0) -> str:
-        """The condition as .fz source, each port and term name written by `name`.
-
-        Parentheses only where needed (or < and < not): `within` is the precedence of
-        the operator around this one. Nested and-in-and or or-in-or are written flat,
-        which is how lowering reads them back.
-        """
-        if self.op == "is":
-            return f"{name(self.port or '')} is {name(self.term or '')}"
-        if self.op == "not":
-            inner = self.args[0]
-            if inner.op == "is":
-                return f"{name(inner.port or '')} is not {name(inner.term or '')}"
-            return f"not ({inner.text(name)})"
-        prec = 1 if self.op == "or" else 2
-        text = f" {self.op} ".join(a.text(name, prec) for a in self.args)
-        return f"({text})" if prec < within else text
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        data: dict[str, Any] = handler(self)
+        return {k: data.get(k, [] if k == "args" else None)
+                for k in self.dump_fields}
 
 
-class Consequent(Node):
+class CondNode(_DumpedAsOne):
+    """Base of the condition classes."""
+
+    dump_fields = ("op", "port", "term", "args")
+
+
+class IsCond(CondNode):
+    """`port is term`, the leaf of an antecedent."""
+
+    op: Literal["is"] = "is"
+    port: str
+    term: str
+
+
+class NotCond(CondNode):
+    """`not c` (and `port is not term`, lowered as `not (port is term)`)."""
+
+    op: Literal["not"] = "not"
+    args: tuple[Condition]
+
+
+class AndCond(CondNode):
+    """`a and b and ...`: nested and-in-and is flattened by lowering."""
+
+    op: Literal["and"] = "and"
+    args: list[Condition]
+
+
+class OrCond(CondNode):
+    """`a or b or ...`: nested or-in-or is flattened by lowering."""
+
+    op: Literal["or"] = "or"
+    args: list[Condition]
+
+
+# An antecedent tree: `is` leaves joined by and/or/not.
+Condition = Annotated[IsCond | NotCond | AndCond | OrCond, Field(discriminator="op")]
+CONDITIONS: tuple[type[Node], ...] = get_args(get_args(Condition)[0])
+
+
+def leaves(cond: Condition) -> list[IsCond]:
+    """The `is` propositions of a condition, left to right."""
+    return [n for n in cond.walk() if isinstance(n, IsCond)]
+
+
+class ConsequentNode(_DumpedAsOne):
+    """Base of the consequent classes: each sets one output."""
+
+    dump_fields = ("output", "term", "label", "value", "linear")
+
     output: str
-    term: str | None = None  # Mamdani: output term
-    label: str | None = None  # Sugeno: a constant's name
-    value: Num | None = None  # Sugeno: a number
-    # First-order Sugeno: coefficient per input port, and `value` holds the constant term.
-    linear: dict[str, Num] | None = None
+
+
+class TermConsequent(ConsequentNode):
+    """Mamdani: `output is term`."""
+
+    term: str
+
+
+class LabelConsequent(ConsequentNode):
+    """Sugeno: `output = LABEL`, a constant of the rule block's (or the only) set."""
+
+    label: str
+
+
+class ValueConsequent(ConsequentNode):
+    """Sugeno: `output = number`."""
+
+    value: Num
+
+
+class LinearConsequent(ConsequentNode):
+    """First-order Sugeno: `output = c_1 x_1 + ... + value`, a coefficient per input port."""
+
+    value: Num
+    linear: dict[str, Num]
+
+
+# No tag in the dumps (they read as before): the classes' required fields tell them apart.
+Consequent = TermConsequent | LabelConsequent | ValueConsequent | LinearConsequent
+CONSEQUENTS: tuple[type[Node], ...] = get_args(Consequent)
 
 
 class Rule(Node):
@@ -248,15 +331,104 @@ class Controller(Node):
 # ---- controller graphs ------------------------------------------------------------------
 
 
-class Expr(Node):
-    """An arithmetic expression of a system (parsed by us; evaluated by compiled NumPy)."""
+class ExprNode(_DumpedAsOne):
+    """Base of the expression classes."""
 
-    op: Literal["num", "ref", "attr", "index", "call", "sum", "neg", "+", "-", "*", "/", "^"]
-    num: Num | None = None
-    name: str | None = None  # ref: a signal; attr: the output; call: the function; sum: var
-    args: list[Expr] = Field(default_factory=list)
-    lo: int | None = None  # sum over var in lo..hi
-    hi: int | None = None
+    dump_fields = ("op", "num", "name", "args", "lo", "hi")
+
+
+class NumExpr(ExprNode):
+    """A number (`pi` and `e` are lowered to numbers too)."""
+
+    op: Literal["num"] = "num"
+    num: Num
+
+
+class RefExpr(ExprNode):
+    """A name: a system input, constant, signal or loop variable."""
+
+    op: Literal["ref"] = "ref"
+    name: str
+
+
+class AttrExpr(ExprNode):
+    """`base.name`: an output of a controller instance (args[0] is the instance)."""
+
+    op: Literal["attr"] = "attr"
+    name: str
+    args: tuple[Expr]
+
+
+class IndexExpr(ExprNode):
+    """`base[index]` (args: the base, the index)."""
+
+    op: Literal["index"] = "index"
+    args: tuple[Expr, Expr]
+
+
+class CallExpr(ExprNode):
+    """`name(args)`: one of the built-in functions."""
+
+    op: Literal["call"] = "call"
+    name: str
+    args: list[Expr]
+
+
+class SumExpr(ExprNode):
+    """`sum(args[0] for name in lo..hi)`."""
+
+    op: Literal["sum"] = "sum"
+    name: str
+    args: tuple[Expr]
+    lo: int
+    hi: int
+
+
+class NegExpr(ExprNode):
+    """`-args[0]`."""
+
+    op: Literal["neg"] = "neg"
+    args: tuple[Expr]
+
+
+class BinaryExpr(ExprNode):
+    """Base of the arithmetic operators: `args[0] op args[1]`."""
+
+    op: Literal["+", "-", "*", "/", "^"]
+    args: tuple[Expr, Expr]
+
+
+class AddExpr(BinaryExpr):
+    op: Literal["+"] = "+"
+
+
+class SubExpr(BinaryExpr):
+    op: Literal["-"] = "-"
+
+
+class MulExpr(BinaryExpr):
+    op: Literal["*"] = "*"
+
+
+class DivExpr(BinaryExpr):
+    op: Literal["/"] = "/"
+
+
+class PowExpr(BinaryExpr):
+    op: Literal["^"] = "^"
+
+
+# An arithmetic expression of a system (parsed by us; evaluated by compiled NumPy).
+Expr = Annotated[
+    NumExpr | RefExpr | AttrExpr | IndexExpr | CallExpr | SumExpr | NegExpr
+    | AddExpr | SubExpr | MulExpr | DivExpr | PowExpr,
+    Field(discriminator="op"),
+]
+EXPRS: tuple[type[Node], ...] = get_args(get_args(Expr)[0])
+BinaryOp = AddExpr | SubExpr | MulExpr | DivExpr | PowExpr
+# The binary operator class of each spelling.
+BINARY_OPS: dict[str, type[BinaryOp]] = {
+    "+": AddExpr, "-": SubExpr, "*": MulExpr, "/": DivExpr, "^": PowExpr}
 
 
 class SysPort(Node):
@@ -313,3 +485,10 @@ class Model(Node):
     # Tables declared but dropped by lowering for their (reported) errors: a use of one
     # is not reported again as an undefined table.
     broken_tables: frozenset[str] = Field(default_factory=frozenset, exclude=True, repr=False)
+
+
+# The families refer to each other and to themselves: resolved once all are defined.
+_RECURSIVE: tuple[type[Node], ...] = (*CONDITIONS, *CONSEQUENTS, *EXPRS, Rule, RuleBlock,
+                                      Controller, Instance, Assign, System, Model)
+for _node in _RECURSIVE:
+    _node.model_rebuild()

@@ -694,7 +694,7 @@ class Lowerer:
     def _rule(self, node: Tree[Token], inputs: set[str]) -> ir.Rule:
         cond_node, *rest = node.children
         cond = self._condition(cond_node)
-        consequents = []
+        consequents: list[ir.Consequent] = []
         weight = None
         for child in rest:
             if not isinstance(child, Tree):
@@ -711,8 +711,8 @@ class Lowerer:
                                     f"(got [{b.lo:g}, {b.hi:g}])", b.span)
             elif child.data == "conseq_term":
                 out_tok, term_tok = child.children
-                consequents.append(ir.Consequent(output=str(out_tok), term=str(term_tok),
-                                                 span=self.span(child)))
+                consequents.append(ir.TermConsequent(output=str(out_tok), term=str(term_tok),
+                                                     span=self.span(child)))
             elif child.data == "conseq_value":
                 consequents.append(self._conseq_value(child, inputs))
         return ir.Rule(condition=cond, consequents=consequents, weight=weight,
@@ -729,17 +729,20 @@ class Lowerer:
             if slot.children[1] is not None:
                 self.sink.error("tunable", "mark the constant itself tunable, or write a "
                                 "number here", self.span(slot))
-            return ir.Consequent(output=str(out_tok), label=str(expr.children[0]), span=span)
+            return ir.LabelConsequent(output=str(out_tok), label=str(expr.children[0]),
+                                      span=span)
         assert isinstance(expr, Tree)
         if not _mentions(expr, inputs):
-            return ir.Consequent(output=str(out_tok), value=self.slot_value(slot), span=span)
+            return ir.ValueConsequent(output=str(out_tok), value=self.slot_value(slot),
+                                      span=span)
         try:
             coeffs, const = self._linear(expr, inputs)
         except NotConstant as exc:
             self.sink.error("linear", str(exc), exc.span)
-            return ir.Consequent(output=str(out_tok), value=ir.Num(value=math.nan), span=span)
+            return ir.ValueConsequent(output=str(out_tok), value=ir.Num(value=math.nan),
+                                      span=span)
         espan = self.span(expr)
-        return ir.Consequent(
+        return ir.LinearConsequent(
             output=str(out_tok),
             value=ir.Num(value=const, span=espan),
             linear={k: ir.Num(value=v, span=espan) for k, v in coeffs.items()},
@@ -791,18 +794,18 @@ class Lowerer:
             port_tok = toks[0]
             negated = any(t.type == "NOT" for t in toks[1:])
             term_tok = toks[-1]
-            leaf = ir.Condition(op="is", port=str(port_tok), term=str(term_tok), span=span)
-            return ir.Condition(op="not", args=[leaf], span=span) if negated else leaf
+            leaf = ir.IsCond(port=str(port_tok), term=str(term_tok), span=span)
+            return ir.NotCond(args=(leaf,), span=span) if negated else leaf
         if node.data == "cond_not":
             inner = next(c for c in node.children if isinstance(c, Tree))
-            return ir.Condition(op="not", args=[self._condition(inner)], span=span)
-        op = "and" if node.data == "cond_and" else "or"
+            return ir.NotCond(args=(self._condition(inner),), span=span)
+        cls = ir.AndCond if node.data == "cond_and" else ir.OrCond
         args: list[ir.Condition] = []
         for child in node.children:
             sub = self._condition(child)
             # Flatten a and b and c into one n-ary node.
-            args.extend(sub.args if sub.op == op else [sub])
-        return ir.Condition(op=op, args=args, span=span)
+            args.extend(sub.args if isinstance(sub, cls) else [sub])
+        return cls(args=args, span=span)
 
     # ---- systems ------------------------------------------------------------------------------
     def _sys_ports(self, node: Tree[Token]) -> list[ir.SysPort]:
@@ -914,25 +917,23 @@ class Lowerer:
             value = float(str(kids[0]))
             if not math.isfinite(value):
                 self.not_finite(str(kids[0]), span)
-            return ir.Expr(op="num", num=ir.Num(value=value, text=str(kids[0]), span=span),
-                           span=span)
+            return ir.NumExpr(num=ir.Num(value=value, text=str(kids[0]), span=span), span=span)
         if kind == "ref":
             name = str(kids[0])
             if name in BUILTIN_CONSTANTS:
-                return ir.Expr(op="num", num=ir.Num(value=BUILTIN_CONSTANTS[name], span=span),
-                               span=span)
-            return ir.Expr(op="ref", name=name, span=span)
+                return ir.NumExpr(num=ir.Num(value=BUILTIN_CONSTANTS[name], span=span),
+                                  span=span)
+            return ir.RefExpr(name=name, span=span)
         if kind == "attr":
-            return ir.Expr(op="attr", name=str(kids[1]), args=[self.expr(kids[0])],
-                           span=span)
+            return ir.AttrExpr(name=str(kids[1]), args=(self.expr(kids[0]),), span=span)
         if kind == "index":
-            return ir.Expr(op="index", args=[self.expr(kids[0]), self.expr(kids[1])],
-                           span=span)
+            return ir.IndexExpr(args=(self.expr(kids[0]), self.expr(kids[1])), span=span)
         if kind == "neg":
-            return ir.Expr(op="neg", args=[self.expr(kids[0])], span=span)
+            return ir.NegExpr(args=(self.expr(kids[0]),), span=span)
         ops = {"add": "+", "sub": "-", "mul": "*", "div": "/", "pow": "^"}
         if kind in ops:
-            return ir.Expr(op=ops[kind], args=[self.expr(k) for k in kids], span=span)
+            return ir.BINARY_OPS[ops[kind]](args=(self.expr(kids[0]), self.expr(kids[1])),
+                                            span=span)
         if kind == "call":
             fname = str(kids[0])
             args_node = kids[1]
@@ -943,13 +944,13 @@ class Lowerer:
                                     f"not {fname}", span)
                 assert isinstance(lo, Token) and isinstance(hi, Token)
                 ilo, ihi = self._index_range(lo, hi, span, report_empty=False)
-                return ir.Expr(op="sum", name=str(var), args=[self.expr(body)],
-                               lo=ilo, hi=ihi, span=span)
+                return ir.SumExpr(name=str(var), args=(self.expr(body),), lo=ilo, hi=ihi,
+                                  span=span)
             assert args_node is None or isinstance(args_node, Tree)
             args = [] if args_node is None else [self.expr(a) for a in args_node.children]
-            return ir.Expr(op="call", name=fname, args=args, span=span)
+            return ir.CallExpr(name=fname, args=args, span=span)
         self.sink.error("syntax", "unsupported expression", span)  # pragma: no cover
-        return ir.Expr(op="num", num=ir.Num(value=math.nan), span=span)
+        return ir.NumExpr(num=ir.Num(value=math.nan), span=span)
 
 
 def _not_finite_message(text: str) -> str:

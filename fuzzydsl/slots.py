@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .diagnostics import Span
-from .ir import Cell, Model, Num, Table
+from .ir import Cell, Model, Num, Table, ValueConsequent
 from .membership import SHAPES
 
 
@@ -189,7 +189,7 @@ def collect_slots(model: Model) -> SlotTable:
             for rule in block.rules:
                 k += 1
                 for cons in rule.consequents:
-                    if cons.value is not None and cons.linear is None:
+                    if isinstance(cons, ValueConsequent):
                         add(f"{ctrl.name}.rule{k}.{cons.output}", "consequent", cons.value)
                 if rule.weight is not None:
                     add(f"{ctrl.name}.rule{k}.weight", "weight", rule.weight)

@@ -146,24 +146,28 @@ def test_tables_read_back(table: ir.Table) -> None:
 
 # ---- rules -----------------------------------------------------------------------------------
 
-LEAVES = st.builds(lambda p, t: ir.Condition(op="is", port=p, term=t),
+LEAVES = st.builds(lambda p, t: ir.IsCond(port=p, term=t),
                    st.sampled_from(AXES), st.sampled_from(LABELS))
 CONDITIONS = st.recursive(
     LEAVES,
     lambda inner: st.one_of(
-        st.builds(lambda a: ir.Condition(op="not", args=[a]), inner),
-        st.builds(lambda op, args: ir.Condition(op=op, args=args),
-                  st.sampled_from(["and", "or"]), st.lists(inner, min_size=2, max_size=3))),
+        st.builds(lambda a: ir.NotCond(args=(a,)), inner),
+        st.builds(lambda cls, args: cls(args=args),
+                  st.sampled_from([ir.AndCond, ir.OrCond]),
+                  st.lists(inner, min_size=2, max_size=3))),
     max_leaves=6)
 SMALL = st.floats(-100, 100, allow_nan=False).map(lambda v: 0.0 if v == 0 else v)
 
 
 def _flat(c: ir.Condition) -> ir.Condition:
     """What lowering makes of a tree: and-in-and and or-in-or merged."""
-    args = [_flat(a) for a in c.args]
-    if c.op in ("and", "or"):
-        args = [b for a in args for b in (a.args if a.op == c.op else [a])]
-    return ir.Condition(op=c.op, port=c.port, term=c.term, args=args)
+    if isinstance(c, ir.IsCond):
+        return c
+    if isinstance(c, ir.NotCond):
+        return ir.NotCond(args=(_flat(c.args[0]),))
+    args = [b for a in c.args for b in ([_flat(a)] if type(a) is not type(c)
+                                        else _flat(a).args)]
+    return type(c)(args=args)
 
 
 @st.composite
@@ -171,21 +175,22 @@ def sugeno_consequents(draw: st.DrawFn) -> ir.Consequent:
     """`y = FAST`, `y = 12.5`, `y = 12.5 tunable [..]` or a first-order `y = 2*a - c + 1`."""
     kind = draw(st.sampled_from(["label", "value", "tunable", "linear"]))
     if kind == "label":
-        return ir.Consequent(output="y", label=draw(st.sampled_from(["SLOW", "FAST"])))
+        return ir.LabelConsequent(output="y", label=draw(st.sampled_from(["SLOW", "FAST"])))
     if kind == "value":
-        return ir.Consequent(output="y", value=ir.Num(value=draw(SMALL)))
+        return ir.ValueConsequent(output="y", value=ir.Num(value=draw(SMALL)))
     if kind == "tunable":
         v = draw(st.floats(0, 1))
-        return ir.Consequent(output="y", value=ir.Num(value=v, tunable=ir.Bounds(lo=0, hi=1)))
+        return ir.ValueConsequent(output="y",
+                                  value=ir.Num(value=v, tunable=ir.Bounds(lo=0, hi=1)))
     names = draw(st.lists(st.sampled_from(AXES), min_size=1, max_size=3, unique=True))
     coeffs = {n: ir.Num(value=draw(SMALL.filter(lambda v: v != 0))) for n in names}
-    return ir.Consequent(output="y", value=ir.Num(value=draw(SMALL)), linear=coeffs)
+    return ir.LinearConsequent(output="y", value=ir.Num(value=draw(SMALL)), linear=coeffs)
 
 
 def _conseq_meaning(c: ir.Consequent) -> tuple[Any, ...]:
-    linear = {k: v.value for k, v in (c.linear or {}).items() if v.value != 0}
-    value = c.value.model_dump() if c.value is not None else None
-    return c.output, c.term, c.label, value, linear or None
+    data = c.model_dump()
+    linear = {k: v["value"] for k, v in (data["linear"] or {}).items() if v["value"] != 0}
+    return c.output, data["term"], data["label"], data["value"], linear or None
 
 
 @given(CONDITIONS, st.lists(sugeno_consequents(), min_size=1, max_size=3),
@@ -222,7 +227,7 @@ MAMDANI_SETTINGS = st.fixed_dictionaries({
 def test_mamdani_controllers_read_back(setting: dict[str, Any],
                                        conds: list[ir.Condition]) -> None:
     rules = [ir.Rule(condition=_flat(c), consequents=[
-        ir.Consequent(output="y", term=LABELS[k % 3])]) for k, c in enumerate(conds)]
+        ir.TermConsequent(output="y", term=LABELS[k % 3])]) for k, c in enumerate(conds)]
     ctrl = ir.Controller(name="k", inputs=[ir.Port(name=a, var=a) for a in AXES],
                          outputs=[ir.Port(name="y", var="y")], kind="mamdani", **setting,
                          defaults={"y": ir.Num(value=0.5)},
@@ -234,22 +239,27 @@ def test_mamdani_controllers_read_back(setting: dict[str, Any],
 
 # ---- system expressions -------------------------------------------------------------------
 
-REFS = st.sampled_from(["u", "w"]).map(lambda n: ir.Expr(op="ref", name=n))
-NUMS = st.floats(0, 50, allow_nan=False).map(lambda v: ir.Expr(op="num", num=ir.Num(value=v)))
+REFS = st.sampled_from(["u", "w"]).map(lambda n: ir.RefExpr(name=n))
+NUMS = st.floats(0, 50, allow_nan=False).map(lambda v: ir.NumExpr(num=ir.Num(value=v)))
 EXPRS = st.recursive(
     st.one_of(REFS, NUMS),
     lambda inner: st.one_of(
-        st.builds(lambda op, a, b: ir.Expr(op=op, args=[a, b]),
-                  st.sampled_from(["+", "-", "*", "/", "^"]), inner, inner),
-        st.builds(lambda a: ir.Expr(op="neg", args=[a]), inner),
-        st.builds(lambda a: ir.Expr(op="call", name="abs", args=[a]), inner),
-        st.builds(lambda a, b: ir.Expr(op="call", name="max", args=[a, b]), inner, inner)),
+        st.builds(lambda cls, a, b: cls(args=(a, b)),
+                  st.sampled_from([ir.AddExpr, ir.SubExpr, ir.MulExpr, ir.DivExpr, ir.PowExpr]),
+                  inner, inner),
+        st.builds(lambda a: ir.NegExpr(args=(a,)), inner),
+        st.builds(lambda a: ir.CallExpr(name="abs", args=[a]), inner),
+        st.builds(lambda a, b: ir.CallExpr(name="max", args=[a, b]), inner, inner)),
     max_leaves=8)
 
 
 def _expr_meaning(e: ir.Expr) -> tuple[Any, ...]:
-    num = e.num.value if e.num is not None else None
-    return e.op, num, e.name, tuple(_expr_meaning(a) for a in e.args)
+    if isinstance(e, ir.NumExpr):
+        return e.op, e.num.value
+    if isinstance(e, ir.RefExpr):
+        return e.op, e.name
+    assert isinstance(e, ir.CallExpr | ir.NegExpr | ir.BinaryExpr)
+    return e.op, getattr(e, "name", None), tuple(_expr_meaning(a) for a in e.args)
 
 
 @given(EXPRS)
@@ -267,7 +277,7 @@ def test_system_expressions_read_back(expr: ir.Expr) -> None:
 
 def test_shapes_of_interest_print_as_written() -> None:
     """Spot checks of the spellings users read in diffs and imported files."""
-    linear = ir.Consequent(output="y", value=ir.Num(value=-1.0), linear={
+    linear = ir.LinearConsequent(output="y", value=ir.Num(value=-1.0), linear={
         "a": ir.Num(value=2.0), "b": ir.Num(value=-1.0), "c": ir.Num(value=0.0)})
     assert SHORT.consequent(linear) == "y = 2*a - b - 1"
     assert EXACT.num(ir.Num(value=math.pi)) == repr(math.pi)

@@ -49,16 +49,16 @@ def mu(term: ir.Term, x: float) -> float:
 def degree(cond: ir.Condition, values: dict[str, float], model: ir.Model,
            ctrl: ir.Controller) -> float:
     """The condition's truth, straight from the tree (not the clause expansion)."""
-    if cond.op == "is":
-        port = ctrl.input_port(cond.port or "")
+    if isinstance(cond, ir.IsCond):
+        port = ctrl.input_port(cond.port)
         assert port is not None
         var = model.variables[port.var]
         term = next(t for t in var.terms if t.name == cond.term)
-        return mu(term, values[cond.port or ""])
+        return mu(term, values[cond.port])
     args = [degree(a, values, model, ctrl) for a in cond.args]
-    if cond.op == "not":
+    if isinstance(cond, ir.NotCond):
         return 1.0 - args[0]
-    if cond.op == "and":
+    if isinstance(cond, ir.AndCond):
         return min(args) if ctrl.and_op == "min" else math.prod(args)
     out = args[0]
     for a in args[1:]:
@@ -100,7 +100,7 @@ def reference(model: ir.Model, ctrl: ir.Controller, values: dict[str, float]
                 continue
             w = 1.0
             for axis, label in zip(table.axes, cell.key, strict=True):
-                leaf = ir.Condition(op="is", port=axis, term=label)
+                leaf = ir.IsCond(port=axis, term=label)
                 d = degree(leaf, values, model, ctrl)
                 w = min(w, d) if ctrl.and_op == "min" else w * d
             activated[use.output].append((w, next(t for t in out_var.terms
@@ -111,6 +111,7 @@ def reference(model: ir.Model, ctrl: ir.Controller, values: dict[str, float]
             w *= rule.weight.value if rule.weight else 1.0
             for c in rule.consequents:
                 var = model.variables[ctrl.output_port(c.output).var]  # type: ignore[union-attr]
+                assert isinstance(c, ir.TermConsequent)
                 activated[c.output].append((w, next(t for t in var.terms if t.name == c.term)))
     out = {}
     for port in ctrl.outputs:

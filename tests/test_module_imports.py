@@ -20,7 +20,7 @@ PACKAGE = Path(fuzzydsl.__file__).parent
 LOWER = ("sim", "numba_backend", "tune", "checks", "parser", "lower", "loader", "ir",
          "slots", "diagnostics", "membership", "operators", "plan", "compiler",
          "graph_compiler", "graph", "evaluate", "mamdani", "emit_python", "compiled",
-         "backend", "batch", "scenarios", "atomic", "progress")
+         "backend", "batch", "scenarios", "atomic", "progress", "visitor")
 
 
 def _module_name(path: Path) -> str:

@@ -14,8 +14,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl import parser
+from fuzzydsl import ir, parser
 from fuzzydsl.diagnostics import FuzzyDslError, render_all
+from fuzzydsl.fz_print import condition_text
 
 TARGET = ROOT / "models" / "target_flc.fz"
 SHORT = settings(max_examples=40, deadline=None,
@@ -210,35 +211,38 @@ def test_token_limit(monkeypatch: pytest.MonkeyPatch) -> None:
 
 # ---- rule conditions print as .fz text that reads back as the same tree --------------------
 
-LEAVES = st.builds(lambda p, t: fuzzydsl.ir.Condition(op="is", port=p, term=t),
+LEAVES = st.builds(lambda p, t: ir.IsCond(port=p, term=t),
                    st.sampled_from(["temp", "hum"]), st.sampled_from(["low", "high"]))
 CONDITIONS = st.recursive(
     LEAVES,
     lambda inner: st.one_of(
-        st.builds(lambda a: fuzzydsl.ir.Condition(op="not", args=[a]), inner),
-        st.builds(lambda op, args: fuzzydsl.ir.Condition(op=op, args=args),
-                  st.sampled_from(["and", "or"]), st.lists(inner, min_size=2, max_size=3))),
+        st.builds(lambda a: ir.NotCond(args=(a,)), inner),
+        st.builds(lambda cls, args: cls(args=args), st.sampled_from([ir.AndCond, ir.OrCond]),
+                  st.lists(inner, min_size=2, max_size=3))),
     max_leaves=8)
 
 
-def flattened(c: fuzzydsl.ir.Condition) -> fuzzydsl.ir.Condition:
+def flattened(c: ir.Condition) -> ir.Condition:
     """What lowering makes of a tree: and-in-and and or-in-or merged, `not is` kept."""
-    args = [flattened(a) for a in c.args]
-    if c.op in ("and", "or"):
-        args = [b for a in args for b in (a.args if a.op == c.op else [a])]
-    return fuzzydsl.ir.Condition(op=c.op, port=c.port, term=c.term, args=args)
+    if isinstance(c, ir.IsCond):
+        return c
+    if isinstance(c, ir.NotCond):
+        return ir.NotCond(args=(flattened(c.args[0]),))
+    args = [b for a in c.args for b in ([flattened(a)] if type(a) is not type(c)
+                                        else flattened(a).args)]
+    return type(c)(args=args)
 
 
 @given(CONDITIONS)
 @settings(max_examples=150, deadline=None)
-def test_condition_text_reads_back(cond: fuzzydsl.ir.Condition) -> None:
-    """Condition.text (diff output, the importers' .fz writer) parses back to the tree:
+def test_condition_text_reads_back(cond: ir.Condition) -> None:
+    """condition_text (diff output, the importers' .fz writer) parses back to the tree:
     its parentheses are the ones precedence needs (or < and < not)."""
     text = (
         "input temp [0, 1] {\n  low = tri(0, 0, 1)\n  high = tri(0, 1, 1)\n}\n"
         "input hum [0, 1] {\n  low = tri(0, 0, 1)\n  high = tri(0, 1, 1)\n}\n"
         "output y [0, 1]\n"
         "controller c(temp, hum) -> (y) {\n  default 0\n"
-        f"  rules {{\n    if {cond.text()} then y = 1\n  }}\n}}\n")
+        f"  rules {{\n    if {condition_text(cond)} then y = 1\n  }}\n}}\n")
     model = fuzzydsl.load("cond.fz", text=text)
     assert model.ir.controllers["c"].rule_blocks[0].rules[0].condition == flattened(cond)

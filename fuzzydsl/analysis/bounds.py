@@ -20,9 +20,11 @@ from .. import ir
 from ..graph_compiler import AssignStage, GraphPlan, InstanceStage
 from ..operators import Defuzzifier
 from ..plan import ControllerPlan
+from ..visitor import NodeVisitor
 from .completeness import output_rules
 
 Interval = tuple[float, float]
+UNBOUNDED: Interval = (-math.inf, math.inf)
 
 
 def hull(*xs: Interval) -> Interval:
@@ -93,8 +95,10 @@ def _pow(a: Interval, b: Interval) -> Interval:
     return (-math.inf, math.inf)
 
 
-class SystemBounds:
+class SystemBounds(NodeVisitor[Interval]):
     """Intervals of every signal and instance output of one system."""
+
+    visits = ir.EXPRS
 
     def __init__(self, graph: GraphPlan, system: ir.System, model: ir.Model,
                  idle: Mapping[str, Mapping[str, bool]]) -> None:
@@ -117,60 +121,75 @@ class SystemBounds:
                 self.signals[stage.name] = self.expr(stage.expr)
 
     def expr(self, e: ir.Expr) -> Interval:
-        op = e.op
-        if op == "num":
-            v = e.num.value if e.num is not None else math.nan
+        return self.visit(e)
+
+    def visit_NumExpr(self, e: ir.NumExpr) -> Interval:
+        return (e.num.value, e.num.value)
+
+    def visit_RefExpr(self, e: ir.RefExpr) -> Interval:
+        if e.name in self.signals:
+            return self.signals[e.name]
+        if e.name in self.graph.consts:
+            v = float(self.graph.consts[e.name])
             return (v, v)
-        if op == "ref":
-            name = e.name or ""
-            if name in self.signals:
-                return self.signals[name]
-            if name in self.graph.consts:
-                v = float(self.graph.consts[name])
-                return (v, v)
-            return self.inputs.get(name, (-math.inf, math.inf))
-        if op == "index":
-            return self.inputs.get(e.args[0].name or "", (-math.inf, math.inf))
-        if op == "attr":
-            base = e.args[0]
-            inst = base.name if base.op == "ref" else base.args[0].name
-            outs = self.outputs_of.get(inst or "", ())
-            if e.name in outs:
-                return self.instances[inst or ""][outs.index(e.name)]
-            return (-math.inf, math.inf)
-        if op == "neg":
-            a = self.expr(e.args[0])
-            return (-a[1], -a[0])
-        if op in ("+", "-", "*", "/", "^"):
-            a, b = (self.expr(x) for x in e.args)
-            if op == "+":
-                return (a[0] + b[0], a[1] + b[1])
-            if op == "-":
-                return (a[0] - b[1], a[1] - b[0])
-            if op == "*":
-                return _mul(a, b)
-            if op == "/":
-                return _div(a, b)
-            return _pow(a, b)
-        if op == "sum":
-            # Every member's interval is the group's hull: count times it bounds the sum.
-            body = self.expr(e.args[0])
-            count = (e.hi or 0) - (e.lo or 0) + 1
-            return (count * body[0], count * body[1])
-        if op == "call":
-            args = [self.expr(a) for a in e.args]
-            if e.name == "min":
-                return (min(a[0] for a in args), min(a[1] for a in args))
-            if e.name == "max":
-                return (max(a[0] for a in args), max(a[1] for a in args))
-            if e.name == "clip":
-                x, c_lo, c_hi = args
-                return (min(max(x[0], c_lo[0]), c_hi[1]), max(min(x[1], c_hi[1]), c_lo[0]))
-            if e.name == "abs":
-                a = args[0]
-                least = 0.0 if a[0] <= 0.0 <= a[1] else min(abs(a[0]), abs(a[1]))
-                return (least, max(abs(a[0]), abs(a[1])))
-        return (-math.inf, math.inf)
+        return self.inputs.get(e.name, UNBOUNDED)
+
+    def visit_IndexExpr(self, e: ir.IndexExpr) -> Interval:
+        base = e.args[0]
+        return self.inputs.get(base.name, UNBOUNDED) if isinstance(base, ir.RefExpr) \
+            else UNBOUNDED
+
+    def visit_AttrExpr(self, e: ir.AttrExpr) -> Interval:
+        base = e.args[0]
+        if isinstance(base, ir.IndexExpr):
+            base = base.args[0]
+        inst = base.name if isinstance(base, ir.RefExpr) else ""
+        outs = self.outputs_of.get(inst, ())
+        if e.name in outs:
+            return self.instances[inst][outs.index(e.name)]
+        return UNBOUNDED
+
+    def visit_NegExpr(self, e: ir.NegExpr) -> Interval:
+        a = self.expr(e.args[0])
+        return (-a[1], -a[0])
+
+    def visit_AddExpr(self, e: ir.AddExpr) -> Interval:
+        a, b = (self.expr(x) for x in e.args)
+        return (a[0] + b[0], a[1] + b[1])
+
+    def visit_SubExpr(self, e: ir.SubExpr) -> Interval:
+        a, b = (self.expr(x) for x in e.args)
+        return (a[0] - b[1], a[1] - b[0])
+
+    def visit_MulExpr(self, e: ir.MulExpr) -> Interval:
+        return _mul(self.expr(e.args[0]), self.expr(e.args[1]))
+
+    def visit_DivExpr(self, e: ir.DivExpr) -> Interval:
+        return _div(self.expr(e.args[0]), self.expr(e.args[1]))
+
+    def visit_PowExpr(self, e: ir.PowExpr) -> Interval:
+        return _pow(self.expr(e.args[0]), self.expr(e.args[1]))
+
+    def visit_SumExpr(self, e: ir.SumExpr) -> Interval:
+        # Every member's interval is the group's hull: count times it bounds the sum.
+        body = self.expr(e.args[0])
+        count = e.hi - e.lo + 1
+        return (count * body[0], count * body[1])
+
+    def visit_CallExpr(self, e: ir.CallExpr) -> Interval:
+        args = [self.expr(a) for a in e.args]
+        if e.name == "min":
+            return (min(a[0] for a in args), min(a[1] for a in args))
+        if e.name == "max":
+            return (max(a[0] for a in args), max(a[1] for a in args))
+        if e.name == "clip":
+            x, c_lo, c_hi = args
+            return (min(max(x[0], c_lo[0]), c_hi[1]), max(min(x[1], c_hi[1]), c_lo[0]))
+        if e.name == "abs":
+            a = args[0]
+            least = 0.0 if a[0] <= 0.0 <= a[1] else min(abs(a[0]), abs(a[1]))
+            return (least, max(abs(a[0]), abs(a[1])))
+        return UNBOUNDED
 
 
 def sample_system(graph: GraphPlan, system: ir.System, model: ir.Model, n: int,

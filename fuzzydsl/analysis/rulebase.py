@@ -8,44 +8,53 @@ from typing import Any
 
 from .. import ir
 from ..diagnostics import Diagnostic, Severity, Span
+from ..visitor import NodeVisitor
 
 
-def _canonical(c: ir.Condition) -> Any:
+class _Canonical(NodeVisitor[Any]):
     """The antecedent as data in which `a and b` equals `b and a` (and nested and-in-and)."""
-    if c.op == "is":
+
+    visits = ir.CONDITIONS
+
+    def visit_IsCond(self, c: ir.IsCond) -> Any:
         return ["is", c.port, c.term]
-    if c.op == "not":
-        return ["not", _canonical(c.args[0])]
-    flat: list[Any] = []
-    for a in c.args:
-        inner = _canonical(a)
-        if a.op == c.op:
-            flat.extend(inner[1])
-        else:
-            flat.append(inner)
-    return [c.op, sorted(flat, key=json.dumps)]
+
+    def visit_NotCond(self, c: ir.NotCond) -> Any:
+        return ["not", self.visit(c.args[0])]
+
+    def _chain(self, c: ir.AndCond | ir.OrCond) -> Any:
+        flat: list[Any] = []
+        for a in c.args:
+            inner = self.visit(a)
+            if type(a) is type(c):
+                flat.extend(inner[1])
+            else:
+                flat.append(inner)
+        return [c.op, sorted(flat, key=json.dumps)]
+
+    visit_AndCond = visit_OrCond = _chain
 
 
 def _consequent_text(c: ir.Consequent) -> str:
-    if c.term is not None:
+    if isinstance(c, ir.TermConsequent):
         return c.term
-    if c.label is not None:
+    if isinstance(c, ir.LabelConsequent):
         return c.label
-    parts = [f"{v.value:g} * {port}" for port, v in (c.linear or {}).items()]
-    if c.value is not None:
-        parts.append(f"{c.value.value:g}")
-    return " + ".join(parts) or "?"
+    parts = [f"{v.value:g} * {port}" for port, v in
+             (c.linear.items() if isinstance(c, ir.LinearConsequent) else ())]
+    parts.append(f"{c.value.value:g}")
+    return " + ".join(parts)
 
 
 def _consequent_key(c: ir.Consequent, block: ir.RuleBlock) -> Any:
     data = c.semantic()
     data.pop("output", None)
-    if c.label is not None:
+    if isinstance(c, ir.LabelConsequent):
         data["value_set"] = block.value_set
     # A tunable range is no part of what the rule says: `1` and `1 tunable [0, 2]` agree.
-    if c.value is not None:
+    if isinstance(c, ir.ValueConsequent | ir.LinearConsequent):
         data["value"] = c.value.value
-    if c.linear is not None:
+    if isinstance(c, ir.LinearConsequent):
         data["linear"] = {k: v.value for k, v in c.linear.items()}
     return json.dumps(data, sort_keys=True)
 
@@ -64,7 +73,7 @@ def rule_conflicts(model: ir.Model) -> Iterator[Diagnostic]:
         seen: dict[str, tuple[ir.Rule, ir.RuleBlock]] = {}
         for block in ctrl.rule_blocks:
             for rule in block.rules:
-                key = json.dumps(_canonical(rule.condition))
+                key = json.dumps(_Canonical().visit(rule.condition))
                 if key not in seen:
                     seen[key] = (rule, block)
                     continue
@@ -90,13 +99,6 @@ def rule_conflicts(model: ir.Model) -> Iterator[Diagnostic]:
 
 
 # ---- unused declarations ---------------------------------------------------------------
-
-
-def _mark_condition(c: ir.Condition, ports: dict[str, str], used: set[tuple[str, str]]) -> None:
-    if c.op == "is" and c.port is not None and c.term is not None:
-        used.add((ports.get(c.port, c.port), c.term))
-    for a in c.args:
-        _mark_condition(a, ports, used)
 
 
 def _const_uses(model: ir.Model, value_set: str | None, label: str) -> list[tuple[str, str]]:
@@ -133,11 +135,12 @@ def _used(model: ir.Model) -> tuple[set[tuple[str, str]], set[tuple[str, str]], 
                     terms.add((outs.get(use.output, use.output), cell.label))
         for block in ctrl.rule_blocks:
             for rule in block.rules:
-                _mark_condition(rule.condition, ports, terms)
+                terms.update((ports.get(c.port, c.port), c.term)
+                             for c in ir.leaves(rule.condition))
                 for c in rule.consequents:
-                    if c.term is not None:
+                    if isinstance(c, ir.TermConsequent):
                         terms.add((outs.get(c.output, c.output), c.term))
-                    if c.label is not None:
+                    if isinstance(c, ir.LabelConsequent):
                         consts.update(_const_uses(model, block.value_set, c.label))
     return terms, consts, tables
 

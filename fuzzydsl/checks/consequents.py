@@ -12,7 +12,16 @@ from __future__ import annotations
 import math
 
 from ..diagnostics import DiagnosticSink, Span
-from ..ir import ConstSet, Controller, Model, Num, RuleBlock, Variable
+from ..ir import (
+    ConstSet,
+    Controller,
+    LabelConsequent,
+    Model,
+    Num,
+    RuleBlock,
+    ValueConsequent,
+    Variable,
+)
 from ..lower import MAX_MAGNITUDE
 
 
@@ -93,11 +102,11 @@ def _rules(model: Model, block: RuleBlock, output: str, var: Variable,
     named = model.const_sets.get(block.value_set) if block.value_set else None
     for rule in block.rules:
         for c in rule.consequents:
-            if c.output != output or c.linear is not None:
-                continue  # a first-order consequent's value depends on the inputs
-            if c.value is not None:
+            if c.output != output:
+                continue  # (a first-order consequent's value depends on the inputs)
+            if isinstance(c, ValueConsequent):
                 _value(c.value, c.value.span, var, sink)
-            elif c.label is not None:
+            elif isinstance(c, LabelConsequent):
                 consts = named
                 if consts is None and block.value_set is None:
                     owners = [s for s in model.const_sets.values() if s.get(c.label)]

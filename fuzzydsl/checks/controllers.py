@@ -6,13 +6,19 @@ from ..diagnostics import DiagnosticSink, Span, close_name, did_you_mean
 from ..ir import (
     MAMDANI_DEFUZZIFIERS,
     SUGENO_DEFUZZIFIERS,
+    AndCond,
     Condition,
     Controller,
+    IsCond,
+    LabelConsequent,
     Model,
+    OrCond,
     Port,
     RuleBlock,
     Table,
     TableUse,
+    TermConsequent,
+    leaves,
 )
 from ..wording import plural
 
@@ -79,13 +85,12 @@ def _check_settings(ctrl: Controller, sink: DiagnosticSink) -> None:
 
 
 def _and_over_or(cond: Condition) -> bool:
-    if cond.op == "and" and any(_has_or(a) for a in cond.args):
-        return True
-    return any(_and_over_or(a) for a in cond.args)
+    """Whether an `and` somewhere in `cond` has an `or` below it."""
+    return any(isinstance(n, AndCond) and any(_has_or(a) for a in n.args) for n in cond.walk())
 
 
 def _has_or(cond: Condition) -> bool:
-    return cond.op == "or" or any(_has_or(a) for a in cond.args)
+    return any(isinstance(n, OrCond) for n in cond.walk())
 
 
 def _check_output_once(ctrl: Controller, output: str, span: Span | None,
@@ -197,7 +202,7 @@ def _check_rule_block(model: Model, ctrl: Controller, block: RuleBlock,
             port = ctrl.output_port(c.output)
             assert port is not None
             if ctrl.kind == "mamdani":
-                if c.term is None:
+                if not isinstance(c, TermConsequent):
                     sink.error("rule-kind", "a Mamdani rule says `output is TERM`", c.span)
                     continue
                 var = model.variables.get(port.var)
@@ -206,10 +211,10 @@ def _check_rule_block(model: Model, ctrl: Controller, block: RuleBlock,
                     sink.error("undefined", f"'{c.term}' is not a term of '{var.name}'",
                                c.span, did_you_mean(c.term, var.term_names()))
                 continue
-            if c.term is not None:
+            if isinstance(c, TermConsequent):
                 sink.error("rule-kind", f"a Sugeno rule gives a value: `{c.output} = ...` "
                            "(or write `kind mamdani`)", c.span)
-            elif c.label is not None:
+            elif isinstance(c, LabelConsequent):
                 if consts is not None:
                     if consts.get(c.label) is None:
                         sink.error("undefined", f"'{c.label}' is not a constant of "
@@ -226,11 +231,11 @@ def _check_rule_block(model: Model, ctrl: Controller, block: RuleBlock,
 
 def _check_condition(model: Model, ctrl: Controller, cond: Condition,
                      sink: DiagnosticSink) -> None:
-    if cond.op != "is":
-        for a in cond.args:
-            _check_condition(model, ctrl, a, sink)
-        return
-    assert cond.port is not None and cond.term is not None
+    for leaf in leaves(cond):
+        _check_leaf(model, ctrl, leaf, sink)
+
+
+def _check_leaf(model: Model, ctrl: Controller, cond: IsCond, sink: DiagnosticSink) -> None:
     port: Port | None = ctrl.input_port(cond.port)
     if port is None:
         sink.error("undefined", f"'{cond.port}' is not an input of controller '{ctrl.name}'",

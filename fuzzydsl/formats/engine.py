@@ -108,13 +108,6 @@ class FormatError(Exception):
                                          self.hint)])
 
 
-def leaves(cond: Condition) -> list[Condition]:
-    """The `is` propositions of a condition, left to right."""
-    if cond.op == "is":
-        return [cond]
-    return [leaf for a in cond.args for leaf in leaves(a)]
-
-
 # Numbers are written as the .fz printer writes them: exact, integers bare.
 number = exact_number
 

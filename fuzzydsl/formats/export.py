@@ -60,19 +60,19 @@ def _input_variables(model: ir.Model, ctrl: ir.Controller) -> tuple[Variable, ..
 def _condition(plan: ControllerPlan, r: int) -> ir.Condition:
     """Rule r's clauses as an or of ands of (possibly negated) propositions."""
     n_terms = plan.n_terms
-    clauses = []
+    clauses: list[ir.Condition] = []
     for c in range(plan.rule_clause_start[r], plan.rule_clause_start[r + 1]):
-        props = []
+        props: list[ir.Condition] = []
         for lit in plan.clause_lits[c]:
             if lit == 2 * n_terms:  # padding: true
                 continue
             t = int(lit % n_terms)
             j = int(plan.term_input[t])
             term = plan.term_names[t].split(".", 1)[1]
-            leaf = ir.Condition(op="is", port=plan.inputs[j], term=term)
-            props.append(ir.Condition(op="not", args=[leaf]) if lit >= n_terms else leaf)
-        clauses.append(props[0] if len(props) == 1 else ir.Condition(op="and", args=props))
-    return clauses[0] if len(clauses) == 1 else ir.Condition(op="or", args=clauses)
+            leaf = ir.IsCond(port=plan.inputs[j], term=term)
+            props.append(ir.NotCond(args=(leaf,)) if lit >= n_terms else leaf)
+        clauses.append(props[0] if len(props) == 1 else ir.AndCond(args=props))
+    return clauses[0] if len(clauses) == 1 else ir.OrCond(args=clauses)
 
 
 def _value_names(model: ir.Model) -> dict[float, str]:

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 
 from ..diagnostics import Span
-from ..ir import Condition
+from ..ir import AndCond, Condition, IsCond, NotCond, OrCond
 from .engine import (
     Conclusion,
     Engine,
@@ -68,24 +69,25 @@ FIS_KINDS = {"tri": "trimf", "trap": "trapmf", "bell": "gbellmf", "sigmoid": "si
 def _literals(rule: Rule, engine: Engine) -> tuple[list[int], int]:
     """Antecedent index per input (negative: not) and the connector (1 and, 2 or)."""
     cond = rule.condition
-    if cond.op == "or":
+    parts: Sequence[Condition]
+    if isinstance(cond, OrCond):
         parts, connector = cond.args, 2
-    elif cond.op == "and":
+    elif isinstance(cond, AndCond):
         parts, connector = cond.args, 1
     else:
         parts, connector = [cond], 1
     index = [0] * len(engine.inputs)
     for part in parts:
-        negated = part.op == "not"
-        leaf = part.args[0] if negated else part
-        if leaf.op != "is":
+        negated = isinstance(part, NotCond)
+        leaf = part.args[0] if isinstance(part, NotCond) else part
+        if not isinstance(leaf, IsCond):
             raise FormatError("a FIS rule is one 'and' or one 'or' of propositions; this rule "
                               "mixes them", rule.span, "split it into several rules")
         j = next(i for i, v in enumerate(engine.inputs) if v.name == leaf.port)
         if index[j] != 0:
             raise FormatError(f"a FIS rule names each input once; this one names "
                               f"'{leaf.port}' twice", rule.span)
-        t = [term.name for term in engine.inputs[j].terms].index(leaf.term or "") + 1
+        t = [term.name for term in engine.inputs[j].terms].index(leaf.term) + 1
         index[j] = -t if negated else t
     return index, connector
 
@@ -93,7 +95,7 @@ def _literals(rule: Rule, engine: Engine) -> tuple[list[int], int]:
 def write_fis(engine: Engine) -> str:
     """MATLAB FIS text of an engine."""
     sugeno = engine.kind == "sugeno"
-    uses_or = any(r.condition.op == "or" for r in engine.rules)
+    uses_or = any(isinstance(r.condition, OrCond) for r in engine.rules)
     if uses_or and engine.or_op not in OR_METHODS:
         raise FormatError(f"FIS has no OrMethod for or {engine.or_op} (only max, probor)")
     if engine.and_op not in AND_METHODS:
@@ -271,9 +273,8 @@ def _rule(entry: _Entry, inputs: list[Variable], outputs: list[Variable], src: S
         k = _index(text, entry, len(var.terms))
         if k == 0:
             continue
-        leaf = Condition(op="is", port=var.name, term=var.terms[abs(k) - 1].name,
-                         span=entry.span)
-        props.append(Condition(op="not", args=[leaf], span=entry.span) if k < 0 else leaf)
+        leaf = IsCond(port=var.name, term=var.terms[abs(k) - 1].name, span=entry.span)
+        props.append(NotCond(args=(leaf,), span=entry.span) if k < 0 else leaf)
     conclusions = []
     for var, text in zip(outputs, cons, strict=True):
         k = _index(text, entry, len(var.terms))
@@ -289,8 +290,8 @@ def _rule(entry: _Entry, inputs: list[Variable], outputs: list[Variable], src: S
     conn = m["conn"]
     if conn not in ("1", "2"):
         raise FormatError(f"the connector is 1 (and) or 2 (or), got {conn}", entry.span)
-    cond = props[0] if len(props) == 1 else Condition(op="and" if conn == "1" else "or",
-                                                      args=props, span=entry.span)
+    cond = props[0] if len(props) == 1 else (AndCond if conn == "1" else OrCond)(
+        args=props, span=entry.span)
     return Rule(cond, tuple(conclusions), weight[0], entry.span)
 
 

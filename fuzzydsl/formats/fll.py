@@ -12,9 +12,11 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from ..diagnostics import Span
-from ..ir import Condition
+from ..ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond
+from ..visitor import NodeVisitor
 from .engine import (
     MAX_NESTING,
     Conclusion,
@@ -150,20 +152,32 @@ def _binary_from_fll(name: str, p: list[float], span: Span | None) -> Term:
 
 # ---- writing -----------------------------------------------------------------------------
 
-def condition_text(cond: Condition, keywords: dict[str, str] | None = None,
-                   parent: str | None = None) -> str:
-    """A condition in fuzzylite rule syntax (`and` binds tighter than `or`)."""
-    kw = keywords or {}
-    if cond.op == "is":
-        return f"{cond.port} {kw.get('is', 'is')} {cond.term}"
-    if cond.op == "not":
+@dataclass(frozen=True)
+class _ConditionText(NodeVisitor[str]):
+    """A condition in a rule syntax whose keywords are `kw`'s (fuzzylite's by default)."""
+
+    kw: dict[str, str]
+    visits = CONDITIONS
+
+    def visit_IsCond(self, cond: IsCond, nested: bool) -> str:
+        return f"{cond.port} {self.kw.get('is', 'is')} {cond.term}"
+
+    def visit_NotCond(self, cond: NotCond, nested: bool) -> str:
         inner = cond.args[0]
-        if inner.op != "is":
+        if not isinstance(inner, IsCond):
             raise FormatError("negation of a compound condition", cond.span)
-        return f"{inner.port} {kw.get('is', 'is')} {kw.get('not', 'not')} {inner.term}"
-    text = f" {kw.get(cond.op, cond.op)} ".join(
-        condition_text(a, kw, cond.op) for a in cond.args)
-    return f"({text})" if parent is not None else text
+        return f"{inner.port} {self.kw.get('is', 'is')} {self.kw.get('not', 'not')} {inner.term}"
+
+    def _chain(self, cond: AndCond | OrCond, nested: bool) -> str:
+        text = f" {self.kw.get(cond.op, cond.op)} ".join(self.visit(a, True) for a in cond.args)
+        return f"({text})" if nested else text
+
+    visit_AndCond = visit_OrCond = _chain
+
+
+def condition_text(cond: Condition, keywords: dict[str, str] | None = None) -> str:
+    """A condition in fuzzylite rule syntax (`and` binds tighter than `or`)."""
+    return _ConditionText(keywords or {}).visit(cond, False)
 
 
 def rule_text(rule: Rule, keywords: dict[str, str] | None = None) -> str:
@@ -318,8 +332,8 @@ def parse_condition(tok: Tokens, norm: Callable[[str], str], stop: str) -> Condi
                                   "'not' is read)", term_span)
             negated = True
             term, term_span = tok.take("a term")
-        leaf = Condition(op="is", port=var, term=term, span=span.to(term_span))
-        return Condition(op="not", args=[leaf], span=leaf.span) if negated else leaf
+        leaf = IsCond(port=var, term=term, span=span.to(term_span))
+        return NotCond(args=(leaf,), span=leaf.span) if negated else leaf
 
     def chain(op: str) -> Condition:
         parts = [chain("and") if op == "or" else atom()]
@@ -328,10 +342,11 @@ def parse_condition(tok: Tokens, norm: Callable[[str], str], stop: str) -> Condi
             parts.append(chain("and") if op == "or" else atom())
         if len(parts) == 1:
             return parts[0]
-        flat = []
+        cls = AndCond if op == "and" else OrCond
+        flat: list[Condition] = []
         for p in parts:
-            flat.extend(p.args if p.op == op else [p])
-        return Condition(op=op, args=flat, span=parts[0].span)
+            flat.extend(p.args if isinstance(p, cls) else [p])
+        return cls(args=flat, span=parts[0].span)
 
     cond = chain("or")
     nxt = tok.peek()

@@ -16,8 +16,9 @@ from typing import Literal
 
 from .. import ir
 from ..fz_print import EXACT
-from ..ir import Condition
-from .engine import Engine, FormatError, Rule, Term, Variable, fz_name, leaves, number
+from ..ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond, leaves
+from ..visitor import NodeVisitor
+from .engine import Engine, FormatError, Rule, Term, Variable, fz_name, number
 
 
 def _signed(v: float) -> ir.Num:
@@ -38,23 +39,39 @@ def _variable(role: Literal["input", "output"], var: Variable) -> ir.Variable:
                        resolution=var.resolution)
 
 
-def _linear(term: Term, inputs: tuple[Variable, ...]) -> ir.Consequent:
-    """The right side c_1 a + ... + c_0 of a Linear term (the output is filled in later)."""
+def _linear(output: str, term: Term, inputs: tuple[Variable, ...]) -> ir.LinearConsequent:
+    """`output = c_1 a + ... + c_0` of a Linear term."""
     coeffs = {fz_name(var.name): ir.Num(value=c)
               for c, var in zip(term.params, inputs, strict=False)}
     const = term.params[len(inputs)] if len(term.params) > len(inputs) else 0.0
-    return ir.Consequent(output="", value=ir.Num(value=const), linear=coeffs)
+    return ir.LinearConsequent(output=output, value=ir.Num(value=const), linear=coeffs)
 
 
 def _weight(rule: Rule) -> ir.Num | None:
     return None if rule.weight == 1.0 else ir.Num(value=rule.weight, text=number(rule.weight))
 
 
+class _Renamed(NodeVisitor[Condition]):
+    """The condition with every port and term name made a .fz identifier."""
+
+    visits = CONDITIONS
+
+    def visit_IsCond(self, cond: IsCond) -> Condition:
+        return IsCond(port=fz_name(cond.port), term=fz_name(cond.term))
+
+    def visit_NotCond(self, cond: NotCond) -> Condition:
+        return NotCond(args=(self.visit(cond.args[0]),))
+
+    def visit_AndCond(self, cond: AndCond) -> Condition:
+        return AndCond(args=[self.visit(a) for a in cond.args])
+
+    def visit_OrCond(self, cond: OrCond) -> Condition:
+        return OrCond(args=[self.visit(a) for a in cond.args])
+
+
 def _renamed(cond: Condition) -> Condition:
     """The condition with every port and term name made a .fz identifier."""
-    return Condition(op=cond.op, port=None if cond.port is None else fz_name(cond.port),
-                     term=None if cond.term is None else fz_name(cond.term),
-                     args=[_renamed(a) for a in cond.args])
+    return _Renamed().visit(cond)
 
 
 def _check_and_over_or(engine: Engine) -> None:
@@ -69,21 +86,21 @@ def _check_and_over_or(engine: Engine) -> None:
 
 
 def _and_over_or(cond: Condition) -> bool:
-    if cond.op == "and" and any(a.op == "or" or _and_over_or(a) for a in cond.args):
-        return True
-    return any(_and_over_or(a) for a in cond.args)
+    """Whether an `and` somewhere in `cond` has an `or` among its operands."""
+    return any(isinstance(n, AndCond) and any(isinstance(a, OrCond) for a in n.args)
+               for n in cond.walk())
 
 
 def check_references(engine: Engine) -> None:
     """Every rule names real variables and terms (with the rule's position)."""
     for rule in engine.rules:
         for leaf in leaves(rule.condition):
-            var = engine.input(leaf.port or "")
+            var = engine.input(leaf.port)
             if var is None:
                 hint = ("rules may not read output variables in fuzzydsl"
-                        if engine.output(leaf.port or "") else None)
+                        if engine.output(leaf.port) else None)
                 raise FormatError(f"'{leaf.port}' is not an input variable", leaf.span, hint)
-            if var.term(leaf.term or "") is None:
+            if var.term(leaf.term) is None:
                 raise FormatError(f"'{leaf.term}' is not a term of '{var.name}'", leaf.span,
                                   f"terms: {' '.join(t.name for t in var.terms)}")
         for c in rule.conclusions:
@@ -98,15 +115,16 @@ def check_references(engine: Engine) -> None:
 def _grid_pair(rule: Rule, engine: Engine) -> tuple[tuple[str, str], tuple[str, str]] | None:
     """((input, input), (term, term)) of `a is X and b is Y` with weight 1, inputs in order."""
     cond = rule.condition
-    if rule.weight != 1.0 or cond.op != "and" or len(cond.args) != 2:
+    if rule.weight != 1.0 or not isinstance(cond, AndCond) or len(cond.args) != 2:
         return None
-    if any(a.op != "is" for a in cond.args):
+    props = [a for a in cond.args if isinstance(a, IsCond)]
+    if len(props) != 2:
         return None
     order = [v.name for v in engine.inputs]
-    first, second = sorted(cond.args, key=lambda a: order.index(a.port or ""))
+    first, second = sorted(props, key=lambda a: order.index(a.port))
     if first.port == second.port:
         return None
-    return (first.port or "", second.port or ""), (first.term or "", second.term or "")
+    return (first.port, second.port), (first.term, second.term)
 
 
 def grid_tables(engine: Engine) -> dict[str, tuple[tuple[str, str], dict[tuple[str, str], str],
@@ -171,10 +189,10 @@ def _sugeno_value(term: Term, var: Variable, engine: Engine, set_name: str | Non
     """`y = 2*a + 1`, `y = FAST` (a constant of the output's set) or `y = 20`."""
     out = fz_name(var.name)
     if term.shape == "linear":
-        return _linear(term, engine.inputs).model_copy(update={"output": out})
+        return _linear(out, term, engine.inputs)
     if set_name is not None and fz_name(term.name) not in clash:
-        return ir.Consequent(output=out, label=fz_name(term.name))
-    return ir.Consequent(output=out, value=_signed(term.params[0]))
+        return ir.LabelConsequent(output=out, label=fz_name(term.name))
+    return ir.ValueConsequent(output=out, value=_signed(term.params[0]))
 
 
 def nan_policy(engine: Engine) -> str:
@@ -260,7 +278,8 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
     else:
         rules = []
         for r, rule in enumerate(engine.rules):
-            thens = [ir.Consequent(output=fz_name(c.output), term=fz_name(c.term))
+            thens: list[ir.Consequent] = [
+                ir.TermConsequent(output=fz_name(c.output), term=fz_name(c.term))
                      for c in rule.conclusions if (r, c.output) not in taken]
             if thens:
                 rules.append(ir.Rule(condition=_renamed(rule.condition), consequents=thens,
