@@ -64,8 +64,8 @@ TOKEN_LABELS: dict[str, str] = {
     "OUTPUT": "'output'",
     "COPY": "'copy'",
     "NOT": "'not'",
-    "__ANON_0": "'->'",
-    "__ANON_1": "'..'",
+    "ARROW": "'->'",
+    "DOTDOT": "'..'",
     "$END": "the end of the file",
 }
 

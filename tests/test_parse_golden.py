@@ -203,3 +203,12 @@ def test_line_endings_do_not_change_the_formatted_text(model: Path, expected: Pa
     # The formatter keeps comments by line number: it must split lines as the parser does.
     text = model.read_text(encoding="utf-8")
     assert format_checked(text.replace("\n", brk), str(model)) == format_checked(text, str(model))
+
+
+def test_every_terminal_is_named_in_the_grammar() -> None:
+    """No code may depend on a name lark makes up (`__ANON_0`): every literal has its own."""
+    from fuzzydsl.parser import TOKEN_LABELS, _parser
+
+    names = {t.name for t in _parser().terminals}
+    assert not {n for n in names if n.startswith("__")}
+    assert {"ARROW", "DOTDOT"} <= names and set(TOKEN_LABELS) - {"$END"} <= names
