@@ -22,7 +22,9 @@ from lark import Token, Tree
 
 from .diagnostics import DiagnosticSink, FuzzyDslError, Span
 from .lines import LINE_BREAK
-from .lower import BUILTIN_FUNCTIONS, FileDecls, Lowerer
+from .lower import FileDecls, Lowerer
+from .lowering.base import Slot
+from .lowering.systems import SysAssign, SysConst, SysInstances, SystemSyntax, instantiates
 from .parser import SourceText, parse_text
 
 INDENT = "  "
@@ -498,23 +500,22 @@ class Printer:
         self.block(header, node, 0, items)
 
     def _sys_item(self, node: Node) -> Item:
-        if node.data == "sys_const":
-            cname, slot = node.children
-            assert isinstance(slot, Tree)
-            return Item(f"const {cname} = {slot_text(slot)}", node)
-        if node.data == "sys_assign":
-            target, expr = node.children
+        # The rule's children by name, as lowering reads them.
+        item = SystemSyntax().transform(node)
+        if isinstance(item, SysConst):
+            return Item(f"const {item.name} = {_slot_text(item.slot)}", node)
+        if isinstance(item, SysAssign):
             # Instances and signal assignments align as separate runs.
-            group = "instance" if _is_instance(expr) else "assign"
-            return Item(expr_text(expr), node, lhs=str(target), group=group)
-        target, idx, expr, var, lo, hi = node.children
-        return Item(f"{expr_text(expr)} for {var} in {lo}..{hi}", node, lhs=f"{target}[{idx}]",
-                    group="instance")
+            group = "instance" if instantiates(item.expr) else "assign"
+            return Item(expr_text(item.expr), node, lhs=str(item.target), group=group)
+        assert isinstance(item, SysInstances)
+        return Item(f"{expr_text(item.expr)} for {item.var} in {item.lo}..{item.hi}", node,
+                    lhs=f"{item.target}[{item.index}]", group="instance")
 
 
-def _is_instance(expr: Node | Token) -> bool:
-    return (isinstance(expr, Tree) and expr.data == "call"
-            and str(expr.children[0]) not in BUILTIN_FUNCTIONS)
+def _slot_text(slot: Slot) -> str:
+    text = expr_text(slot.expr)
+    return text if slot.bounds is None else f"{text} tunable {bounds_text(slot.bounds)}"
 
 
 def _span_token(first: int, last: int) -> Token:

@@ -20,7 +20,8 @@ PACKAGE = Path(fuzzydsl.__file__).parent
 LOWER = ("sim", "numba_backend", "tune", "checks", "parser", "lower", "loader", "ir",
          "slots", "diagnostics", "membership", "operators", "plan", "compiler",
          "graph_compiler", "graph", "evaluate", "mamdani", "emit_python", "compiled",
-         "backend", "batch", "scenarios", "atomic", "progress", "visitor")
+         "backend", "batch", "scenarios", "atomic", "progress", "visitor",
+         "lowering")
 
 
 def _module_name(path: Path) -> str:

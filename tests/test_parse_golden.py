@@ -212,3 +212,35 @@ def test_every_terminal_is_named_in_the_grammar() -> None:
     names = {t.name for t in _parser().terminals}
     assert not {n for n in names if n.startswith("__")}
     assert {"ARROW", "DOTDOT"} <= names and set(TOKEN_LABELS) - {"$END"} <= names
+
+
+def test_every_declaration_kind_has_its_lowering() -> None:
+    """Each alternative of the grammar's `item` rule is lowered by a transformer of its own."""
+    from fuzzydsl.lower import DECLARATIONS
+    from fuzzydsl.parser import _parser
+
+    kinds = {str(r.expansion[0].name) for r in _parser().rules if r.origin.name == "item"}
+    assert kinds == set(DECLARATIONS)
+
+
+@pytest.mark.parametrize(("body", "expected"), [
+    # The value of a constant defined twice is not evaluated: one error, not two.
+    ("consts c {\n  A = 1\n  A = 1e999\n}\n", ["3:3 constant 'A' is defined twice in this set"]),
+    # Nor the parameters of an unknown shape.
+    ("input x [0, 1] {\n  A = trx(1e999, q)\n}\n", ["2:7 unknown membership shape 'trx'"]),
+    # A misplaced generator: a controller's argument list, or any other call's.
+    ("output y [0, 1]\nsystem s(a: y) -> (y: y) {\n  k1 = k(1 for i in 1..2)\n  y = 0\n}\n",
+     ["3:10 a controller takes a list of arguments, not a generator"]),
+    ("output y [0, 1]\nsystem s(a: y) -> (y: y) {\n  y = max(1 for i in 1..2)\n}\n",
+     ["3:7 only sum(... for i in a..b) takes a generator, not max"]),
+])
+def test_lowering_evaluates_only_what_its_declaration_asks(body: str,
+                                                           expected: list[str]) -> None:
+    from fuzzydsl.diagnostics import FuzzyDslError, Severity
+
+    with pytest.raises(FuzzyDslError) as exc:
+        fuzzydsl.load(VALID / "t.fz", text=body)
+    found = [f"{d.span.line}:{d.span.column} {d.message}" for d in exc.value.diagnostics
+             if d.span is not None and d.severity is Severity.ERROR]
+    # The first two: exactly these errors; the others: these among the checks' errors.
+    assert found == expected if "system" not in body else set(expected) <= set(found)

@@ -1,0 +1,238 @@
+"""`controller NAME(inputs) -> (outputs) { settings, defaults, table uses, rules }`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from lark import Token, Tree, v_args
+from lark.tree import Meta
+
+from .. import ir
+from ..diagnostics import Span, did_you_mean
+from ..operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
+from .base import BUILTIN_CONSTANTS, NotConstant, Slot, ValueType
+from .expressions import ExprLowering, mentions
+
+# Each one-word setting's rule: the Controller field it sets and the words it accepts.
+SETTINGS = {
+    "ctrl_kind": ("kind", {"sugeno", "mamdani"}),
+    "ctrl_and": ("and_op", set(TNorm.spellings())),
+    "ctrl_or": ("or_op", set(SNorm.spellings())),
+    "ctrl_implication": ("implication", set(Implication.spellings())),
+    "ctrl_aggregation": ("aggregation", set(Aggregation.spellings())),
+    "ctrl_defuzzify": ("defuzzify", set(Defuzzifier.spellings())),
+    "ctrl_nan": ("nan policy", set(ir.NAN_POLICIES)),  # the field nan_policy
+}
+
+
+@dataclass(frozen=True)
+class Setting:
+    """`kind mamdani`, `and min`, ...: the rule (a key of SETTINGS) and the word."""
+
+    rule: str
+    value: Token
+    meta: Meta
+
+
+@dataclass(frozen=True)
+class Default:
+    output: Token | None  # None: every output
+    slot: Slot
+
+
+@dataclass(frozen=True)
+class Defaults:
+    items: list[Default]
+
+
+@dataclass(frozen=True)
+class ValueConsequent:
+    """`output = expr`, lowered once the controller's inputs are known."""
+
+    output: Token
+    slot: Slot
+    meta: Meta
+
+
+@dataclass(frozen=True)
+class Weight:
+    slot: Slot
+
+
+@dataclass(frozen=True)
+class RuleSyntax:
+    condition: ir.Condition
+    parts: list[ir.TermConsequent | ValueConsequent | Weight]
+    meta: Meta
+
+
+@dataclass(frozen=True)
+class RuleBlockSyntax:
+    value_set: str | None
+    rules: list[RuleSyntax]
+    meta: Meta
+
+
+@v_args(inline=True, meta=True)
+class ControllerLowering(ExprLowering):
+    # ---- conditions: built bottom-up, they report nothing -------------------------------
+    def cond_is(self, meta: Meta, port: Token, negated: Token | None, term: Token
+                ) -> ir.Condition:
+        span = self.span(meta)
+        leaf = ir.IsCond(port=str(port), term=str(term), span=span)
+        return ir.NotCond(args=(leaf,), span=span) if negated is not None else leaf
+
+    def cond_not(self, meta: Meta, _not: Token, inner: ir.Condition) -> ir.Condition:
+        return ir.NotCond(args=(inner,), span=self.span(meta))
+
+    def cond_and(self, meta: Meta, *args: ir.Condition) -> ir.Condition:
+        return ir.AndCond(args=_flat(ir.AndCond, args), span=self.span(meta))
+
+    def cond_or(self, meta: Meta, *args: ir.Condition) -> ir.Condition:
+        return ir.OrCond(args=_flat(ir.OrCond, args), span=self.span(meta))
+
+    # ---- rules ---------------------------------------------------------------------------
+    def conseq_term(self, meta: Meta, output: Token, term: Token) -> ir.TermConsequent:
+        return ir.TermConsequent(output=str(output), term=str(term), span=self.span(meta))
+
+    def conseq_value(self, meta: Meta, output: Token, slot: Slot) -> ValueConsequent:
+        return ValueConsequent(output, slot, meta)
+
+    def rule_weight(self, meta: Meta, slot: Slot) -> Weight:
+        return Weight(slot)
+
+    def rule(self, meta: Meta, condition: ir.Condition,
+             *parts: ir.TermConsequent | ValueConsequent | Weight) -> RuleSyntax:
+        return RuleSyntax(condition, list(parts), meta)
+
+    def rule_block(self, meta: Meta, *parts: ValueType | RuleSyntax | None) -> RuleBlockSyntax:
+        value_set = next((p.name for p in parts if isinstance(p, ValueType)), None)
+        return RuleBlockSyntax(value_set, [p for p in parts if isinstance(p, RuleSyntax)], meta)
+
+    # ---- the controller's other items ------------------------------------------------------
+    def port(self, meta: Meta, name: Token, var: Token | None) -> ir.Port:
+        return ir.Port(name=str(name), var=str(var if var is not None else name),
+                       span=self.span(meta))
+
+    def port_list(self, meta: Meta, *ports: ir.Port) -> list[ir.Port]:
+        return list(ports)
+
+    def default_item(self, meta: Meta, output: Token | None, slot: Slot) -> Default:
+        return Default(output, slot)
+
+    def ctrl_default(self, meta: Meta, *items: Default) -> Defaults:
+        return Defaults(list(items))
+
+    def table_use(self, meta: Meta, output: Token, *rest: Token | None) -> ir.TableUse:
+        toks = [t for t in rest if t is not None]
+        copy = bool(toks) and toks[0].type == "COPY"
+        table, *binds = toks[1:] if copy else toks
+        return ir.TableUse(output=str(output), table=str(table),
+                           bindings=[str(b) for b in binds], copy_=copy, span=self.span(meta))
+
+    def __default__(self, data: Any, children: list[Any], meta: Meta) -> Any:
+        if data in SETTINGS:  # the one-word settings share one record
+            return Setting(str(data), children[0], meta)
+        return super().__default__(data, children, meta)
+
+    def controller_decl(self, meta: Meta, name: Token, inputs: list[ir.Port],
+                        outputs: list[ir.Port], *items: Any) -> None:
+        fields: dict[str, Any] = {}
+        defaults: dict[str, ir.Num] = {}
+        tables: list[ir.TableUse] = []
+        blocks: list[ir.RuleBlock] = []
+        seen_setting: dict[str, Span] = {}
+        input_names = {p.name for p in inputs}
+        for item in items:
+            if isinstance(item, Setting):
+                key, allowed = SETTINGS[item.rule]
+                value = str(item.value)
+                if key in seen_setting:
+                    self.sink.error("duplicate", f"'{key.removesuffix('_op')}' is set twice",
+                                    self.span(item.meta),
+                                    f"first set at line {seen_setting[key].line}")
+                seen_setting[key] = self.span(item.meta)
+                if value not in allowed:
+                    self.sink.error("operator", f"unknown {key.removesuffix('_op')} '{value}'",
+                                    self.span(item.value), did_you_mean(value, allowed)
+                                    or f"expected one of {', '.join(sorted(allowed))}")
+                    continue
+                if key == "nan policy":  # None is the default, error: dumps stay as they were
+                    fields["nan_policy"] = None if value == "error" else value
+                    continue
+                fields[key] = value
+            elif isinstance(item, Defaults):
+                for d in item.items:
+                    num = self.value(d.slot)
+                    targets = [str(d.output)] if d.output is not None else [
+                        p.name for p in outputs]
+                    for t in targets:
+                        defaults[t] = num
+                    if d.output is not None and str(d.output) not in {p.name for p in outputs}:
+                        self.sink.error("undefined", f"'{d.output}' is not an output of "
+                                        f"controller '{name}'", self.span(d.output))
+            elif isinstance(item, ir.TableUse):
+                tables.append(item)
+            elif isinstance(item, RuleBlockSyntax):
+                blocks.append(self._rule_block(item, input_names))
+        self.out.controllers.append(ir.Controller(
+            name=str(name), inputs=inputs, outputs=outputs, defaults=defaults,
+            tables=tables, rule_blocks=blocks, span=self.span(name), **fields,
+        ))
+
+    def _rule_block(self, block: RuleBlockSyntax, inputs: set[str]) -> ir.RuleBlock:
+        return ir.RuleBlock(value_set=block.value_set,
+                            rules=[self._rule(r, inputs) for r in block.rules],
+                            span=self.span(block.meta))
+
+    def _rule(self, rule: RuleSyntax, inputs: set[str]) -> ir.Rule:
+        consequents: list[ir.Consequent] = []
+        weight = None
+        for part in rule.parts:
+            if isinstance(part, Weight):
+                weight = self.value(part.slot)
+                if not 0 <= weight.value <= 1:
+                    self.sink.error("weight", f"a rule weight lies in [0, 1] "
+                                    f"(got {weight.value:g})", weight.span)
+                b = weight.tunable
+                if b is not None and not 0 <= b.lo < b.hi <= 1:
+                    # a tuner must not reach a weight outside [0, 1] either
+                    self.sink.error("weight", f"a tunable rule weight's bounds lie in [0, 1] "
+                                    f"(got [{b.lo:g}, {b.hi:g}])", b.span)
+            elif isinstance(part, ValueConsequent):
+                consequents.append(self._consequent(part, inputs))
+            else:
+                consequents.append(part)
+        return ir.Rule(condition=rule.condition, consequents=consequents, weight=weight,
+                       span=self.span(rule.meta))
+
+    def _consequent(self, c: ValueConsequent, inputs: set[str]) -> ir.Consequent:
+        """`y = LABEL`, `y = number` or a first-order `y = 2*x + 1`."""
+        output, expr, span = str(c.output), c.slot.expr, self.span(c.meta)
+        if isinstance(expr, Tree) and expr.data == "ref" and str(expr.children[0]) not in (
+            inputs | set(BUILTIN_CONSTANTS)
+        ):
+            if c.slot.bounds is not None:
+                self.sink.error("tunable", "mark the constant itself tunable, or write a "
+                                "number here", self.span(c.slot.meta))
+            return ir.LabelConsequent(output=output, label=str(expr.children[0]), span=span)
+        assert isinstance(expr, Tree)
+        if not mentions(expr, inputs):
+            return ir.ValueConsequent(output=output, value=self.value(c.slot), span=span)
+        try:
+            coeffs, const = self.linear(expr, inputs)
+        except NotConstant as exc:
+            self.sink.error("linear", str(exc), exc.span)
+            return ir.ValueConsequent(output=output, value=ir.Num(value=math.nan), span=span)
+        espan = self.span(expr)
+        return ir.LinearConsequent(
+            output=output, value=ir.Num(value=const, span=espan),
+            linear={k: ir.Num(value=v, span=espan) for k, v in coeffs.items()}, span=span)
+
+
+def _flat(cls: type[ir.AndCond | ir.OrCond], args: tuple[ir.Condition, ...]
+          ) -> list[ir.Condition]:
+    """`a and b and c` as one n-ary node (the grammar nests it two by two)."""
+    return [b for a in args for b in (a.args if isinstance(a, cls) else [a])]

@@ -1,0 +1,171 @@
+"""`input|output NAME [lo, hi] [unit] [resolution N] { terms }`: a variable and its terms."""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+
+from lark import Token, v_args
+from lark.tree import Meta
+
+from .. import ir
+from ..diagnostics import Span, did_you_mean
+from ..membership import PARTITIONS, SHAPES, partition_params
+from .base import MAX_MAGNITUDE, MAX_RESOLUTION, Lowering, Node, Slot
+
+
+@dataclass(frozen=True)
+class Universe:
+    lo: Node
+    hi: Node
+    meta: Meta
+
+
+@dataclass(frozen=True)
+class TermDecl:
+    """`A B C = shape(args)`: the names before `=`, the shape, its unevaluated arguments."""
+
+    labels: list[Token]
+    shape: Token
+    args: list[Slot]
+    meta: Meta
+
+
+@dataclass(frozen=True)
+class Resolution:
+    points: int
+
+
+@v_args(inline=True, meta=True)
+class VariableLowering(Lowering):
+    def universe(self, meta: Meta, lo: Node, hi: Node) -> Universe:
+        return Universe(lo, hi, meta)
+
+    def resolution(self, meta: Meta, count: Token) -> Resolution:
+        """`resolution N`: 2 to MAX_RESOLUTION points (an error, reported, when outside)."""
+        text = str(count)
+        # Compared as text first: int() refuses numbers of more than 4300 digits.
+        if len(text.lstrip("0")) > len(str(MAX_RESOLUTION)) or int(text) > MAX_RESOLUTION:
+            self.sink.error("resolution", f"resolution {text} is more than the "
+                            f"{MAX_RESOLUTION:,} points a universe may have", self.span(count))
+            return Resolution(MAX_RESOLUTION)  # the model fails to load; no "needs a ..."
+        resolution = int(text)
+        if resolution < 2:
+            self.sink.error("resolution", "resolution must be at least 2 points",
+                            self.span(meta))
+        return Resolution(resolution)
+
+    def term_decl(self, meta: Meta, *parts: Token | Slot | None) -> TermDecl:
+        *labels, shape = [p for p in parts if isinstance(p, Token)]
+        return TermDecl(labels, shape, [p for p in parts if isinstance(p, Slot)], meta)
+
+    def term_block(self, meta: Meta, *decls: TermDecl) -> list[TermDecl]:
+        return list(decls)
+
+    def var_decl(self, meta: Meta, role: Token, name: Token, universe: Universe,
+                 *rest: str | Resolution | list[TermDecl] | None) -> None:
+        unit: str | None = None
+        resolution: int | None = None
+        decls: list[TermDecl] | None = None
+        for child in rest:
+            if isinstance(child, Resolution):
+                resolution = child.points
+            elif isinstance(child, list):
+                decls = child
+            elif child is not None:
+                unit = child
+        lo, hi = self.num(universe.lo), self.num(universe.hi)
+        self._check_universe(lo.value, hi.value, self.span(universe.meta))
+        terms: list[ir.Term] = []
+        declared: set[str] = set()
+        if decls is not None:
+            terms = self._terms(decls, lo.value, hi.value)
+            declared = {str(t) for d in decls for t in d.labels}
+        self.out.variables.append(ir.Variable(
+            name=str(name), role=str(role), lo=lo, hi=hi, unit=unit, terms=terms,
+            resolution=resolution, broken_terms=frozenset(declared - {t.name for t in terms}),
+            span=self.span(name),
+        ))
+
+    def _check_universe(self, lo: float, hi: float, span: Span) -> None:
+        if lo >= hi:
+            self.sink.error("universe", f"the universe needs lo < hi (got [{lo:g}, {hi:g}])",
+                            span)
+        elif math.isfinite(lo) and math.isfinite(hi) and not math.isfinite(hi - lo):
+            # Every grid, partition and membership computes hi - lo: an inf width makes
+            # no rule fire and a Mamdani output inf.
+            self.sink.error("universe", f"the universe [{lo:g}, {hi:g}] is too "
+                            f"wide: its width hi - lo is not finite", span,
+                            f"keep hi - lo below {sys.float_info.max:.3g}")
+        elif max(abs(lo), abs(hi)) > MAX_MAGNITUDE:
+            # Outputs are sums over rules (and over grid points): bounded universes
+            # keep those sums finite.
+            self.sink.error("universe", f"the universe [{lo:g}, {hi:g}] is too "
+                            f"large: its bounds lie within ±{MAX_MAGNITUDE:g}", span)
+
+    def _terms(self, decls: list[TermDecl], lo: float, hi: float) -> list[ir.Term]:
+        terms: list[ir.Term] = []
+        seen: dict[str, Span] = {}
+        for decl in decls:
+            fn = str(decl.shape)
+            fn_span = self.span(decl.shape)
+            for tok in decl.labels:
+                if str(tok) in seen:
+                    self.sink.error("duplicate", f"term '{tok}' is defined twice",
+                                    self.span(tok), f"first defined at line {seen[str(tok)].line}")
+                seen[str(tok)] = self.span(tok)
+            if fn in PARTITIONS:
+                terms.extend(self._partition(fn, decl.labels, decl.args, lo, hi, fn_span))
+                continue
+            if fn not in SHAPES:
+                # Before the count of names: `A B = tri_partiton()` is a misspelt partition.
+                self.sink.error("shape", f"unknown membership shape '{fn}'", fn_span,
+                                did_you_mean(fn, [*SHAPES, *PARTITIONS])
+                                or f"known shapes: {', '.join([*SHAPES, *PARTITIONS])}")
+                continue
+            if len(decl.labels) != 1:
+                self.sink.error("shape", f"'{fn}' defines one term, but {len(decl.labels)} "
+                                "names stand before '='", self.span(decl.labels[1]),
+                                "use a partition such as gauss_partition() for several terms")
+                continue
+            params = [self.value(a) for a in decl.args]
+            shape = SHAPES[fn]
+            if len(params) != len(shape.params):
+                self.sink.error("arity", f"'{fn}' takes {len(shape.params)} parameters "
+                                f"({', '.join(shape.params)}), got {len(params)}", fn_span)
+                continue
+            if any(math.isnan(p.value) for p in params):
+                continue  # a parameter that failed to evaluate is reported already
+            for msg in shape.validate([p.value for p in params]):
+                self.sink.error("membership", f"invalid {fn} parameters: {msg}",
+                                self.span(decl.meta))
+            terms.append(ir.Term(name=str(decl.labels[0]), shape=fn, params=params,
+                                 span=self.span(decl.labels[0])))
+        return terms
+
+    def _partition(self, fn: str, labels: list[Token], args: list[Slot], lo: float,
+                   hi: float, span: Span) -> list[ir.Term]:
+        cross = 0.5
+        if args and fn == "tri_partition":
+            # Triangles of a partition always cross at 0.5: an argument would be ignored.
+            self.sink.error("arity", "tri_partition() takes no parameters (neighbouring "
+                            "triangles cross at 0.5)", span)
+            return []
+        if args:
+            cross = self.value(args[0]).value
+            if len(args) > 1 or not 0 < cross < 1:
+                self.sink.error("arity", f"{fn}(cross) takes one optional crossing level "
+                                "in (0, 1)", span)
+                return []
+        if not math.isfinite(lo) or not math.isfinite(hi) or lo >= hi:
+            return []
+        shape = PARTITIONS[fn]
+        rows = partition_params(fn, lo, hi, len(labels), cross)
+        return [
+            ir.Term(name=str(tok), shape=shape,
+                    params=[ir.Num(value=v, span=span) for v in row],
+                    partition=f"{fn}({cross:g})" if args else f"{fn}()",
+                    span=self.span(tok))
+            for tok, row in zip(labels, rows, strict=True)
+        ]
