@@ -53,13 +53,16 @@ class Lowerer:
     def lower(self, tree: Tree[Token]) -> FileDecls:
         """Every declaration of the file, each error of its own reported to the sink."""
         out = FileDecls(self.path)
+        lowerings: dict[str, Lowering] = {}  # one of each kind serves the whole file
         for item in tree.children:
             if not isinstance(item, Tree):
                 continue
             kind = DECLARATIONS.get(item.data)
             if kind is None:  # pragma: no cover - grammar and lowering out of step
                 continue
-            kind(self.path, self.sink, out).transform(item)
+            if item.data not in lowerings:
+                lowerings[item.data] = kind(self.path, self.sink, out)
+            lowerings[item.data].transform(item)
         return out
 
 

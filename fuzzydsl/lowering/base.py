@@ -9,6 +9,7 @@ into small records (`Slot`) and evaluated by the declaration, in source order.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from dataclasses import dataclass, field
@@ -80,6 +81,18 @@ class ValueType:
     name: str
 
 
+# The grammar's expression rules: no transformer gives them a method of their own.
+EXPRESSION_RULES = ("number", "ref", "attr", "index", "call", "args", "generator", "neg",
+                    "add", "sub", "mul", "div", "pow")
+
+
+@functools.cache
+def _rule_methods(cls: type) -> tuple[str, ...]:
+    """The rule methods of a transformer class (those lark's `v_args` wrapped)."""
+    return tuple(name for name in dir(cls) if not name.startswith("_")
+                 and type(getattr(cls, name, None)).__name__ == "_VArgsWrapper")
+
+
 @v_args(inline=True, meta=True)
 class Syntax(Transformer[Token, Any]):
     """Names the children of the rules several declarations share, evaluating nothing
@@ -87,6 +100,18 @@ class Syntax(Transformer[Token, Any]):
 
     def __init__(self) -> None:
         super().__init__(visit_tokens=False)
+        # lark looks a rule's method up on every node, and each lookup of a `v_args` method
+        # builds a new wrapper: bound once here, lowering takes a third less time.
+        for name in _rule_methods(type(self)):
+            self.__dict__[name] = getattr(self, name)
+        keep = self._keep
+        for name in EXPRESSION_RULES:
+            self.__dict__.setdefault(name, keep)
+
+    @v_args(tree=True)
+    def _keep(self, tree: Tree[Token]) -> Tree[Token]:
+        """An expression stays a tree (its meaning depends on where it stands)."""
+        return tree
 
     def slot_value(self, meta: Meta, expr: Node, tunable: Tree[Token] | None) -> Slot:
         return Slot(expr, tunable, meta)
@@ -98,19 +123,15 @@ class Syntax(Transformer[Token, Any]):
         return ValueType(str(name))
 
 
-@v_args(inline=True, meta=True)
-class Lowering(Syntax):
-    """Base of the declaration transformers: one instance lowers one declaration into `out`.
+class Lowered:
+    """Spans and numbers for a transformer that has `path` and `sink`.
 
-    Expression rules have no method here, so expressions stay parse trees: what they mean
-    (a constant, a system signal, a first-order consequent) depends on where they stand.
+    A plain class on purpose: lark's `v_args` on a transformer class wraps each public
+    method of that class, and a wrapped method costs a new wrapper on every call.
     """
 
-    def __init__(self, path: str, sink: DiagnosticSink, out: FileDecls) -> None:
-        super().__init__()
-        self.path = path
-        self.sink = sink
-        self.out = out
+    path: str
+    sink: DiagnosticSink
 
     # ---- spans ----------------------------------------------------------------------------
     def span(self, node: Node | Meta) -> Span:
@@ -128,17 +149,6 @@ class Lowering(Syntax):
             file=self.path, line=meta.line, column=meta.column, end_line=meta.end_line,
             end_column=meta.end_column, start=meta.start_pos, end=meta.end_pos,
         )
-
-    # ---- rules shared by several declarations ----------------------------------------------
-    def unit(self, meta: Meta, *names: Token) -> str | None:
-        """A unit, checked: None for `none`."""
-        text = "/".join(str(t) for t in names)
-        if text not in KNOWN_UNITS:
-            self.sink.error("unit", f"unknown unit '{text}'", self.span(meta),
-                            did_you_mean(text, KNOWN_UNITS)
-                            or f"known units: {', '.join(sorted(KNOWN_UNITS))}")
-            return text
-        return None if text == "none" else text
 
     # ---- numbers ------------------------------------------------------------------------
     def const_value(self, node: Node) -> float:
@@ -239,6 +249,33 @@ class Lowering(Syntax):
             self.sink.error("index", f"the range {lo}..{hi} has {hi - lo + 1:,} indices; "
                             f"at most {MAX_INDEX_RANGE:,} are allowed", span)
         return lo, hi
+
+
+
+@v_args(inline=True, meta=True)
+class Lowering(Syntax, Lowered):
+    """Base of the declaration transformers: one instance lowers one declaration into `out`.
+
+    Expression rules have no method here, so expressions stay parse trees: what they mean
+    (a constant, a system signal, a first-order consequent) depends on where they stand.
+    """
+
+    def __init__(self, path: str, sink: DiagnosticSink, out: FileDecls) -> None:
+        super().__init__()
+        self.path = path
+        self.sink = sink
+        self.out = out
+
+    # ---- rules shared by several declarations ----------------------------------------------
+    def unit(self, meta: Meta, *names: Token) -> str | None:
+        """A unit, checked: None for `none`."""
+        text = "/".join(str(t) for t in names)
+        if text not in KNOWN_UNITS:
+            self.sink.error("unit", f"unknown unit '{text}'", self.span(meta),
+                            did_you_mean(text, KNOWN_UNITS)
+                            or f"known units: {', '.join(sorted(KNOWN_UNITS))}")
+            return text
+        return None if text == "none" else text
 
 
 def not_finite_message(text: str) -> str:
