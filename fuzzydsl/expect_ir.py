@@ -1,6 +1,6 @@
 """The IR of `expect` statements: what a model says it does (docs/language.md, "Expectations").
 
-Lowered by `lower_expect`, resolved by `checks.expectations`, evaluated by `expectations`.
+Lowered by `lowering.expect`, resolved by `checks.expectations`, evaluated by `expectations`.
 Like every IR node, spans are kept out of equality. `ir.Model` holds these nodes, so this
 module does not import `ir`: its base class mirrors `ir.Node`.
 """

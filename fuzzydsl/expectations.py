@@ -28,7 +28,7 @@ from .compiled import CompiledModel, LoadedModel
 from .diagnostics import Diagnostic, DiagnosticSink, FuzzyDslError, Severity, Span
 from .input_space import Axis, Space, count, point_text, sample, space_of
 from .loader import display_path, load_files
-from .lower_expect import constant
+from .lowering.expect import constant
 from .scenarios import ScenarioSet, load_scenarios
 from .sim.runner import run_scenarios
 from .sim.shortest_path import shortest_lengths

@@ -9,7 +9,7 @@ from collections.abc import Callable
 
 from lark import Token, Tree
 
-from .lower_expect import COMPARE
+from .lowering.expect import COMPARE
 
 Node = Tree[Token]
 ExprText = Callable[[Node | Token], str]

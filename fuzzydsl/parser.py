@@ -71,8 +71,8 @@ TOKEN_LABELS: dict[str, str] = {
     "LT": "'<'",
     "GE": "'>='",
     "GT": "'>'",
-    "__ANON_0": "'->'",
-    "__ANON_1": "'..'",
+    "ARROW": "'->'",
+    "DOTDOT": "'..'",
     "$END": "the end of the file",
 }
 

@@ -21,7 +21,8 @@ LOWER = ("sim", "numba_backend", "tune", "checks", "parser", "lower", "loader", 
          "slots", "diagnostics", "membership", "operators", "plan", "compiler",
          "graph_compiler", "graph", "evaluate", "mamdani", "codewriter", "emit_python",
          "emit_c", "compiled",
-         "backend", "batch", "scenarios", "atomic", "progress")
+         "backend", "batch", "scenarios", "atomic", "progress", "visitor",
+         "lowering")
 
 
 def _module_name(path: Path) -> str:

@@ -11,8 +11,9 @@ import math
 
 from lark import Token, Tree
 
-from . import expect_ir as x
-from .diagnostics import DiagnosticSink, Span, did_you_mean
+from .. import expect_ir as x
+from ..diagnostics import DiagnosticSink, Span, did_you_mean
+from .base import Lowering
 
 CONSTANTS = {"pi": math.pi, "e": math.e}
 BINARY = {"add": "+", "sub": "-", "mul": "*", "div": "/", "pow": "^"}
@@ -226,3 +227,12 @@ def lower_expectation(node: Tree[Token], path: str, sink: DiagnosticSink
                       ) -> x.Expectation | None:
     """The expectation an `expect_stmt` subtree of file `path` states."""
     return ExpectLowerer(path, sink).statement(node)
+
+
+class ExpectLowering(Lowering):
+    """`expect` statements: lowered by `ExpectLowerer` from the raw tree, in file order."""
+
+    def transform(self, tree: Tree[Token]) -> None:
+        expectation = lower_expectation(tree, self.path, self.sink)
+        if expectation is not None:
+            self.out.expectations.append(expectation)

@@ -11,8 +11,9 @@ from collections.abc import Callable
 
 from lark import Token, Tree
 
-from . import ir
-from .diagnostics import DiagnosticSink, Span, did_you_mean
+from .. import ir
+from ..diagnostics import DiagnosticSink, Span, did_you_mean
+from .base import Lowering
 
 SpanOf = Callable[[Tree[Token] | Token], Span]
 
@@ -115,3 +116,12 @@ def _monotone(node: Tree[Token], span: SpanOf, sink: DiagnosticSink) -> ir.Monot
     if not ok:
         return None
     return ir.Monotone(table=str(table), axes=axes, span=span(node))
+
+
+class ConstraintLowering(Lowering):
+    """`tie`, `monotone` and `ordered` statements, in file order."""
+
+    def transform(self, tree: Tree[Token]) -> None:
+        constraint = lower_constraint(tree, self.span, self.sink)
+        if constraint is not None:
+            self.out.constraints.append(constraint)
