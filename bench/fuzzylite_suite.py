@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     nan_only = sum(1 for o in outcomes if o.group == "some rows differ"
                    and o.matched + o.at_nan == o.rows)
     print(f"  of those that differ, {nan_only} differ only in rows where fuzzylite gives NaN "
-          "(`default: nan`, imported as the range's middle)")
+          "(fuzzylite's `default: nan`)")
     reasons = Counter(o.reason for o in outcomes if o.reason is not None)
     for reason, count in reasons.most_common():
         print(f"  {count:3d}  {reason}")

@@ -157,7 +157,8 @@ def _ident(name: str) -> str:
 
 
 def _f(v: float) -> str:
-    return repr(float(v))
+    # repr(nan) is `nan`, no name in the emitted module (`default nan`)
+    return "np.nan" if v != v else repr(float(v))
 
 
 class _Emitter:

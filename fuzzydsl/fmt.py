@@ -471,8 +471,9 @@ class Printer:
             parts = []
             for d in _trees(node):
                 out, value = d.children
-                assert isinstance(value, Tree)
-                parts.append((f"{out} = " if out is not None else "") + slot_text(value))
+                # a Token: `default nan`; a Tree: a number, maybe tunable
+                shown = slot_text(value) if isinstance(value, Tree) else str(value)
+                parts.append((f"{out} = " if out is not None else "") + shown)
             return Item(f"default {', '.join(parts)}", node)
         assert node.data == "table_use"
         toks = _tokens(node)

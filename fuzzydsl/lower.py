@@ -654,8 +654,8 @@ class Lowerer:
                 for d in item.children:
                     assert isinstance(d, Tree)
                     out_tok, value_node = d.children
-                    assert isinstance(value_node, Tree)
-                    num = self.slot_value(value_node)
+                    num = (self.slot_value(value_node) if isinstance(value_node, Tree) else
+                           ir.Num(value=math.nan, text="nan", span=self.span(value_node)))
                     targets = [str(out_tok)] if out_tok is not None else [p.name for p in outputs]
                     for t in targets:
                         defaults[t] = num

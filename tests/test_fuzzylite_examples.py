@@ -2,7 +2,7 @@
 every FLL engine imported by us and evaluated on the rows of the FLD file beside it, which
 holds fuzzylite's outputs (issue 19).
 
-The sets below record today's state, engine by engine: the engines that match on every
+The set and table below record today's state, engine by engine: the engines that match on every
 row must keep matching (|error| <= 1e-6 of the output's range, NaN where fuzzylite gives
 NaN); the others must fail as recorded, so that an engine which starts to import or to
 match is noticed and moved. docs/formats.md (6.5) lists each with its reason, and
@@ -37,10 +37,7 @@ MATCH = frozenset({
     "takagi_sugeno/octave/cubic_approximator.fll",
     "takagi_sugeno/octave/heart_disease_risk.fll",
     "takagi_sugeno/octave/linear_tip_calculator.fll",
-})
-# Engines that match except in rows where fuzzylite gives NaN: `default: nan`, which the
-# importer reads as the middle of the range (docs/formats.md, 6.2).
-NAN_DEFAULT = frozenset({
+    # `default: nan`, imported as `default nan`: NaN in the rows where no rule fires
     "mamdani/simple_dimmer.fll", "takagi_sugeno/simple_dimmer.fll", "terms/bell.fll",
     "terms/binary.fll", "terms/concave.fll", "terms/constant.fll", "terms/cosine.fll",
     "terms/gaussian.fll", "terms/gaussian_product.fll", "terms/linear.fll",
@@ -88,8 +85,8 @@ def test_every_engine_is_recorded() -> None:
     if EXAMPLES is None:
         pytest.skip(PEER_ABSENT_REASON)
     assert len(ENGINES) == 61
-    assert set(ENGINES) == MATCH | NAN_DEFAULT | set(REFUSED)
-    assert not (MATCH & NAN_DEFAULT) and not ((MATCH | NAN_DEFAULT) & set(REFUSED))
+    assert set(ENGINES) == MATCH | set(REFUSED)
+    assert not MATCH & set(REFUSED)
 
 
 def _rows(path: Path) -> tuple[list[str], np.ndarray]:
@@ -119,15 +116,6 @@ def test_engine(name: str, tmp_path: Path) -> None:
     got, want = ctrl.evaluate_array(data[:, :n_in]), data[:, n_in:]
     span = np.array([v.hi - v.lo for v in engine.outputs])
     same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= TOLERANCE * span)
-    if name in MATCH:
-        bad = np.flatnonzero(~same.all(axis=1))
-        assert bad.size == 0, f"{name}: rows {bad[:5].tolist()} differ, e.g. {got[bad[0]]} " \
-                              f"for fuzzylite's {want[bad[0]]}"
-        return
-    assert name in NAN_DEFAULT
-    assert not same.all(), f"{name} matches on every row now: record it in MATCH"
-    # where it differs, fuzzylite gave NaN (no rule fired) and we the range's middle
-    mid = np.array([0.5 * (v.lo + v.hi) for v in engine.outputs])
-    off = ~same
-    assert np.isnan(want[off]).all()
-    np.testing.assert_allclose(got[off], np.broadcast_to(mid, got.shape)[off])
+    bad = np.flatnonzero(~same.all(axis=1))
+    assert bad.size == 0, f"{name}: rows {bad[:5].tolist()} differ, e.g. {got[bad[0]]} " \
+                          f"for fuzzylite's {want[bad[0]]}"

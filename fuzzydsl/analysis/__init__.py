@@ -6,8 +6,11 @@ Works on the loaded IR and the compiled plans; evaluates through the compiled ob
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from .. import ir
 from ..compiled import CompiledModel
@@ -145,7 +148,7 @@ def _bounds(report: Report, model: ir.Model, compiled: CompiledModel,
         for o, (port, iv) in enumerate(zip(ctrl.outputs,
                                            controller_bounds(cc.plan, idle.get(name, {})),
                                            strict=True)):
-            seen = (float(y[:, o].min()), float(y[:, o].max()))
+            seen = _extremes(y[:, o])
             _compare(report, f"controller '{name}'", port.name, port.var, iv, seen,
                      _universe(model, port.var), port.span or ctrl.span)
     for name, graph in compiled.systems.items():
@@ -157,8 +160,15 @@ def _bounds(report: Report, model: ir.Model, compiled: CompiledModel,
             iv = sb.signals.get(sport.name, (float("-inf"), float("inf")))
             y = sampled[sport.name]
             _compare(report, f"system '{name}'", sport.name, sport.var, iv,
-                     (float(y.min()), float(y.max())), _universe(model, sport.var),
+                     _extremes(y), _universe(model, sport.var),
                      spans.get(sport.name) or sport.span)
+
+
+def _extremes(y: np.ndarray) -> tuple[float, float]:
+    """The least and greatest sampled value, NaN left out (`default nan` where no rule
+    fires); NaN, NaN when every sample is NaN."""
+    real = y[~np.isnan(y)]
+    return (float(real.min()), float(real.max())) if real.size else (math.nan, math.nan)
 
 
 def _compare(report: Report, owner: str, output: str, var: str, iv: tuple[float, float],

@@ -66,7 +66,9 @@ def controller_bounds(plan: ControllerPlan, may_idle: Mapping[str, bool],
             else:
                 iv = (default, default)
         # `nan default` (or `ignore`, dropping every rule) answers a NaN input by the default.
-        if may_idle.get(name, True) or not rules.size or plan.nan_policy != "error":
+        # A `default nan` adds no number to the interval (the output is NaN there).
+        idle = may_idle.get(name, True) or not rules.size or plan.nan_policy != "error"
+        if idle and not math.isnan(default):
             iv = hull(iv, (default, default))
         out.append(iv)
     return out

@@ -11,7 +11,6 @@ exporting, in the imported file when importing.
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -66,11 +65,12 @@ def read_engine(text: str, file: str, fmt: str) -> Engine:
 
 
 def _with_defaults(engine: Engine, fmt: str) -> Engine:
-    """Outputs without a number for 'no rule fired' get their range's midpoint."""
+    """Outputs the file gives no value for 'no rule fired' get their range's midpoint
+    (a declared NaN stays: it is written `default nan`)."""
     outputs = []
     notes = list(engine.notes)
     for var in engine.outputs:
-        if math.isnan(var.default):
+        if var.default is None:
             mid = 0.5 * (var.lo + var.hi)
             notes.append(f"{fmt.upper()} gives no value for output '{var.name}' when no rule "
                          f"fires; the importer chose the middle of its range, {number(mid)} "

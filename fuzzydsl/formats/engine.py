@@ -48,8 +48,9 @@ class Variable:
     hi: float
     terms: tuple[Term, ...]
     span: Span | None = None
-    # outputs only
-    default: float = math.nan
+    # outputs only. The value when no rule fires: None where the file gives none (the
+    # importer then picks one), NaN where it declares NaN (fuzzylite's `default: nan`).
+    default: float | None = None
     resolution: int | None = None
 
     def term(self, name: str) -> Term | None:
@@ -184,7 +185,7 @@ def checked(engine: Engine) -> Engine:
         if not (math.isfinite(var.lo) and math.isfinite(var.hi) and var.lo < var.hi):
             raise FormatError(f"the range of '{var.name}' needs finite lower < upper, got "
                               f"[{number(var.lo)}, {number(var.hi)}]", var.span)
-        if math.isinf(var.default):
+        if var.default is not None and math.isinf(var.default):
             raise FormatError(f"the default of '{var.name}' must be finite, got "
                               f"{number(var.default)}", var.span)
         terms: set[str] = set()

@@ -148,7 +148,7 @@ def engine_from_controller(loaded: LoadedModel, compiled: CompiledController) ->
         notes.append("The paper's gauss(a, sigma) = exp(-((x-a)/sigma)^2) is written as "
                      "Gaussian(a, sigma/sqrt(2)), the same function (standard deviation form).")
     if math.isnan(float(np.sum(plan.default))):
-        notes.append("An output without a declared default is NaN when no rule fires.")
+        notes.append("An output declared `default nan` is NaN when no rule fires.")
     return Engine(
         name=plan.name, kind=plan.kind, inputs=inputs, outputs=tuple(outputs),
         rules=tuple(rules), and_op=plan.and_code.spelling, or_op=plan.or_code.spelling,

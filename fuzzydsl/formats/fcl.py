@@ -109,8 +109,9 @@ def write_fcl(engine: Engine) -> str:
         lines.append(f"    METHOD : {METHODS[engine.defuzzifier]};")
         if not sugeno:  # Sugeno: no ACCU, so rules are weighted one by one (formats.md 1.6)
             lines.append(f"    ACCU : {ACCUS[engine.aggregation]};")
-        lines += [f"    DEFAULT := {number(var.default)};",
-                  f"    RANGE := ({number(var.lo)} .. {number(var.hi)});", "END_DEFUZZIFY", ""]
+        if var.default is not None:
+            lines.append(f"    DEFAULT := {number(var.default)};")
+        lines += [f"    RANGE := ({number(var.lo)} .. {number(var.hi)});", "END_DEFUZZIFY", ""]
     lines += ["RULEBLOCK rules", f"    AND : {ANDS[engine.and_op]};",
               f"    OR : {ORS[engine.or_op]};"]
     if not sugeno:
@@ -158,7 +159,7 @@ class _Defuzzify:
     span: Span
     terms: list[Term] = field(default_factory=list)
     range: tuple[float, float] | None = None
-    default: float = math.nan
+    default: float | None = None
     method: tuple[str, Span] | None = None
     accu: tuple[str, Span] | None = None
 

@@ -209,7 +209,9 @@ def write_fll(engine: Engine) -> str:
         lines += [f"OutputVariable: {var.name}", "  enabled: true",
                   f"  range: {number(var.lo)} {number(var.hi)}", "  lock-range: false",
                   f"  aggregation: {aggregation}", f"  defuzzifier: {defuzzifier}",
-                  f"  default: {number(var.default)}", "  lock-previous: false"]
+                  # no value given is fuzzylite's NaN as well
+                  f"  default: {number(math.nan if var.default is None else var.default)}",
+                  "  lock-previous: false"]
         lines += [f"  term: {t.name} {term_text(t)}" for t in var.terms]
     lines += ["RuleBlock: rules", "  enabled: true",
               f"  conjunction: {T_NORMS[engine.and_op]}",
@@ -555,7 +557,7 @@ def read_fll(text: str, file: str) -> Engine:
         agg = s.one("aggregation")
         aggregations[s.name] = (agg[0] if agg else "none") or "none"
         default_got = s.one("default")
-        # NaN is fuzzylite's "no value" (the importer then picks the range's middle).
+        # Without the key fuzzylite's default is NaN too: both are `default nan`.
         default = (parse_number(default_got[0], default_got[3], allow_nan=True)
                    if default_got else math.nan)
         for t in terms:

@@ -27,6 +27,14 @@ def _signed(v: float) -> ir.Num:
     return ir.Num(value=v, text=number(v))
 
 
+def _default(var: Variable) -> ir.Num:
+    """An output's value when no rule fires: a number, or `nan` where the file declares it."""
+    assert var.default is not None, "import_model gives every output a default"
+    if math.isnan(var.default):
+        return ir.Num(value=math.nan, text="nan")
+    return _signed(var.default)
+
+
 def _term(term: Term) -> ir.Term:
     return ir.Term(name=fz_name(term.name), shape=term.shape,
                    params=[_signed(v) for v in term.params])
@@ -240,7 +248,7 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
     settings = {"and_op": engine.and_op, "or_op": engine.or_op}
     if not sugeno:
         settings |= {"implication": engine.implication, "aggregation": engine.aggregation}
-    defaults = {fz_name(v.name): _signed(v.default) for v in engine.outputs}
+    defaults = {fz_name(v.name): _default(v) for v in engine.outputs}
     blocks: list[ir.RuleBlock] = []
     if sugeno:
         for var in engine.outputs:
