@@ -118,7 +118,7 @@ BROKEN = [
      "  term: s Triangle 0 0.5 1\nRuleBlock: rb\n  rule: if a is lo then y is s\n",
      11, 12, "'lo' is not a term of 'a'"),
     ("fis", "[System]\nName='s'\nType='sugeno'\nNumInputs=1\nNumOutputs=1\n\n[Input1]\n"
-     "Name='a'\nRange=[0 1]\nNumMFs=1\nMF1='lo':'cosinemf',[0 1]\n", 11, 5, "'cosinemf'"),
+     "Name='a'\nRange=[0 1]\nNumMFs=1\nMF1='lo':'discretemf',[0 1]\n", 11, 5, "'discretemf'"),
     ("fcl", "FUNCTION_BLOCK f\nVAR_INPUT\n  a : REAL;\nEND_VAR\nFUZZIFY a\n"
      "  TERM lo := (0, 0) (5, 0.5) (10, 0);\n  RANGE := (0 .. 10);\nEND_FUZZIFY\n", 6, 8,
      "point list"),

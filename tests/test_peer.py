@@ -103,7 +103,8 @@ def test_imported_fll_evaluates_as_fuzzylite(name: str, tmp_path: Path) -> None:
     assert_agree(compiled.evaluate(**inputs), run_peer(source, inputs))
 
 
-HAND_WRITTEN_CLI = ["hand_sugeno.fis", "hand_mamdani.fis", "hand_mamdani.fcl"]
+HAND_WRITTEN_CLI = ["hand_sugeno.fis", "hand_mamdani.fis", "hand_mamdani.fcl",
+                    "matlab_writefis.fis"]  # the last in the form MATLAB writeFIS writes
 
 
 @requires_peer_cli

@@ -201,6 +201,10 @@ def checked(engine: Engine) -> Engine:
             if problems:
                 raise FormatError(f"term '{term.name}': invalid {term.shape} parameters: "
                                   f"{problems[0]}", term.span or var.span)
+    for var in engine.inputs:
+        if not var.terms:  # fuzzylite keeps such an input (MATLAB's slcp1); .fz cannot
+            raise FormatError(f"input variable '{var.name}' has no terms", var.span,
+                              "a fuzzydsl input needs terms")
     concluded = {c.output for rule in engine.rules for c in rule.conclusions}
     for var in engine.outputs:
         if var.name not in concluded:

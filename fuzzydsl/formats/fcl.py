@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 from ..diagnostics import Span
 from .engine import (
+    SUGENO_TERM_KINDS,
     Engine,
     FormatError,
     Rule,
@@ -24,7 +25,15 @@ from .engine import (
     finite,
     number,
 )
-from .fll import Tokens, condition_text, parse_rule_tokens, rule_text
+from .fll import (
+    FLL_ARITY,
+    Tokens,
+    condition_text,
+    linear_with_constant,
+    parse_rule_tokens,
+    rule_text,
+    term_from_fll,
+)
 
 METHODS = {"centroid": "COG", "bisector": "COA", "mom": "MM", "som": "LM", "lom": "RM",
            "weighted_average": "COGS"}
@@ -194,8 +203,9 @@ class _Reader:
             raise FormatError(f"expected '{word}', found '{tok}'", span)
         return span
 
-    def number(self, allow_nan: bool = False) -> float:
-        """A finite number (NaN too where `allow_nan`: DEFAULT's "no value")."""
+    def number(self, allow_nan: bool = False, allow_inf: bool = False) -> float:
+        """A finite number (NaN too where `allow_nan`: DEFAULT's "no value"; infinities
+        where `allow_inf`: a Binary term's direction)."""
         sign = 1.0
         tok, span = self.take("a number")
         if tok in ("-", "+"):
@@ -205,7 +215,7 @@ class _Reader:
             value = sign * float(tok)
         except ValueError:
             raise FormatError(f"expected a number, found '{tok}'", span) from None
-        if allow_nan and math.isnan(value):
+        if (allow_nan and math.isnan(value)) or (allow_inf and math.isinf(value)):
             return value
         return finite(value, span)
 
@@ -217,6 +227,23 @@ class _Reader:
         items = self.toks[start:self.i]
         self.expect(word)
         return items
+
+
+_RULEBLOCK_KEYS = ("AND", "OR", "ACT", "ACCU", "RULE", "END_RULEBLOCK")
+
+
+def _rule_items(r: _Reader) -> list[_Tok]:
+    """A rule's tokens, up to its `;`, which fuzzylite's FclExporter leaves out: the next
+    RULE or END_RULEBLOCK then ends it."""
+    start = r.i
+    while r.peek() not in (";", "RULE", "END_RULEBLOCK", None):
+        r.i += 1
+    items = r.toks[start:r.i]
+    if r.peek() == ";":
+        r.i += 1
+    elif r.peek() is None:
+        r.expect(";")
+    return items
 
 
 def _rule_tokens(r: _Reader, items: list[_Tok], end: Span) -> Tokens:
@@ -238,9 +265,26 @@ def _range(r: _Reader) -> tuple[float, float, Span]:
     return lo, hi, span
 
 
+# fuzzylite's FclExporter writes a term by its FLL kind: `TERM poor := Trapezoid 0 0 2.5 5;`.
+_KIND = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
+
+
 def _term(r: _Reader) -> Term:
     name, span = r.take("a term name")
     r.expect(":=")
+    ahead = r.toks[r.i][0] if r.i < len(r.toks) else ""
+    if ahead.lower() in JFUZZYLOGIC_TERMS:
+        return _jfuzzylogic_term(r, name, ahead.lower(), span)
+    if _KIND.fullmatch(ahead) and ahead.upper() not in ("INF", "NAN", "INFINITY"):
+        kspan = r.take("a term kind")[1]
+        if ahead not in (*FLL_ARITY, "Linear"):
+            raise FormatError(f"FCL term kind '{ahead}' has no fuzzydsl counterpart", kspan,
+                              f"fuzzydsl reads: {', '.join([*FLL_ARITY, 'Linear'])}")
+        params = []
+        while r.peek() not in (";", None):
+            params.append(r.number(allow_nan=True, allow_inf=True))  # term_from_fll checks
+        r.expect(";")
+        return term_from_fll(name, ahead, params, span)
     if r.peek() != "(":
         value = r.number()
         r.expect(";")
@@ -255,6 +299,26 @@ def _term(r: _Reader) -> Term:
         pts.append((x, y))
     r.expect(";")
     return _shape_of_points(name, pts, span)
+
+
+# jFuzzyLogic's term functions: (our shape, the number of parameters, our order from its).
+JFUZZYLOGIC_TERMS = {"trian": ("tri", 3, (0, 1, 2)), "trape": ("trap", 4, (0, 1, 2, 3)),
+                     "gauss": ("gauss_sd", 2, (0, 1)),  # gauss mean stdev
+                     "gbell": ("bell", 3, (0, 1, 2)),  # gbell a b mean
+                     "sigm": ("sigmoid", 2, (0, 1))}  # sigm gain center
+
+
+def _jfuzzylogic_term(r: _Reader, name: str, kind: str, span: Span) -> Term:
+    """`TERM poor := trian 0 2.5 5;` as jFuzzyLogic writes it."""
+    shape, arity, order = JFUZZYLOGIC_TERMS[kind]
+    kspan = r.take("a term kind")[1]
+    params = []
+    while r.peek() not in (";", None):
+        params.append(r.number())
+    r.expect(";")
+    if len(params) != arity:
+        raise FormatError(f"{kind} takes {arity} parameters, got {len(params)}", kspan)
+    return Term(name, shape, tuple(params[k] for k in order), span)
 
 
 def _shape_of_points(name: str, pts: list[tuple[float, float]], span: Span) -> Term:
@@ -363,7 +427,7 @@ def read_fcl(text: str, file: str) -> Engine:
             r.expect("END_DEFUZZIFY")
             defuzz[var] = info
         elif word == "RULEBLOCK":
-            if r.peek() != "AND" and r.peek() != "RULE":
+            if r.peek() not in _RULEBLOCK_KEYS:  # fuzzylite writes `RULEBLOCK ` unnamed
                 r.take("the block's name")
             while r.peek() != "END_RULEBLOCK":
                 key, kspan = r.take("a RULEBLOCK item")
@@ -378,7 +442,7 @@ def read_fcl(text: str, file: str) -> Engine:
                     ops[key] = (value.upper(), vs)
                 elif key == "RULE":
                     r.until(":")
-                    items = r.until(";")
+                    items = _rule_items(r)
                     end = r.spanned(items[-1])[1] if items else kspan
                     rules.append(parse_rule_tokens(_rule_tokens(r, items, end), case=False))
                 else:
@@ -435,7 +499,8 @@ def _engine(name: str, declared: dict[str, tuple[str, Span]],
             accus.add(info.accu[0])
         sugeno = reverse[method] == "weighted_average"
         lo, hi = info.range
-        terms = [t if sugeno else _fit(t, lo, hi) for t in info.terms]
+        terms = [linear_with_constant(t, len(inputs)) if sugeno else _fit(t, lo, hi)
+                 for t in info.terms]
         outputs.append(Variable(var, lo, hi, tuple(terms), info.span, default=info.default,
                                 resolution=None if sugeno else IMPORT_RESOLUTION))
     if len(methods) != 1:
@@ -445,7 +510,7 @@ def _engine(name: str, declared: dict[str, tuple[str, Span]],
     kind = "sugeno" if defuzzifier == "weighted_average" else "mamdani"
     for out in outputs:
         for t in out.terms:
-            if (t.shape == "constant") != (kind == "sugeno"):
+            if (t.shape in SUGENO_TERM_KINDS) != (kind == "sugeno"):
                 raise FormatError(f"term '{t.name}' does not suit METHOD of output "
                                   f"'{out.name}'", t.span)
     aggregation = "sum"

@@ -25,6 +25,7 @@ from .engine import (
     finite,
     number,
 )
+from .fll import term_from_fll
 
 AND_METHODS = {"min": "min", "product": "prod"}
 OR_METHODS = {"max": "max", "probor": "probor"}
@@ -60,6 +61,10 @@ def _mf(term: Term) -> str:
 
 # Our shapes whose parameters MATLAB writes in the same order, and its names for them
 # (dsigmf is MATLAB's plain difference, ours its absolute value: docs/formats.md).
+# Membership functions fuzzylite's FisExporter writes beyond MATLAB's, by their FLL kind
+# (parameters in the FLL order; read, never written: MATLAB would refuse them).
+FUZZYLITE_MFS = {"rampmf": "Ramp", "cosinemf": "Cosine", "concavemf": "Concave",
+                 "spikemf": "Spike", "rectmf": "Rectangle", "binarymf": "Binary"}
 FIS_KINDS = {"tri": "trimf", "trap": "trapmf", "bell": "gbellmf", "sigmoid": "sigmf",
              "zshape": "zmf", "sshape": "smf", "pishape": "pimf", "psigmoid": "psigmf",
              "dsigmoid": "dsigmf", "constant": "constant", "linear": "linear"}
@@ -131,7 +136,9 @@ def write_fis(engine: Engine) -> str:
 
 # ---- reading -----------------------------------------------------------------------------
 
-_MF = re.compile(r"^'(?P<name>[^']*)'\s*:\s*'(?P<kind>[^']*)'\s*,\s*\[(?P<params>[^\]]*)\]\s*$")
+# fuzzylite's FisExporter writes a Binary term without the kind's closing quote
+# (`'left':'binarymf,[0.666 -inf]`): the quote is optional before the comma.
+_MF = re.compile(r"^'(?P<name>[^']*)'\s*:\s*'(?P<kind>[^',]*)'?\s*,\s*\[(?P<params>[^\]]*)\]\s*$")
 _RULE = re.compile(r"^(?P<ants>[^,]*),(?P<cons>[^(]*)\((?P<weight>[^)]*)\)\s*:\s*(?P<conn>\S+)$")
 _SYSTEM_KEYS = {"Name", "Type", "Version", "NumInputs", "NumOutputs", "NumRules",
                 "AndMethod", "OrMethod", "ImpMethod", "AggMethod", "DefuzzMethod"}
@@ -222,9 +229,13 @@ def _term(entry: _Entry, n_inputs: int) -> Term:
     arity = {"trimf": 3, "trapmf": 4, "gaussmf": 2, "gbellmf": 3, "sigmf": 2, "zmf": 2,
              "smf": 2, "pimf": 4, "psigmf": 4, "dsigmf": 4, "gauss2mf": 4, "constant": 1,
              "linear": n_inputs + 1}
-    if kind not in arity:
+    if kind not in arity and kind not in FUZZYLITE_MFS:
         raise FormatError(f"membership function '{kind}' has no fuzzydsl counterpart",
-                          entry.span, f"fuzzydsl reads: {', '.join(arity)}")
+                          entry.span, f"fuzzydsl reads: {', '.join([*arity, *FUZZYLITE_MFS])}")
+    if kind in FUZZYLITE_MFS:  # fuzzylite's own names: the FLL term, same parameter order
+        return term_from_fll(name, FUZZYLITE_MFS[kind], p, entry.span)
+    if kind == "gbellmf" and len(p) == 4:  # fuzzylite appends a height: [a b c height]
+        return term_from_fll(name, "Bell", [p[2], p[0], p[1], p[3]], entry.span)
     if len(p) != arity[kind]:
         raise FormatError(f"{kind} takes {arity[kind]} parameters, got {len(p)}", entry.span)
     for value in p:
@@ -238,7 +249,7 @@ def _term(entry: _Entry, n_inputs: int) -> Term:
 
 
 def _variable(section: str, span: Span, entries: dict[str, _Entry], n_inputs: int,
-              resolution: int | None) -> Variable:
+              resolution: int | None, output: bool) -> Variable:
     name = _string(_need(entries, "Name", section, span))
     rng = _need(entries, "Range", section, span)
     bounds = _numbers(rng.value.strip("[]"), rng.span)
@@ -248,11 +259,23 @@ def _variable(section: str, span: Span, entries: dict[str, _Entry], n_inputs: in
     terms = []
     for k in range(1, count + 1):
         terms.append(_term(_need(entries, f"MF{k}", section, span), n_inputs))
-    extra = [key for key in entries if key not in {"Name", "Range", "NumMFs"}
-             and not re.fullmatch(r"MF\d+", key)]
+    known = {"Name", "Range", "NumMFs", "Enabled", *(("Default",) if output else ())}
+    extra = [key for key in entries if key not in known and not re.fullmatch(r"MF\d+", key)]
     if extra:
         raise FormatError(f"unknown key '{extra[0]}' in [{section}]", entries[extra[0]].span)
-    return Variable(name, bounds[0], bounds[1], tuple(terms), span, resolution=resolution)
+    # `Enabled` and `Default` are not MATLAB's: other writers add them (docs/formats.md, 3)
+    if "Enabled" in entries and _numbers(entries["Enabled"].value,
+                                         entries["Enabled"].span) != [1.0]:
+        raise FormatError(f"[{section}] is disabled (Enabled={entries['Enabled'].value}); "
+                          "fuzzydsl reads enabled variables only", entries["Enabled"].span)
+    default = None
+    if "Default" in entries:
+        got = _numbers(entries["Default"].value.strip("[]"), entries["Default"].span)
+        if len(got) != 1 or math.isinf(got[0]):
+            raise FormatError("Default is one finite number or nan", entries["Default"].span)
+        default = got[0]
+    return Variable(name, bounds[0], bounds[1], tuple(terms), span, default=default,
+                    resolution=resolution)
 
 
 def _rule(entry: _Entry, inputs: list[Variable], outputs: list[Variable], src: SourceText
@@ -294,15 +317,35 @@ def _rule(entry: _Entry, inputs: list[Variable], outputs: list[Variable], src: S
     return Rule(cond, tuple(conclusions), weight[0], entry.span)
 
 
+# fuzzylite writes a hedge as a fraction added to the term index (its FisExporter):
+# 1.2 is `very` term 1, -1.05 `not somewhat` term 1.
+FIS_HEDGES = {0.3: "extremely", 0.2: "very", 0.05: "somewhat", 0.01: "seldom", 0.99: "any"}
+
+
 def _index(text: str, entry: _Entry, n_terms: int) -> int:
+    """A rule's term index: an integer, also when written `1.000` (fuzzylite writes so)."""
     try:
-        k = int(text)
+        value = float(text)
     except ValueError:
-        raise FormatError(f"'{text}': a term index is an integer (fuzzylite's fractional hedge "
-                          "indices are not read)", entry.span) from None
+        raise FormatError(f"'{text}': a term index is a number", entry.span) from None
+    if not math.isfinite(value):
+        raise FormatError(f"'{text}': a term index is a finite number", entry.span)
+    if value != int(value):
+        fraction = round(abs(value) - int(abs(value)), 6)
+        hedge = FIS_HEDGES.get(fraction)
+        what = f"the hedge '{hedge}'" if hedge else "a hedge"
+        raise FormatError(f"'{text}': the fraction of a term index is {what} (fuzzylite's "
+                          "notation); fuzzydsl reads no hedges", entry.span)
+    k = int(value)
     if abs(k) > n_terms:
         raise FormatError(f"term index {k} is out of range (1..{n_terms})", entry.span)
     return k
+
+
+def _shared_term(rules: list[Rule]) -> bool:
+    """Whether two rules conclude the same term of one output."""
+    seen = [(c.output, c.term) for r in rules for c in r.conclusions]
+    return len(seen) != len(set(seen))
 
 
 def read_fis(text: str, file: str) -> Engine:
@@ -331,7 +374,8 @@ def read_fis(text: str, file: str) -> Engine:
                 raise FormatError(f"no [{role}{i}] section (Num{role}s={count})", sys_span)
             _, span, entries, _ = by_name[f"{role}{i}"]
             resolution = IMPORT_RESOLUTION if role == "Output" and kind == "mamdani" else None
-            into.append(_variable(f"{role}{i}", span, entries, n_in, resolution))
+            into.append(_variable(f"{role}{i}", span, entries, n_in, resolution,
+                                  role == "Output"))
     for var in outputs:
         for t in var.terms:
             if (t.shape in ("constant", "linear")) != (kind == "sugeno"):
@@ -344,16 +388,19 @@ def read_fis(text: str, file: str) -> Engine:
         raise FormatError(f"DefuzzMethod does not suit a {kind} system",
                           sys_entries["DefuzzMethod"].span)
     agg = _method(sys_entries, "AggMethod", AGG_METHODS, "max" if kind == "mamdani" else "sum")
-    if kind == "sugeno" and agg != "sum":
-        raise FormatError("a sugeno system aggregates by sum (each rule weighted)",
-                          sys_entries["AggMethod"].span)
+    # fuzzylite's FisExporter writes 'max' for a Sugeno engine without aggregation; max and
+    # sum weight each rule alike while no two rules conclude the same term of an output.
+    if kind == "sugeno" and agg != "sum" and _shared_term(rules):
+        raise FormatError("a sugeno system aggregates by sum (each rule weighted); with "
+                          f"AggMethod '{AGG_METHODS[agg]}' two rules concluding the same term "
+                          "would be grouped", sys_entries["AggMethod"].span)
     return checked(Engine(
         name=_string(sys_entries["Name"]) if "Name" in sys_entries else "",
         kind=kind, inputs=tuple(inputs), outputs=tuple(outputs), rules=tuple(rules),
         and_op=_method(sys_entries, "AndMethod", AND_METHODS, "min"),
         or_op=_method(sys_entries, "OrMethod", OR_METHODS, "max"),
         implication=_method(sys_entries, "ImpMethod", IMP_METHODS, "min"),
-        aggregation=agg, defuzzifier=defuzz,
+        aggregation="sum" if kind == "sugeno" else agg, defuzzifier=defuzz,
         notes=(f"Mamdani outputs sampled at {IMPORT_RESOLUTION} points (FIS stores no "
                "resolution; fuzzylite reads it so).",) if kind == "mamdani" else (),
     ))

@@ -138,6 +138,19 @@ def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) 
     return Term(name, "constant", tuple(p), span)
 
 
+def linear_with_constant(term: Term, n_inputs: int) -> Term:
+    """A Linear term with its constant (0 where the file leaves it out); other terms as
+    they are. FLL and fuzzylite's FCL write `Linear c_1 ... c_n [c_0]`."""
+    if term.shape != "linear":
+        return term
+    if len(term.params) not in (n_inputs, n_inputs + 1):
+        raise FormatError(f"a Linear term takes one coefficient per input variable "
+                          f"({n_inputs}) and an optional constant", term.span)
+    if len(term.params) == n_inputs:
+        return Term(term.name, term.shape, (*term.params, 0.0), term.span)
+    return term
+
+
 def _binary_from_fll(name: str, p: list[float], span: Span | None) -> Term:
     """FLL `Binary start direction`: 1 from start towards the point `direction` (often
     an infinity); ours keeps only the side, as the sign of its direction."""
@@ -560,12 +573,7 @@ def read_fll(text: str, file: str) -> Engine:
         # Without the key fuzzylite's default is NaN too: both are `default nan`.
         default = (parse_number(default_got[0], default_got[3], allow_nan=True)
                    if default_got else math.nan)
-        for t in terms:
-            if t.shape == "linear" and len(t.params) not in (len(inputs), len(inputs) + 1):
-                raise FormatError(f"a Linear term takes one coefficient per input variable "
-                                  f"({len(inputs)}) and an optional constant", t.span)
-        terms = tuple(Term(t.name, t.shape, (*t.params, 0.0)) if t.shape == "linear"
-                      and len(t.params) == len(inputs) else t for t in terms)
+        terms = tuple(linear_with_constant(t, len(inputs)) for t in terms)
         outputs.append(Variable(s.name, lo, hi, terms, s.span, default=default,
                                 resolution=resolution))
     if not outputs:

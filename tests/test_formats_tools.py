@@ -1,0 +1,183 @@
+"""FIS and FCL in the forms other tools write them, without the peer: jFuzzyLogic's FCL
+against the same controller written by hand in .fz, and the notations of fuzzylite's
+exporters (term indices `1.000`, `Enabled`/`Default` keys, a 4-parameter gbellmf, FCL terms
+by kind name, rules without `;`) against the MATLAB spelling of the same engine."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import FIXTURES
+
+import fuzzydsl
+from fuzzydsl.formats import FormatError, import_model
+
+FORMATS = FIXTURES / "formats"
+
+# jfuzzylogic.fcl by hand: jFuzzyLogic's `gauss mean sd`, `gbell a b mean`, `trape`,
+# `trian`; a point list rising to 1 at the range's end is a shoulder.
+TIPPER_FZ = """
+input service [0, 10] {
+  poor = gauss_sd(0, 1.5)  good = bell(2, 4, 5)  excellent = trap(6, 9, 10, 10)
+}
+input food [0, 10] { rancid = trap(0, 0, 1, 3)  delicious = tri(7, 9, 10) }
+output tip [0, 30] resolution 100 {
+  cheap = tri(0, 5, 10)  average = tri(10, 15, 20)  generous = tri(20, 25, 30)
+}
+controller tipper(service, food) -> (tip) {
+  kind mamdani
+  and min
+  default 0
+  rules {
+    if service is poor or food is rancid then tip is cheap
+    if service is good then tip is average
+    if service is excellent and food is delicious then tip is generous
+  }
+}
+"""
+
+
+def _evaluate(text: str, path: Path, x: np.ndarray) -> np.ndarray:
+    return fuzzydsl.compile(fuzzydsl.load(str(path), text=text)).controller().evaluate_array(x)
+
+
+def _grid(n: int = 21) -> np.ndarray:
+    a, b = np.meshgrid(np.linspace(0, 10, n), np.linspace(0, 10, n))
+    return np.column_stack([a.ravel(), b.ravel()])
+
+
+def test_jfuzzylogic_fcl_is_the_controller_written_by_hand(tmp_path: Path) -> None:
+    source = FORMATS / "jfuzzylogic.fcl"
+    fz = import_model(source, out_path=tmp_path / "j.fz")
+    got = _evaluate(fz, tmp_path / "j.fz", _grid())
+    want = _evaluate(TIPPER_FZ, tmp_path / "hand.fz", _grid())
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+MATLAB_FIS = """[System]
+Name='t'
+Type='sugeno'
+Version=2.0
+NumInputs=2
+NumOutputs=1
+NumRules=3
+AndMethod='prod'
+OrMethod='max'
+ImpMethod='prod'
+AggMethod='sum'
+DefuzzMethod='wtaver'
+
+[Input1]
+Name='a'
+Range=[0 10]
+NumMFs=2
+MF1='lo':'gbellmf',[3 2 0]
+MF2='hi':'trapmf',[4 8 10 10]
+
+[Input2]
+Name='b'
+Range=[0 1]
+NumMFs=2
+MF1='lo':'trimf',[0 0 1]
+MF2='hi':'trimf',[0 1 1]
+
+[Output1]
+Name='y'
+Range=[0 5]
+NumMFs=2
+MF1='c1':'constant',[1]
+MF2='c2':'linear',[0.25 2 0.5]
+
+[Rules]
+1 1, 1 (1) : 1
+2 -1, 2 (0.5) : 1
+1 2, 2 (1) : 2
+"""
+
+# The same engine as fuzzylite's FisExporter spells it, with the keys other writers add.
+FUZZYLITE_FIS = (MATLAB_FIS
+                 .replace("MF1='lo':'gbellmf',[3 2 0]", "MF1='lo':'gbellmf',[3 2 0 1.000]")
+                 .replace("[Output1]\nName='y'", "[Output1]\nName='y'\nEnabled=1\nDefault=nan")
+                 .replace("1 1, 1 (1) : 1", "1.000 1.000 , 1.000 (1.000) : 1")
+                 .replace("2 -1, 2 (0.5) : 1", "2.000 -1.000 , 2.000 (0.500) : 1"))
+
+
+def test_fuzzylite_fis_notation_reads_as_matlab_spelling(tmp_path: Path) -> None:
+    x = np.column_stack([np.linspace(0, 10, 41), np.linspace(1, 0, 41)])
+    fz_matlab = import_model(tmp_path / "m.fis", "fis", text=MATLAB_FIS, out_path=tmp_path / "m.fz")
+    fz_fl = import_model(tmp_path / "f.fis", "fis", text=FUZZYLITE_FIS, out_path=tmp_path / "f.fz")
+    assert "default y = 2.5" in fz_matlab and "default y = nan" in fz_fl
+    got = _evaluate(fz_fl, tmp_path / "f.fz", x)
+    want = _evaluate(fz_matlab, tmp_path / "m.fz", x)
+    fired = ~np.isnan(got)
+    np.testing.assert_array_equal(got[fired], want[fired])
+    assert fired.mean() > 0.9
+
+
+JFUZZYLOGIC = (FORMATS / "jfuzzylogic.fcl").read_text(encoding="utf-8")
+
+
+@pytest.mark.parametrize(("fmt", "text", "marker", "message"), [
+    ("fis", MATLAB_FIS.replace("2 -1, 2 (0.5) : 1", "2.2 -1, 2 (0.5) : 1"), "2.2 -1",
+     "'2.2': the fraction of a term index is the hedge 'very'"),
+    ("fis", MATLAB_FIS.replace("Name='y'", "Name='y'\nEnabled=0"), "Enabled=0", "is disabled"),
+    ("fis", MATLAB_FIS.replace("[3 2 0]", "[3 2 0 0.5]"), "[3 2 0 0.5]", "has height 0.5"),
+    ("fcl", JFUZZYLOGIC.replace("gbell 2 4 5", "cosine 2 4"), "cosine 2 4",
+     "FCL term kind 'cosine' has no fuzzydsl"),
+    ("fcl", JFUZZYLOGIC.replace("trian 7 9 10", "trian 7 9"), "trian 7 9;",
+     "trian takes 3 parameters, got 2"),
+])
+def test_unread_constructs_are_named_with_their_line(fmt: str, text: str, marker: str,
+                                                    message: str, tmp_path: Path) -> None:
+    with pytest.raises(FormatError) as caught:
+        import_model(tmp_path / f"bad.{fmt}", fmt, text=text, out_path=tmp_path / "bad.fz")
+    assert message in str(caught.value)
+    line = next(n for n, ln in enumerate(text.splitlines(), start=1) if marker in ln)
+    assert caught.value.span is not None and caught.value.span.line == line
+
+
+FUZZYLITE_FCL = """FUNCTION_BLOCK t
+VAR_INPUT
+  a: REAL;
+END_VAR
+VAR_OUTPUT
+  y: REAL;
+END_VAR
+FUZZIFY a
+  RANGE := (0.000 .. 10.000);
+  TERM lo := Trapezoid 0.000 0.000 2.500 5.000;
+  TERM hi := Bell 10.000 3.000 2.000;
+  TERM far := Binary 8.000 inf;
+END_FUZZIFY
+DEFUZZIFY y
+  RANGE := (0.000 .. 1.000);
+  TERM small := 0.250;
+  TERM line := Linear 0.050 0.100;
+  METHOD : COGS;
+  DEFAULT := nan;
+END_DEFUZZIFY
+RULEBLOCK
+  AND : PROD;
+  RULE 1 : if a is lo then y is small
+  RULE 2 : if a is hi then y is line with 0.500
+  RULE 3 : if a is far then y is small
+END_RULEBLOCK
+END_FUNCTION_BLOCK
+""".replace("RULEBLOCK\n", "RULEBLOCK \n")  # fuzzylite names no block: a trailing space
+
+
+def test_fuzzylite_fcl_terms_by_kind_name(tmp_path: Path) -> None:
+    fz = import_model(tmp_path / "t.fcl", "fcl", text=FUZZYLITE_FCL, out_path=tmp_path / "t.fz")
+    x = np.linspace(0, 10, 101)[:, None]
+    got = _evaluate(fz, tmp_path / "t.fz", x)[:, 0]
+    a = x[:, 0]
+    # by hand: FLL's Bell center width slope is 1 / (1 + |(x - c) / w|^(2 s))
+    lo = np.clip((5 - a) / 2.5, 0, 1)
+    hi = 1 / (1 + np.abs((a - 10) / 3) ** 4)
+    far = (a >= 8).astype(float)
+    w = np.array([lo, 0.5 * hi, far])
+    v = np.array([np.full_like(a, 0.25), 0.05 * a + 0.1, np.full_like(a, 0.25)])
+    want = (w * v).sum(axis=0) / w.sum(axis=0)
+    np.testing.assert_allclose(got, want, rtol=1e-12)
