@@ -30,6 +30,7 @@ import pytest
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 FLL_EVAL = REPO_ROOT / "tests" / "peer" / "fll_eval.py"
+FLL_BATCH = REPO_ROOT / "tests" / "peer" / "fll_batch.py"
 PEER_ABSENT_REASON = "pyfuzzylite peer environment absent: run .ci/peer-env.sh"
 CLI_ABSENT_REASON = (
     "fuzzylite 6 command-line tool absent (pyfuzzylite reads only FLL; .fis/.fcl are "
@@ -101,6 +102,31 @@ def run_peer(model_path: Path | str, inputs: dict[str, np.ndarray]) -> dict[str,
         name: np.array([_decode(v) for v in values], dtype=float)
         for name, values in document["outputs"].items()
     }
+
+
+def run_peer_batch(jobs: list[tuple[Path, Path]]) -> dict[str, dict[str, np.ndarray] | str]:
+    """pyfuzzylite's outputs for many (FLL model, FLD file) pairs in one process: per model
+    (its path as given) the output columns on the FLD's inputs, or the peer's error text."""
+    python = peer_python()
+    if python is None:
+        raise PeerError(PEER_ABSENT_REASON)
+    with tempfile.TemporaryDirectory(prefix="fuzzydsl-peer-") as tmp:
+        jobs_path, out_path = Path(tmp) / "jobs.json", Path(tmp) / "out.json"
+        jobs_path.write_text(json.dumps({"jobs": [{"model": str(m), "fld": str(f)}
+                                                  for m, f in jobs]}))
+        command = [str(python), "-I", str(FLL_BATCH), str(jobs_path), str(out_path)]
+        result = subprocess.run(command, capture_output=True, text=True,
+                                timeout=PEER_TIMEOUT_S, check=False)
+        if result.returncode != 0:
+            raise PeerError(f"{' '.join(command)} exited {result.returncode}:\n"
+                            f"{result.stderr.strip()}")
+        document = json.loads(out_path.read_text())
+    out: dict[str, dict[str, np.ndarray] | str] = {}
+    for model, got in document["results"].items():
+        out[model] = got["error"] if "error" in got else {
+            name: np.array([_decode(v) for v in values], dtype=float)
+            for name, values in got["outputs"].items()}
+    return out
 
 
 def run_peer_bench(

@@ -7,20 +7,27 @@ row must keep matching (|error| <= 1e-6 of the output's range, NaN where fuzzyli
 NaN); the others must fail as recorded, so that an engine which starts to import or to
 match is noticed and moved. docs/formats.md (6.5) lists each with its reason, and
 `bench/fuzzylite_suite.py` prints the same counts.
+
+Round trips: every engine that imports, exported by us to FLL, FIS and FCL and read back
+by us, gives the same outputs on the FLD inputs (1e-12 of the range; FIS and FCL at the
+100-point resolution they imply, FIS with the middle of the range where it cannot say
+`default nan`), or the format cannot carry it (NOT_CARRIED); and our FLL export, loaded in
+pyfuzzylite (one peer process for all), gives the FLD's outputs.
 """
 
 from __future__ import annotations
 
+import re
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
-from peer_support import PEER_ABSENT_REASON, peer_python, requires_peer
+from peer_support import PEER_ABSENT_REASON, peer_python, requires_peer, run_peer_batch
 
 import fuzzydsl
 from fuzzydsl.diagnostics import FuzzyDslError
-from fuzzydsl.formats import FormatError, import_model, read_engine
+from fuzzydsl.formats import FormatError, export_model, import_model, read_engine
 
 TOLERANCE = 1e-6  # of the output's range
 
@@ -119,3 +126,136 @@ def test_engine(name: str, tmp_path: Path) -> None:
     bad = np.flatnonzero(~same.all(axis=1))
     assert bad.size == 0, f"{name}: rows {bad[:5].tolist()} differ, e.g. {got[bad[0]]} " \
                           f"for fuzzylite's {want[bad[0]]}"
+
+
+# Round trips (issue 19): every engine we import, exported by us and read back by us.
+IMPORTED = sorted(MATCH)
+# What a format cannot carry, refused by our exporter with the construct's name.
+NOT_CARRIED = {
+    "fis": {"terms/binary.fll": "shape 'binary'", "terms/concave.fll": "shape 'concave'",
+            "terms/cosine.fll": "shape 'cosine'", "terms/ramp.fll": "shape 'ramp'",
+            "terms/spike.fll": "shape 'spike'", "mamdani/obstacle_avoidance.fll": "shape 'ramp'",
+            "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'"},
+    # standard FCL writes terms as point lists (and no linear consequents)
+    "fcl": {"mamdani/matlab/mam21.fll": "shape 'bell'",
+            "mamdani/matlab/mam22.fll": "shape 'bell'",
+            "mamdani/matlab/tank.fll": "shape 'gauss_sd'",
+            "mamdani/matlab/tipper.fll": "shape 'gauss_sd'",
+            "mamdani/matlab/tipper1.fll": "shape 'gauss_sd'",
+            "mamdani/obstacle_avoidance.fll": "shape 'ramp'",
+            "mamdani/octave/mamdani_tip_calculator.fll": "shape 'gauss_sd'",
+            "takagi_sugeno/matlab/fpeaks.fll": "shape 'bell'",
+            "takagi_sugeno/matlab/invkine1.fll": "shape 'bell'",
+            "takagi_sugeno/matlab/invkine2.fll": "shape 'bell'",
+            "takagi_sugeno/matlab/membrn1.fll": "shape 'bell'",
+            "takagi_sugeno/matlab/membrn2.fll": "shape 'bell'",
+            "takagi_sugeno/matlab/slbb.fll": "shape 'bell'",
+            "takagi_sugeno/matlab/slcp.fll": "shape 'bell'",
+            "takagi_sugeno/matlab/sugeno1.fll": "shape 'gauss_sd'",
+            "takagi_sugeno/matlab/tanksg.fll": "shape 'gauss_sd'",
+            "takagi_sugeno/matlab/tippersg.fll": "shape 'gauss_sd'",
+            "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'",
+            "takagi_sugeno/octave/cubic_approximator.fll": "no linear",
+            "terms/bell.fll": "shape 'bell'",
+            "terms/binary.fll": "shape 'binary'",
+            "terms/concave.fll": "shape 'concave'",
+            "terms/cosine.fll": "shape 'cosine'",
+            "terms/gaussian.fll": "shape 'gauss_sd'",
+            "terms/gaussian_product.fll": "shape 'gauss2'",
+            "terms/pi_shape.fll": "shape 'pishape'",
+            "terms/ramp.fll": "shape 'ramp'",
+            "terms/rectangle.fll": "shape 'rect'",
+            "terms/sigmoid.fll": "shape 'sigmoid'",
+            "terms/sigmoid_difference.fll": "shape 'dsigmoid'",
+            "terms/sigmoid_product.fll": "shape 'psigmoid'",
+            "terms/spike.fll": "shape 'spike'",
+            "terms/zs_shape.fll": "shape 'zshape'"},
+    "fll": {},
+}
+RESOLUTION = 100  # FIS and FCL store none: fuzzylite and we read a Mamdani output so
+
+
+def _imported(name: str, tmp_path: Path) -> tuple[str, fuzzydsl.LoadedModel]:
+    assert EXAMPLES is not None
+    out = tmp_path / "engine.fz"
+    fz = import_model(EXAMPLES / name, "fll", out_path=out)
+    return fz, fuzzydsl.load(str(out), text=fz)
+
+
+def _outputs(fz: str, path: Path, x: np.ndarray) -> np.ndarray:
+    return fuzzydsl.compile(fuzzydsl.load(str(path), text=fz)).controller().evaluate_array(x)
+
+
+@requires_peer
+@pytest.mark.parametrize("fmt", ["fll", "fis", "fcl"])
+@pytest.mark.parametrize("name", IMPORTED)
+def test_round_trip_through_each_format(name: str, fmt: str, tmp_path: Path) -> None:
+    assert EXAMPLES is not None
+    fz, loaded = _imported(name, tmp_path)
+    try:
+        text = export_model(loaded, fmt)
+    except FormatError as exc:
+        assert name in NOT_CARRIED[fmt], f"{name} does not export to {fmt}: {exc}"
+        assert NOT_CARRIED[fmt][name] in str(exc)
+        return
+    assert name not in NOT_CARRIED[fmt], f"{name} exports to {fmt} now: record it"
+    back = import_model(tmp_path / f"back.{fmt}", fmt, text=text, out_path=tmp_path / "b.fz")
+    _, data = _rows(fll_of(name).with_suffix(".fld"))
+    x = data[:, :len(loaded.ir.controllers[next(iter(loaded.ir.controllers))].inputs)]
+    got = _outputs(back, tmp_path / "b.fz", x)
+    if fmt != "fll":  # the format's resolution, written into the original's text
+        fz = re.sub(r"resolution \d+", f"resolution {RESOLUTION}", fz)
+    want = _outputs(fz, tmp_path / "engine.fz", x)
+    engine = read_engine(fll_of(name).read_text(encoding="utf-8"), name, "fll")
+    span = np.array([v.hi - v.lo for v in engine.outputs])
+    lost = np.zeros_like(want, dtype=bool)
+    if fmt == "fis":  # FIS stores no default: where ours is `default nan`, the middle
+        lost = np.isnan(want)
+        mid = np.broadcast_to([0.5 * (v.lo + v.hi) for v in engine.outputs], want.shape)
+        np.testing.assert_array_equal(got[lost], mid[lost])
+    same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= 1e-12 * span)
+    assert (same | lost).all(), f"{name} through {fmt}: {np.abs(got - want)[~same].max()}"
+
+
+def fll_of(name: str) -> Path:
+    assert EXAMPLES is not None
+    return EXAMPLES / name
+
+
+@pytest.fixture(scope="module")
+def peer_on_our_fll(tmp_path_factory: pytest.TempPathFactory
+                    ) -> dict[str, dict[str, np.ndarray] | str]:
+    """pyfuzzylite's outputs on the FLD inputs, for our FLL export of every imported engine
+    (one peer process for all)."""
+    folder = tmp_path_factory.mktemp("our-fll")
+    jobs = []
+    for name in IMPORTED:
+        _, loaded = _imported(name, folder)
+        target = folder / name.replace("/", "__")
+        target.write_text(export_model(loaded, "fll"), encoding="utf-8")
+        jobs.append((target, fll_of(name).with_suffix(".fld")))
+    results = run_peer_batch(jobs)
+    return {name: results[str(target)] for name, (target, _) in zip(IMPORTED, jobs,
+                                                                    strict=True)}
+
+
+@requires_peer
+@pytest.mark.parametrize("name", IMPORTED)
+def test_our_fll_export_gives_fuzzylites_outputs(
+        name: str, peer_on_our_fll: dict[str, dict[str, np.ndarray] | str]) -> None:
+    got = peer_on_our_fll[name]
+    assert not isinstance(got, str), got
+    _, data = _rows(fll_of(name).with_suffix(".fld"))
+    engine = read_engine(fll_of(name).read_text(encoding="utf-8"), name, "fll")
+    n_in = len(engine.inputs)
+    want = data[:, n_in:]
+    span = np.array([v.hi - v.lo for v in engine.outputs])
+    columns = list(got.values())  # in output order (an export may rename: `output_`)
+    assert len(columns) == len(engine.outputs)
+    for o, var in enumerate(engine.outputs):
+        mine = columns[o]
+        same = (np.isnan(mine) & np.isnan(want[:, o])) | (
+            np.abs(mine - want[:, o]) <= TOLERANCE * span[o])
+        bad = np.flatnonzero(~same)
+        assert bad.size == 0, f"{name} {var.name}: rows {bad[:5].tolist()}: " \
+                              f"{mine[bad[:3]]} for the FLD's {want[bad[:3], o]}"
