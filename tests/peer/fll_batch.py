@@ -2,11 +2,12 @@
 
     python fll_batch.py JOBS.json OUT.json
 
-JOBS.json: {"jobs": [{"model": "e.fll", "fld": "e.fld"}, ...]}; each engine is evaluated
-once, vectorised, on the input columns of its FLD file (its first columns, in the
-engine's input order: an export may rename a variable, `input` to `input_`). OUT.json: {"results": {model: {"outputs": {name: [values]}} | {"error": text}}},
-NaN written as null. One process instead of one per engine: importing pyfuzzylite costs
-about a second, the evaluations together less.
+JOBS.json is {"jobs": [{"model": "e.fll", "fld": "e.fld"}, ...]}. Each engine is evaluated
+once, vectorised, on the input columns of its FLD file (its first columns, in the engine's
+input order: an export may rename a variable, `input` to `input_`). OUT.json is
+{"results": {model: RESULT}}, RESULT being {"outputs": {name: [values]}} or
+{"error": text}, NaN written as null. One process instead of one per engine: importing
+pyfuzzylite costs about a second, the evaluations together less.
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import numpy as np  # noqa: E402
-from fll_eval import PeerFailure, evaluate_vectorised, load_engine  # noqa: E402
+import numpy as np
+from fll_eval import PeerFailure, evaluate_vectorised, load_engine
 
 
 def _fld_inputs(path: Path, names: list[str]) -> dict[str, np.ndarray]:
