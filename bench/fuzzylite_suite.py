@@ -7,14 +7,22 @@ FLD inputs with the NumPy evaluator and counts the rows whose every output is wi
 `--tol` of the output's range of fuzzylite's (NaN where fuzzylite gives NaN).
 
     python bench/fuzzylite_suite.py [--peer-python .venv-peer/bin/python] [--verbose]
+                                    [--speed] [--samples N] [--repeat R]
 
-It prints one line per engine and the counts grouped by outcome (import refused, and the
-first line of its reason; imported, all rows matching; imported, some rows differing).
+It prints one line per engine, the counts grouped by outcome (import refused, and the
+first line of its reason; imported, all rows matching; imported, some rows differing) and
+the time the whole suite took (import, compile and evaluation of every FLD row).
+
+`--speed` adds, for three of the larger engines (SPEED_ENGINES), the evaluations per
+second of our NumPy evaluator beside pyfuzzylite's vectorised `engine.process()` (through
+tests/peer/fll_eval.py --bench), N uniform samples in the input ranges, best of R runs
+each, in the same run; the ratio is ours over pyfuzzylite's.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 import time
@@ -29,6 +37,11 @@ from fuzzydsl.diagnostics import FuzzyDslError
 from fuzzydsl.formats import FormatError, import_model, read_engine
 
 DEFAULT_PEER = "/work/main/.venv-peer/bin/python"
+FLL_EVAL = Path(__file__).resolve().parent.parent / "tests" / "peer" / "fll_eval.py"
+# The most rules (49, first-order Sugeno), the most inputs among those that import (4), and
+# a Mamdani engine with two outputs at fuzzylite's 1000-point centroid.
+SPEED_ENGINES = ("takagi_sugeno/matlab/invkine1.fll", "takagi_sugeno/matlab/slcp.fll",
+                 "mamdani/matlab/shower.fll")
 
 
 @dataclass(frozen=True)
@@ -101,12 +114,42 @@ def run_engine(fll: Path, folder: Path, tol: float) -> Outcome:
     return Outcome(name, None, int(same.all(axis=1).sum()), data.shape[0], int(at_nan.sum()))
 
 
+def our_speed(fll: Path, n: int, repeat: int, seed: int = 0) -> float:
+    """Our evaluations per second of an imported engine on n uniform samples, best of
+    `repeat` (after one warm-up call)."""
+    text = fll.read_text(encoding="utf-8")
+    engine = read_engine(text, str(fll), "fll")
+    fz = import_model(fll, "fll", text=text, out_path=fll.with_suffix(".fz"))
+    ctrl = compile(load(str(fll.with_suffix(".fz")), text=fz)).controller()
+    rng = np.random.default_rng(seed)
+    x = np.column_stack([rng.uniform(v.lo, v.hi, n) for v in engine.inputs])
+    ctrl.evaluate_array(x[:100])
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        ctrl.evaluate_array(x)
+        times.append(time.perf_counter() - start)
+    return n / min(times)
+
+
+def peer_speed(peer_python: str, fll: Path, n: int, repeat: int, seed: int = 0) -> float:
+    """pyfuzzylite's evaluations per second of the same FLL file (tests/peer/fll_eval.py)."""
+    out = subprocess.run([peer_python, "-I", str(FLL_EVAL), "--bench", str(n), "--seed",
+                          str(seed), "--repeat", str(repeat), str(fll)],
+                         check=True, capture_output=True, text=True)
+    return float(json.loads(out.stdout)["evals_per_s"])
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--peer-python", default=DEFAULT_PEER)
     ap.add_argument("--tol", type=float, default=1e-6,
                     help="allowed error as a fraction of the output's range")
     ap.add_argument("--verbose", action="store_true", help="one line per engine")
+    ap.add_argument("--speed", action="store_true",
+                    help="evaluations per second of three larger engines, beside pyfuzzylite")
+    ap.add_argument("--samples", type=int, default=10_000, help="samples per --speed run")
+    ap.add_argument("--repeat", type=int, default=3, help="--speed runs; the best counts")
     args = ap.parse_args(argv)
     folder = examples_folder(args.peer_python)
     engines = sorted(folder.rglob("*.fll"))
@@ -132,6 +175,14 @@ def main(argv: list[str] | None = None) -> int:
     reasons = Counter(o.reason for o in outcomes if o.reason is not None)
     for reason, count in reasons.most_common():
         print(f"  {count:3d}  {reason}")
+    if args.speed:
+        print(f"\nevaluations per second, {args.samples} uniform samples, best of "
+              f"{args.repeat}:")
+        for name in SPEED_ENGINES:
+            ours = our_speed(folder / name, args.samples, args.repeat)
+            peer = peer_speed(args.peer_python, folder / name, args.samples, args.repeat)
+            print(f"  {name:40s} fuzzydsl {ours:9.3g}   pyfuzzylite {peer:9.3g}   "
+                  f"ratio {ours / peer:5.1f}")
     return 0
 
 
