@@ -114,6 +114,8 @@ def test_engine(name: str, tmp_path: Path) -> None:
     except (FormatError, FuzzyDslError) as exc:
         assert name in REFUSED, f"{name} no longer imports: {exc}"
         assert REFUSED[name] in str(exc)
+        span = exc.span if isinstance(exc, FormatError) else exc.diagnostics[0].span
+        assert span is not None and span.file == str(fll) and span.line >= 1, "unpositioned"
         return
     assert name not in REFUSED, f"{name} imports now: record it as matching"
     ctrl = fuzzydsl.compile(fuzzydsl.load(str(out), text=fz)).controller()
