@@ -39,7 +39,7 @@ class Setting:
 @dataclass(frozen=True)
 class Default:
     output: Token | None  # None: every output
-    slot: Slot
+    slot: Slot | Token  # a Token: `default nan`
 
 
 @dataclass(frozen=True)
@@ -119,7 +119,7 @@ class ControllerLowering(ExprLowering):
     def port_list(self, meta: Meta, *ports: ir.Port) -> list[ir.Port]:
         return list(ports)
 
-    def default_item(self, meta: Meta, output: Token | None, slot: Slot) -> Default:
+    def default_item(self, meta: Meta, output: Token | None, slot: Slot | Token) -> Default:
         return Default(output, slot)
 
     def ctrl_default(self, meta: Meta, *items: Default) -> Defaults:
@@ -165,7 +165,8 @@ class ControllerLowering(ExprLowering):
                 fields[key] = value
             elif isinstance(item, Defaults):
                 for d in item.items:
-                    num = self.value(d.slot)
+                    num = (self.value(d.slot) if isinstance(d.slot, Slot) else
+                           ir.Num(value=math.nan, text="nan", span=self.span(d.slot)))
                     targets = [str(d.output)] if d.output is not None else [
                         p.name for p in outputs]
                     for t in targets:
