@@ -32,10 +32,16 @@ ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
     server_command=[sys.executable, "-m", "fuzzydsl", "lsp"], server_env=ENV))
 async def client(lsp_client: LanguageClient):  # type: ignore[no-untyped-def]
     lsp_client.protocol.fm.features[PUBLISH] = _record
-    await lsp_client.initialize_session(lsp.InitializeParams(
+    result = await lsp_client.initialize_session(lsp.InitializeParams(
         capabilities=lsp.ClientCapabilities(), root_uri=MODELS.as_uri()))
+    provider = result.capabilities.semantic_tokens_provider
+    assert isinstance(provider, lsp.SemanticTokensOptions)
+    LEGEND[:] = provider.legend.token_types
     yield
     await lsp_client.shutdown_session()
+
+
+LEGEND: list[str] = []  # the semantic token types the server announced
 
 
 def uri(path: Path) -> str:
@@ -352,3 +358,319 @@ async def test_references_across_imports(client: LanguageClient) -> None:
 def to_path(u: str) -> str:
     from urllib.parse import unquote, urlparse
     return unquote(urlparse(u).path)
+
+
+async def rename_edits(client: LanguageClient, path: Path, pos: lsp.Position, new: str
+                       ) -> dict[str, list[lsp.TextEdit]]:
+    result = await client.text_document_rename_async(lsp.RenameParams(
+        lsp.TextDocumentIdentifier(uri(path)), pos, new))
+    assert result is not None and result.changes is not None
+    return result.changes
+
+
+async def rename_refused(client: LanguageClient, path: Path, pos: lsp.Position, new: str
+                         ) -> str:
+    from pygls.exceptions import JsonRpcException
+    with pytest.raises(JsonRpcException) as caught:
+        await client.text_document_rename_async(lsp.RenameParams(
+            lsp.TextDocumentIdentifier(uri(path)), pos, new))
+    return str(caught.value.message)
+
+
+
+def edit_places(changes: dict[str, list[lsp.TextEdit]]) -> set[tuple[str, int, int, int]]:
+    """(file name, line, start column, end column) of each edit, all on one line."""
+    out = set()
+    for u, edits in changes.items():
+        for e in edits:
+            assert e.range.start.line == e.range.end.line
+            out.add((Path(to_path(u)).name, e.range.start.line, e.range.start.character,
+                     e.range.end.character))
+    return out
+
+
+def word_places(name: str, text: str, word: str, where: str = "") -> set[tuple[str, int, int, int]]:
+    """(file, line, start, end) of `word` as a whole word on lines matching `where`,
+    comments left out: what the test expects a rename to touch."""
+    import re
+    out = set()
+    for i, line in enumerate(text.splitlines()):
+        code = line.split("#", 1)[0]
+        if re.search(where, code):
+            for m in re.finditer(rf"(?<![A-Za-z_0-9]){word}(?![A-Za-z_0-9])", code):
+                out.add((name, i, m.start(), m.end()))
+    return out
+
+
+def apply_changes(changes: dict[str, list[lsp.TextEdit]], root: Path) -> None:
+    """The edits applied to the copies of the files under `root` (a copy of models/)."""
+    for u, edits in changes.items():
+        path = root / Path(to_path(u)).resolve().relative_to(MODELS.resolve())
+        lines = path.read_text(encoding="utf-8").split("\n")
+        for e in sorted(edits, key=lambda e: (e.range.start.line, e.range.start.character),
+                        reverse=True):
+            ln = lines[e.range.start.line]
+            lines[e.range.start.line] = (ln[:e.range.start.character] + e.new_text
+                                         + ln[e.range.end.character:])
+        path.write_text("\n".join(lines), encoding="utf-8")
+
+
+def compiles_clean(path: Path) -> None:
+    import fuzzydsl
+    loaded = fuzzydsl.load(path)
+    assert not loaded.warnings
+    fuzzydsl.compile(loaded)
+
+
+@pytest.fixture
+def models_copy(tmp_path: Path) -> Path:
+    import shutil
+    shutil.copytree(MODELS, tmp_path / "models")
+    return tmp_path / "models"
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_rename_a_constant_renames_every_cell_naming_it(client: LanguageClient,
+                                                             models_copy: Path) -> None:
+    open_doc(client, HIERARCHY)
+    await diagnostics(client, HIERARCHY, 1)
+    vtext = open_doc(client, VELOCITY)
+    await diagnostics(client, VELOCITY, 1)
+    changes = await rename_edits(client, VELOCITY, position_of(vtext, "  S  = 20", 2), "SLOW")
+    # The declaration, and every cell 'S' of Tables I and II (the row label S is a term).
+    want = word_places("velocity.fz", vtext, "S", r"^\s+S\s+=")
+    for place in word_places("velocity.fz", vtext, "S", r"\|"):
+        line = vtext.splitlines()[place[1]]
+        if place[2] > line.index("|"):
+            want.add(place)
+    assert edit_places(changes) == want and len(want) == 15
+    assert {e.new_text for es in changes.values() for e in es} == {"SLOW"}
+    apply_changes(changes, models_copy)
+    compiles_clean(models_copy / "khepera_hierarchy.fz")
+    assert "  SLOW  = 20\n" in (models_copy / "rules/velocity.fz").read_text(encoding="utf-8")
+    close_doc(client, VELOCITY)
+    close_doc(client, HIERARCHY)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_rename_a_table_and_a_controller_across_imports(client: LanguageClient,
+                                                              models_copy: Path) -> None:
+    htext = open_doc(client, HIERARCHY)
+    await diagnostics(client, HIERARCHY, 1)
+    ttext = (MODELS / "target_flc.fz").read_text(encoding="utf-8")
+    vtext = VELOCITY.read_text(encoding="utf-8")
+    changes = await rename_edits(client, HIERARCHY, position_of(htext, "= table VR", 8),
+                                 "V_right")
+    # Declared in rules/velocity.fz, used by the target controller and by FLC 1-8; the
+    # ports named VR stay.
+    assert edit_places(changes) == (word_places("velocity.fz", vtext, "VR", r"^table VR")
+                                    | word_places("target_flc.fz", ttext, "VR", r"table VR")
+                                    | word_places("khepera_hierarchy.fz", htext, "VR",
+                                                  r"table VR")) - {
+        p for p in word_places("target_flc.fz", ttext, "VR", r"table VR")
+        | word_places("khepera_hierarchy.fz", htext, "VR", r"table VR") if p[2] < 4}
+    assert len(changes) == 3 and sum(len(e) for e in changes.values()) == 3
+    apply_changes(changes, models_copy)
+    compiles_clean(models_copy / "khepera_hierarchy.fz")
+    # FLC 9: its declaration and the instance that calls it.
+    changes = await rename_edits(client, HIERARCHY, position_of(htext, "flc_left(I1", 0),
+                                 "flc_9")
+    assert edit_places(changes) == word_places("khepera_hierarchy.fz", htext, "flc_left")
+    assert len(edit_places(changes)) == 2
+    close_doc(client, HIERARCHY)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_rename_a_term_renames_the_three_input_grids(client: LanguageClient,
+                                                           models_copy: Path) -> None:
+    htext = open_doc(client, HIERARCHY)
+    await diagnostics(client, HIERARCHY, 1)
+    itext = (MODELS / "rules/indices.fz").read_text(encoding="utf-8")
+    changes = await rename_edits(client, HIERARCHY, position_of(htext, "Z M L", 0), "ZERO")
+    # The term Z of `index`: its declaration, and every header label Z of Tables IV-VIII
+    # (row labels, column groups and each group's sub-columns; the cells are numbers).
+    want = (word_places("khepera_hierarchy.fz", htext, "Z", r"Z M L =")
+            | word_places("indices.fz", itext, "Z"))
+    assert edit_places(changes) == want and len(want) == 23
+    apply_changes(changes, models_copy)
+    compiles_clean(models_copy / "khepera_hierarchy.fz")
+    close_doc(client, HIERARCHY)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_a_rename_is_refused_with_its_reason(client: LanguageClient) -> None:
+    htext = open_doc(client, HIERARCHY)
+    await diagnostics(client, HIERARCHY, 1)
+    vtext = open_doc(client, VELOCITY)
+    await diagnostics(client, VELOCITY, 1)
+    const = position_of(vtext, "  S  = 20", 2)
+    msg = await rename_refused(client, VELOCITY, const, "M")
+    assert msg.startswith("cannot rename 'S' to 'M': constant set 'speed' already has a "
+                          "constant 'M' (at ") and msg.endswith("velocity.fz:9)"), msg
+    assert await rename_refused(client, VELOCITY, const, "2fast") == \
+        "'2fast' is not a name: a letter or '_', then letters, digits or '_'"
+    assert await rename_refused(client, VELOCITY, const, "table") == \
+        "'table' is a keyword of the language"
+    msg = await rename_refused(client, HIERARCHY, position_of(htext, "= table VR", 8), "VL")
+    assert msg.startswith("cannot rename 'VR' to 'VL': a table 'VL' is already declared")
+    msg = await rename_refused(client, HIERARCHY, position_of(htext, "flc_left(I1", 0),
+                               "khepera")
+    assert msg.startswith("cannot rename 'flc_left' to 'khepera': a system 'khepera' is "
+                          "already declared")
+    # Table I's rows are terms of d for the target controller and of d_obs for FLC 1-8:
+    # renaming d's VS alone would break FLC 1-8, so the re-check refuses it.
+    msg = await rename_refused(client, VELOCITY, position_of(vtext, "  VS      | S", 2), "VS2")
+    assert msg.startswith("renaming term 'VS' to 'VS2' would break the model: ")
+    assert "'d_obs'" in msg and "velocity.fz:17: " in msg
+    # Refusals are answers: the server goes on serving, the model unchanged.
+    assert await diagnostics(client, VELOCITY, 1) == []
+    assert await hover_at(client, VELOCITY, const) == "constant `speed.S` = 20 mm/s"
+    close_doc(client, VELOCITY)
+    close_doc(client, HIERARCHY)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_prepare_rename(client: LanguageClient) -> None:
+    from pygls.exceptions import JsonRpcException
+    open_doc(client, HIERARCHY)
+    await diagnostics(client, HIERARCHY, 1)
+    vtext = open_doc(client, VELOCITY)
+    await diagnostics(client, VELOCITY, 1)
+    ident = lsp.TextDocumentIdentifier(uri(VELOCITY))
+    cell = position_of(vtext, "VS      | S", 10)
+    got = await client.text_document_prepare_rename_async(lsp.PrepareRenameParams(ident, cell))
+    assert got == lsp.PrepareRenamePlaceholder(
+        lsp.Range(cell, lsp.Position(cell.line, cell.character + 1)), "S")
+    for pos, message in [
+            (position_of(vtext, "table VR"), "nothing to rename here: put the cursor on the "
+             "name of a term, constant, table or controller"),
+            (position_of(vtext, "phi) : speed", 0), "'phi' is a variable: only terms, "
+             "constants, tables and controllers are renamed"),
+            (position_of(vtext, "speed tunable", 0), "'speed' is a const set: only terms, "
+             "constants, tables and controllers are renamed")]:
+        with pytest.raises(JsonRpcException) as caught:
+            await client.text_document_prepare_rename_async(lsp.PrepareRenameParams(ident, pos))
+        assert caught.value.message == message
+    close_doc(client, VELOCITY)
+    close_doc(client, HIERARCHY)
+
+
+def decoded(text: str, data: list[int], legend: list[str]) -> list[tuple[int, str, str]]:
+    """(line, token text, token type) from LSP's relative encoding (ASCII text)."""
+    lines = text.splitlines()
+    out = []
+    line = col = 0
+    for i in range(0, len(data), 5):
+        dl, dc, length, kind, _mods = data[i:i + 5]
+        line += dl
+        col = col + dc if dl == 0 else dc
+        out.append((line, lines[line][col:col + length], legend[kind]))
+    return out
+
+
+async def semantic(client: LanguageClient, path: Path, text: str
+                   ) -> list[tuple[int, str, str]]:
+    result = await client.text_document_semantic_tokens_full_async(lsp.SemanticTokensParams(
+        lsp.TextDocumentIdentifier(uri(path))))
+    assert result is not None
+    return decoded(text, list(result.data), LEGEND)
+
+
+def on_line(tokens: list[tuple[int, str, str]], text: str, start: str) -> list[tuple[str, str]]:
+    line = next(i for i, ln in enumerate(text.splitlines()) if ln.startswith(start))
+    return [(t, k) for n, t, k in tokens if n == line]
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_semantic_tokens_on_the_hierarchy(client: LanguageClient) -> None:
+    htext = open_doc(client, HIERARCHY)
+    await diagnostics(client, HIERARCHY, 1)
+    tokens = await semantic(client, HIERARCHY, htext)
+    assert on_line(tokens, htext, "input index") == [
+        ("input", "keyword"), ("index", "variable"), ("0", "number"), ("2", "number")]
+    assert on_line(tokens, htext, "  Z M L") == [
+        ("Z", "term"), ("M", "term"), ("L", "term"), ("=", "operator"),
+        ("gauss_partition", "function")]
+    assert on_line(tokens, htext, "controller sensor") == [
+        ("controller", "keyword"), ("sensor", "controller"), ("d", "parameter"),
+        ("d_obs", "variable"), ("phi", "parameter"), ("->", "operator"),
+        ("I0", "parameter"), ("index_out", "variable"), ("VR", "parameter"),
+        ("V_R", "variable"), ("VL", "parameter"), ("V_L", "variable")]
+    assert on_line(tokens, htext, "  VR = table VR") == [
+        ("VR", "parameter"), ("=", "operator"), ("table", "keyword"), ("VR", "table")]
+    assert on_line(tokens, htext, "  const k_rep") == [
+        ("const", "keyword"), ("k_rep", "constant"), ("=", "operator"), ("1", "number"),
+        ("tunable", "keyword"), ("0", "number"), ("2", "number")]
+    assert on_line(tokens, htext, "  left ") == [
+        ("left", "parameter"), ("=", "operator"), ("flc_left", "controller"),
+        ("sensor", "parameter"), ("1", "number"), (".", "operator"), ("I0", "parameter"),
+        ("sensor", "parameter"), ("2", "number"), (".", "operator"), ("I0", "parameter"),
+        ("sensor", "parameter"), ("3", "number"), (".", "operator"), ("I0", "parameter"),
+        ("# FLC 9", "comment")]
+    assert on_line(tokens, htext, 'import "rules/indices') == [
+        ("import", "keyword"), ('"rules/indices.fz"', "string")]
+    comments = [t for _n, t, k in tokens if k == "comment"]
+    assert comments == [ln[ln.index("#"):] for ln in htext.splitlines() if "#" in ln]
+    vtext = open_doc(client, VELOCITY)
+    await diagnostics(client, VELOCITY, 1)
+    tokens = await semantic(client, VELOCITY, vtext)
+    assert on_line(tokens, vtext, "  VS      | S   S") == [
+        ("VS", "term"), ("|", "operator"),
+        *[(c, "constant") for c in ("S", "S", "Z", "Z", "S", "M", "L")]]
+    assert on_line(tokens, vtext, "  d \\ phi") == [
+        ("d", "variable"), ("\\", "operator"), ("phi", "variable"), ("|", "operator"),
+        *[(t, "term") for t in ("NL", "NM", "NS", "Z", "PS", "PM", "PL")]]
+    close_doc(client, VELOCITY)
+    close_doc(client, HIERARCHY)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_semantic_tokens_classify_every_bundled_model(client: LanguageClient) -> None:
+    import re
+    for path in sorted(MODELS.rglob("*.fz")):
+        text = open_doc(client, path)
+        await diagnostics(client, path, 1)
+        tokens = await semantic(client, path, text)
+        for _n, t, kind in tokens:
+            if kind == "number":
+                float(t)
+            elif kind == "comment":
+                assert t.startswith("#")
+            elif kind == "operator":
+                assert re.fullmatch(r"->|\.\.|[\\|~=+\-*/^%.]", t), t
+            else:
+                assert re.fullmatch(r'[A-Za-z_]\w*|"[^"]*"', t), (path, t, kind)
+        # Every number of the text outside comments is a number token.
+        code = "\n".join(ln.split("#", 1)[0] for ln in text.splitlines())
+        numbers = re.findall(r"(?<![A-Za-z_0-9])\d+(?:\.\d+)?(?:[eE][+-]?\d+)?", code)
+        assert [t for _n, t, k in tokens if k == "number"] == numbers, path
+        close_doc(client, path)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_inlay_hints_show_each_constant_cells_value(client: LanguageClient) -> None:
+    import re
+    vtext = open_doc(client, VELOCITY)
+    await diagnostics(client, VELOCITY, 1)
+    values = dict(re.findall(r"^  (\w+)\s+= (\d+)$", vtext, re.MULTILINE))
+    assert values == {"Z": "0", "S": "20", "M": "40", "L": "60", "VL": "80"}
+    want = []
+    for i, line in enumerate(vtext.splitlines()):
+        if "|" in line and "\\" not in line:
+            bar = line.index("|")
+            for m in re.finditer(r"\w+", line[bar:]):
+                want.append((i, bar + m.end(), "=" + values[m.group()]))
+    assert len(want) == 70  # Tables I and II, 5 x 7 cells each
+    ident = lsp.TextDocumentIdentifier(uri(VELOCITY))
+    everything = lsp.Range(lsp.Position(0, 0), lsp.Position(len(vtext.splitlines()), 0))
+    hints = await client.text_document_inlay_hint_async(lsp.InlayHintParams(ident, everything))
+    assert hints is not None
+    assert [(h.position.line, h.position.character, h.label) for h in hints] == want
+    assert hints[0].tooltip == "speed.S = 20 mm/s"
+    # Only the cells in the range asked for: the first row of Table I.
+    row = want[0][0]
+    hints = await client.text_document_inlay_hint_async(lsp.InlayHintParams(
+        ident, lsp.Range(lsp.Position(row, 0), lsp.Position(row, 80))))
+    assert hints is not None
+    assert [h.label for h in hints] == ["=20", "=20", "=0", "=0", "=20", "=40", "=60"]
+    close_doc(client, VELOCITY)

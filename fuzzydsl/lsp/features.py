@@ -71,6 +71,10 @@ class Names:
             return None
         return ctrl.input_port(name) or ctrl.output_port(name)
 
+    def variable_of(self, term: Term) -> Variable | None:
+        return next((v for v in self.variables.values() if any(t is term for t in v.terms)),
+                    None)
+
     def term(self, var: str | None, name: str) -> Term | None:
         v = self.variables.get(var or "")
         return next((t for t in v.terms if t.name == name), None) if v else None
@@ -157,17 +161,52 @@ def controller_hover(c: Controller) -> str:
 
 def resolve(names: Names, target: Target) -> Node | None:
     """The declaration a target names (None when it names nothing known)."""
+    found_all = resolve_all(names, target)
+    return found_all[0] if found_all else None
+
+
+def axis_variables(names: Names, table: Table, axis: str) -> list[str]:
+    """The variables a table's axis stands for: the ports it is bound to, in every
+    controller using the table (by name or in order), or a variable of that name."""
+    out: list[str] = []
+    if axis in table.axes:
+        at = table.axes.index(axis)
+        for ctrl in names.controllers.values():
+            for use in ctrl.tables:
+                bound = use.bindings or table.axes
+                port = ctrl.input_port(bound[at]) if use.table == table.name \
+                    and at < len(bound) else None
+                if port is not None and port.var not in out:
+                    out.append(port.var)
+    return out or [axis]
+
+
+def resolve_all(names: Names, target: Target) -> list[Node]:
+    """Every declaration a target may name: a grid header's label is a term of each
+    variable its axis is bound to; anything else names one declaration or none."""
+    k = target.kind
+    if k == "term" and target.table is not None:
+        found = [names.term(var, target.name)
+                 for var in axis_variables(names, target.table, target.scope or "")]
+        return [t for t in found if t is not None]
+    if k == "cell" and target.table is not None and target.cell is not None:
+        out_var = target.table.value_set
+        if target.cell.label is None or out_var is None:
+            return []
+        if out_var in names.variables and out_var not in names.const_sets:  # Mamdani
+            term = names.term(out_var, target.cell.label)
+            return [term] if term is not None else []
+    node = _resolve_one(names, target)
+    return [node] if node is not None else []
+
+
+def _resolve_one(names: Names, target: Target) -> Node | None:
     k = target.kind
     if k == "variable":
         return names.variables.get(target.name)
     if k == "term":
-        if target.table is not None:  # a grid header: the term of that axis's variable
-            return names.term(target.scope, target.name)
         return names.term(target.scope, target.name)
     if k in ("const", "cell"):
-        if k == "cell" and target.cell is not None and target.table is not None \
-                and not target.table.value_set and target.cell.label is not None:
-            return None
         found = names.const(target.scope, target.name)
         return found[1] if found else None
     if k == "const_set":
@@ -212,7 +251,7 @@ def _hover_text(names: Names, target: Target) -> str | None:
     if isinstance(node, Variable):
         return variable_hover(node)
     if isinstance(node, Term):
-        var = names.variables.get(target.scope or "")
+        var = names.variable_of(node)
         return term_hover(var, node) if var else None
     if isinstance(node, Const):
         found = names.const(target.scope, target.name)
@@ -376,10 +415,27 @@ def references(views: Iterable[FileView], names: Names, decl: Span,
             target = target_at(v.tree, v.decls, at, v.extents)
             if target is None:
                 continue
-            node = resolve(names, target)
+            node = next((n for n in resolve_all(names, target) if _same(n.span, decl)), None)
             is_decl = node is not None and node.span is not None \
                 and node.span.start == at and node.span.file == v.decls.path
-            if node is not None and _same(node.span, decl) and (include_declaration
-                                                                or not is_decl):
+            if node is not None and (include_declaration or not is_decl):
                 out.append((v.decls.path, at, tok.end_pos or at))
+    return out
+
+
+def constant_hints(view: FileView, names: Names, start: int, end: int
+                   ) -> list[tuple[int, str, str]]:
+    """(offset, label, tooltip) of an inlay hint after each table cell in [start, end]
+    that names a constant: the constant's value, '=20' after a cell 'S'."""
+    out: list[tuple[int, str, str]] = []
+    for table in view.decls.tables:
+        cs = names.const_sets.get(table.value_set or "")
+        if cs is None:
+            continue
+        for cell in table.cells:
+            c = cs.get(cell.label) if cell.label is not None else None
+            if c is None or cell.span is None or not start <= cell.span.start <= end:
+                continue
+            out.append((cell.span.start + len(cell.label or ""), f"={_num(c.value)}",
+                        f"{cs.name}.{c.name} = {_num(c.value)}{_unit(cs.unit)}"))
     return out

@@ -75,6 +75,30 @@ def _grid_target(decls: FileDecls, extents: Extents, offset: int) -> Target | No
     return None
 
 
+def _repeated_sub_label(decls: FileDecls, tok: Token) -> Target | None:
+    """A sub-column label of a 3-input grid's second or later group: the table keeps the
+    spans of the first group only, and the others repeat it on the same line."""
+    for table in decls.tables:
+        if len(table.layout) != 3:
+            continue
+        axis = table.layout[2]
+        first = table.label_spans.get(axis, [])
+        if first and first[0].line == tok.line and (tok.start_pos or 0) > first[-1].end \
+                and str(tok) in table.labels.get(axis, []):
+            return Target("term", str(tok), tok.start_pos or 0, tok.end_pos or 0, axis, table)
+    return None
+
+
+def _instance_controller(decls: FileDecls, system: str, attr: Tree[Token]) -> str | None:
+    """The controller of the instance an `attr` node reads (`sensor[i].I0`: sensor's)."""
+    base: Tree[Token] | Token = attr.children[0]
+    while isinstance(base, Tree) and base.children:
+        base = base.children[0]
+    sysm = next((s for s in decls.systems if s.name == system), None)
+    inst = next((i for i in sysm.instances if i.name == str(base)), None) if sysm else None
+    return inst.controller if inst is not None else None
+
+
 def target_at(tree: Tree[Token] | None, decls: FileDecls, offset: int,
               extents: Extents | None = None) -> Target | None:
     """What the token at `offset` names, or None (a keyword, a number, nothing)."""
@@ -87,6 +111,8 @@ def target_at(tree: Tree[Token] | None, decls: FileDecls, offset: int,
     if found is None:
         return None
     tok, path = found
+    if tok.type == "NAME" and path[-1].data == "cell":
+        return _repeated_sub_label(decls, tok)
     parent = path[-1]
     item = path[1] if len(path) > 1 else parent
     start, end = tok.start_pos or 0, tok.end_pos or 0
@@ -120,6 +146,8 @@ def target_at(tree: Tree[Token] | None, decls: FileDecls, offset: int,
         return t("const", str(top))
     if kind == "table_decl":
         return t("table") if tok is first else t("variable")
+    if kind == "grid_head":  # `d \ phi`: the axes, as in the table's signature
+        return t("variable")
     if kind == "value_type":
         return t("const_set")
     if kind in ("controller_decl", "system_decl") and tok is first:
@@ -151,6 +179,9 @@ def target_at(tree: Tree[Token] | None, decls: FileDecls, offset: int,
         return t("instance", str(top))
     if kind == "sys_const" and tok is first:
         return t("sys_const", str(top))
+    if kind == "attr" and item.data == "system_decl":  # sensor[i].I0: an instance's port
+        ctrl_name = _instance_controller(decls, str(top), parent)
+        return port(str(tok)) if ctrl_name is None else t("port", ctrl_name)
     if kind == "ref":
         if item.data == "system_decl":
             return t("instance", str(top))

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from lsprotocol import types as lsp
+from pygls.exceptions import JsonRpcException
 from pygls.lsp.server import LanguageServer
 from pygls.protocol import LanguageServerProtocol, lsp_method
 from pygls.uris import from_fs_path, to_fs_path
@@ -25,7 +26,7 @@ from ..diagnostics import Diagnostic, FuzzyDslError, Severity, Span
 from ..fmt import format_checked
 from ..loader import display_path
 from ..lower import FileDecls
-from . import features
+from . import features, rename, semantic
 from .analysis import Analysis, FileView, analyse, clean_text, file_of, view
 from .positions import LineIndex
 
@@ -116,6 +117,17 @@ class FzServer(LanguageServer):
         held = {f for a in self.analyses.values() if a.root in paths
                 for f in a.files if f != a.root}
         return {p for p in paths if p not in held}
+
+    def tree_views(self, doc: Document) -> list[FileView]:
+        """The parsed files of every checked tree holding `doc` (open ones from memory)."""
+        trees = [a for a in self.analyses.values() if doc.path in a.files]
+        paths = sorted({p for a in trees for p in a.files} | {doc.path})
+        views = []
+        for path in paths:
+            open_doc = self.doc_at(path)
+            views.append(open_doc.view if open_doc is not None
+                         else view(path, self.text_of(path)))
+        return views
 
     def names_for(self, doc: Document) -> features.Names:
         tree = next((a for a in self.analyses.values() if doc.path in a.files), None)
@@ -385,14 +397,8 @@ def references(ls: FzServer, params: lsp.ReferenceParams) -> list[lsp.Location]:
         decl = features.definition(doc.view, names, offset)
         if decl is None:
             return []
-        tree = next((a for a in ls.analyses.values() if doc.path in a.files), None)
-        paths = sorted(tree.files) if tree is not None else [doc.path]
-        views = []
-        for path in paths:
-            open_doc = ls.doc_at(path)
-            views.append(open_doc.view if open_doc is not None
-                         else view(path, ls.text_of(path)))
-        found = features.references(views, names, decl, params.context.include_declaration)
+        found = features.references(ls.tree_views(doc), names, decl,
+                                    params.context.include_declaration)
         out = []
         for shown, start, end in found:
             path = file_of(shown)
@@ -428,7 +434,117 @@ def code_action(ls: FzServer, params: lsp.CodeActionParams) -> list[lsp.CodeActi
     return _with_doc(params.text_document.uri, run, [])
 
 
+# LSP's RequestFailed: the request was valid but is refused (the message says why).
+REQUEST_FAILED = -32803
+
+
+def _refused(exc: rename.RenameRefused) -> JsonRpcException:
+    return JsonRpcException(str(exc), code=REQUEST_FAILED)
+
+
+@server.feature(lsp.TEXT_DOCUMENT_PREPARE_RENAME)
+def prepare_rename(ls: FzServer, params: lsp.PrepareRenameParams
+                   ) -> lsp.PrepareRenamePlaceholder | None:
+    """The name a rename at the cursor renames, or an error saying why none is."""
+    def run(doc: Document) -> lsp.PrepareRenamePlaceholder:
+        offset = doc.lines.offset(params.position.line, params.position.character)
+        try:
+            target, _node = rename.subject(doc.view, ls.names_for(doc), offset)
+        except rename.RenameRefused as exc:
+            raise _refused(exc) from None
+        rng = lsp.Range(lsp.Position(*doc.lines.position(target.start)),
+                        lsp.Position(*doc.lines.position(target.end)))
+        return lsp.PrepareRenamePlaceholder(rng, target.name)
+    return _with_doc(params.text_document.uri, run, None)
+
+
+@server.feature(lsp.TEXT_DOCUMENT_RENAME, lsp.RenameOptions(prepare_provider=True))
+async def rename_symbol(ls: FzServer, params: lsp.RenameParams) -> lsp.WorkspaceEdit | None:
+    """Every occurrence of a term, constant, table or controller in its model tree, renamed;
+    refused when the new name is taken, not a name, or would add an error."""
+    doc = ls.docs.get(params.text_document.uri)
+    if doc is None:
+        return None
+    offset = doc.lines.offset(params.position.line, params.position.character)
+    names = ls.names_for(doc)
+    new = params.new_name
+    try:
+        _target, node = rename.subject(doc.view, names, offset)
+        rename.check_new_name(names, node, new)
+    except rename.RenameRefused as exc:
+        raise _refused(exc) from None
+    assert node.span is not None  # subject() gives only declarations it can place
+    found = [(file_of(shown), a, b) for shown, a, b in
+             features.references(ls.tree_views(doc), names, node.span, True)]
+    if new == node.name or not found:
+        return lsp.WorkspaceEdit(changes={})
+    texts = {path: ls.text_of(path) for path, _a, _b in found}
+    renamed = rename.renamed_texts(texts, found, new)
+    loop = asyncio.get_running_loop()
+    for before in [a for a in list(ls.analyses.values()) if a.files & set(renamed)]:
+        after = await loop.run_in_executor(None, analyse, before.root,
+                                           {**ls.texts(), **renamed})
+        broken = rename.added_errors(before, after)
+        if broken:
+            d = broken[0]
+            where = f"{d.span.file}:{d.span.line}: " if d.span else ""
+            raise _refused(rename.RenameRefused(
+                f"renaming {rename.what(node)} '{node.name}' to '{new}' would break the "
+                f"model: {where}{d.message}"))
+    changes: dict[str, list[lsp.TextEdit]] = {}
+    for path, start, end in sorted(found):
+        span = Span(file=display_path(path), line=1, column=1, end_line=1, end_column=1,
+                    start=start, end=end)
+        target_doc = ls.doc_at(path)
+        u = target_doc.uri if target_doc is not None else from_fs_path(str(path)) \
+            or path.as_uri()
+        changes.setdefault(u, []).append(lsp.TextEdit(ls.range_of(path, span), new))
+    return lsp.WorkspaceEdit(changes=changes)
+
+
+SEMANTIC_LEGEND = lsp.SemanticTokensLegend(token_types=list(semantic.TOKEN_TYPES),
+                                           token_modifiers=[])
+
+
+@server.feature(lsp.TEXT_DOCUMENT_SEMANTIC_TOKENS_FULL, SEMANTIC_LEGEND)
+def semantic_tokens(ls: FzServer, params: lsp.SemanticTokensParams) -> lsp.SemanticTokens:
+    """Every token of the document, classified (none for a text too long to parse here:
+    the TextMate grammar still colours it)."""
+    def run(doc: Document) -> lsp.SemanticTokens:
+        if len(doc.text) > SYNC_PARSE_LIMIT:
+            return lsp.SemanticTokens(data=[])
+        tokens = semantic.classify(doc.view, ls.names_for(doc))
+        return lsp.SemanticTokens(data=semantic.encode(doc.text, tokens))
+    return _with_doc(params.text_document.uri, run, lsp.SemanticTokens(data=[]))
+
+
+@server.feature(lsp.TEXT_DOCUMENT_INLAY_HINT)
+def inlay_hints(ls: FzServer, params: lsp.InlayHintParams) -> list[lsp.InlayHint]:
+    """A named constant's value after each table cell in the range that names it."""
+    def run(doc: Document) -> list[lsp.InlayHint]:
+        r = params.range
+        bom = 1 if doc.text.startswith("\ufeff") else 0  # the view's offsets skip it
+        start = doc.lines.offset(r.start.line, r.start.character) - bom
+        end = doc.lines.offset(r.end.line, r.end.character) - bom
+        return [lsp.InlayHint(lsp.Position(*doc.lines.position(at + bom)), label,
+                              kind=lsp.InlayHintKind.Parameter, tooltip=tip)
+                for at, label, tip in
+                features.constant_hints(doc.view, ls.names_for(doc), start, end)]
+    return _with_doc(params.text_document.uri, run, [])
+
+
+class RefusalsUnlogged(logging.Filter):
+    """pygls logs every error answer with its traceback; a refused rename is an answer,
+    not a failure of the server."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return not (isinstance(exc, JsonRpcException) and exc.code == REQUEST_FAILED)
+
+
 def run() -> None:
     """Serve over stdin and stdout until the client says exit."""
     logging.basicConfig(level=logging.WARNING, format="fuzzydsl lsp: %(message)s")
+    for handler in logging.getLogger().handlers:
+        handler.addFilter(RefusalsUnlogged())
     server.start_io()
