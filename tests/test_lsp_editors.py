@@ -92,3 +92,25 @@ def test_the_textmate_grammar_names_every_registered_shape() -> None:
     text = json.dumps(grammar)
     (names,) = re.findall(r"\(gauss\|([a-z0-9_|]+)\)", text)
     assert set(SHAPES) <= {"gauss", *names.split("|")}
+
+
+def test_every_bundled_model_has_a_grammar_snapshot() -> None:
+    """vscode-tmgrammar-snap (run by .ci/run where Node.js is) reads each bundled model
+    through a link under editors/vscode/tests/snap/ and compares it with its .snap."""
+    snap = VSCODE / "tests" / "snap"
+    models = sorted(p.relative_to(ROOT) for p in (ROOT / "models").rglob("*.fz"))
+    links = sorted(p.relative_to(snap) for p in snap.rglob("*.fz"))
+    assert links == models
+    for rel in models:
+        link = snap / rel
+        assert link.is_symlink() and link.resolve() == (ROOT / rel).resolve(), rel
+        assert (snap / f"{rel}.snap").is_file(), rel
+
+
+def test_the_grammar_tester_is_pinned() -> None:
+    manifest = json.loads((VSCODE / "package.json").read_text(encoding="utf-8"))
+    version = manifest["devDependencies"]["vscode-tmgrammar-test"]
+    assert re.fullmatch(r"\d+\.\d+\.\d+", version), version
+    lock = json.loads((VSCODE / "package-lock.json").read_text(encoding="utf-8"))
+    assert lock["packages"]["node_modules/vscode-tmgrammar-test"]["version"] == version
+    assert "tests/unit/*.test.fz" in manifest["scripts"]["test:grammar"]
