@@ -52,7 +52,7 @@ async def diagnostics(client: LanguageClient, path: Path, version: int
                       ) -> list[lsp.Diagnostic]:
     """The diagnostics published for `path` at `version` (waiting up to 30 s for them)."""
     async def wait() -> list[lsp.Diagnostic]:
-        while PUBLISHED.get(uri(path), (None, []))[0] != version:
+        while PUBLISHED.get(uri(path), (-1, []))[0] != version:  # None: any, once published
             await asyncio.sleep(0.005)
         return PUBLISHED[uri(path)][1]
     return await asyncio.wait_for(wait(), 30)
@@ -65,6 +65,10 @@ PUBLISHED: dict[str, tuple[int | None, list[lsp.Diagnostic]]] = {}
 
 def _record(params: lsp.PublishDiagnosticsParams) -> None:
     PUBLISHED[params.uri] = (params.version, list(params.diagnostics))
+    HISTORY.setdefault(params.uri, []).append(params.version)
+
+
+HISTORY: dict[str, list[int | None]] = {}  # every version published, per URI
 
 
 def open_doc(client: LanguageClient, path: Path, text: str | None = None) -> str:
@@ -674,3 +678,96 @@ async def test_inlay_hints_show_each_constant_cells_value(client: LanguageClient
     assert hints is not None
     assert [h.label for h in hints] == ["=20", "=20", "=0", "=0", "=20", "=40", "=60"]
     close_doc(client, VELOCITY)
+
+
+def end_of(text: str) -> tuple[int, int, int, int]:
+    """The empty range at the end of `text` (lines end at \\n here)."""
+    line = text.count("\n")
+    col = len(text) - (text.rfind("\n") + 1)
+    return line, col, line, col
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_typing_a_table_row_by_row(client: LanguageClient) -> None:
+    """A scripted session: a table typed a line at a time, a typo made and fixed; after
+    each step the diagnostics are exactly `fuzzydsl compile`'s on the text so far."""
+    path = MODELS / "scratch_session.fz"
+    text = ("input d [0, 1] {\n  N F = tri_partition()\n}\n"
+            "input a [0, 1] {\n  L R = tri_partition()\n}\n"
+            "output v [0, 10]\n"
+            "consts speed {\n  S = 1\n  M = 5\n}\n"
+            "controller c(d, a) -> (v) {\n  default 0\n  v = table T\n}\n")
+    open_doc(client, path, text)
+    first = shown(await diagnostics(client, path, 1))
+    assert first == expected(path, text) and first  # table T is not declared yet
+    steps = ["table T(d, a) : speed {\n", "  d \\ a | L  R\n", "  N     | S  M\n",
+             "  F     | M  Q\n", "}\n"]
+    for version, typed in enumerate(steps, start=2):
+        change(client, path, version, typed, end_of(text))
+        text += typed
+        got = shown(await diagnostics(client, path, version))
+        assert got == expected(path, text), (typed, got)
+        assert got, typed  # unclosed, then one row short, then the typo Q
+    assert any("'Q'" in m for *_pos, m in got)
+    q = text.rindex("Q")
+    line = text.count("\n", 0, q)
+    col = q - (text.rfind("\n", 0, q) + 1)
+    change(client, path, 7, "S", (line, col, line, col + 1))
+    assert await diagnostics(client, path, 7) == []
+    close_doc(client, path)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_a_10_mb_paste_is_superseded_and_blocks_no_request(client: LanguageClient
+                                                                 ) -> None:
+    open_doc(client, HIERARCHY)
+    await diagnostics(client, HIERARCHY, 1)
+    text = open_doc(client, VELOCITY)
+    await diagnostics(client, VELOCITY, 1)
+    ident = lsp.TextDocumentIdentifier(uri(VELOCITY))
+    pasted = "consts big {\n" + "".join(f"  c{i} = {i}\n" for i in range(600_000)) + "}\n"
+    assert len(pasted) > 10_000_000
+    HISTORY.pop(uri(VELOCITY), None)
+    change(client, VELOCITY, 2, pasted, end_of(text))
+    # While the long text is checked, requests are answered (from the last parsed text).
+    const = position_of(text, "  S  = 20", 2)
+    assert await hover_at(client, VELOCITY, const) == "constant `speed.S` = 20 mm/s"
+    await client.text_document_document_symbol_async(lsp.DocumentSymbolParams(ident))
+    await client.text_document_semantic_tokens_full_async(lsp.SemanticTokensParams(ident))
+    await client.text_document_completion_async(lsp.CompletionParams(ident, const))
+    # The paste undone: its check is superseded, never published; the text is clean.
+    change(client, VELOCITY, 3, text)
+    assert await diagnostics(client, VELOCITY, 3) == []
+    assert 2 not in HISTORY[uri(VELOCITY)]
+    assert await hover_at(client, VELOCITY, const) == "constant `speed.S` = 20 mm/s"
+    close_doc(client, VELOCITY)
+    close_doc(client, HIERARCHY)
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_an_import_of_invalid_utf8_is_a_diagnostic(client: LanguageClient,
+                                                         tmp_path: Path) -> None:
+    (tmp_path / "bad.fz").write_bytes(b"input x [0, 1] {\n  A B = tri_partition()\n}\n"
+                                      b"# caf\xe9 \xff\xfe\n")
+    root = tmp_path / "root.fz"
+    text = ('import "bad.fz"\noutput y [0, 1]\n'
+            "controller c(x) -> (y) {\n  default 0\n  rules { if x is A then y = 1 }\n}\n")
+    root.write_text(text, encoding="utf-8")
+    open_doc(client, root)
+    got = shown(await diagnostics(client, root, 1))
+    bad = await diagnostics(client, tmp_path / "bad.fz", None)  # not open: no version
+    import fuzzydsl
+    with pytest.raises(fzd.FuzzyDslError) as caught:
+        fuzzydsl.load(root)
+    want = sorted((d.severity.value, d.span.line - 1, d.span.column - 1, d.message)
+                  for d in caught.value.diagnostics if d.span)
+    assert got + shown(bad) == want and want
+    assert "UTF-8" in want[0][3]
+    # The server goes on: the import fixed on disk and announced, the root is clean.
+    (tmp_path / "bad.fz").write_text("input x [0, 1] {\n  A B = tri_partition()\n}\n",
+                                     encoding="utf-8")
+    client.workspace_did_change_watched_files(lsp.DidChangeWatchedFilesParams([
+        lsp.FileEvent(uri(tmp_path / "bad.fz"), lsp.FileChangeType.Changed)]))
+    change(client, root, 2, text)
+    assert await diagnostics(client, root, 2) == []
+    close_doc(client, root)

@@ -28,6 +28,7 @@ from ..loader import display_path
 from ..lower import FileDecls
 from . import features, rename, semantic
 from .analysis import Analysis, FileView, analyse, clean_text, file_of, view
+from .isolated import analyse_isolated
 from .positions import LineIndex
 
 log = logging.getLogger("fuzzydsl.lsp")
@@ -155,10 +156,12 @@ class FzServer(LanguageServer):
                     if root in self._dirty:
                         continue  # superseded: the next round checks the newer text
                     try:
-                        result = await loop.run_in_executor(None, analyse, root, texts)
+                        result = await self._analyse(root, texts)
                     except Exception:  # an internal error: logged, the server goes on
                         log.exception("checking %s failed", root)
                         continue
+                    if result is None:
+                        continue  # superseded: the next round checks the newer text
                     if root in {d.path for d in self.docs.values()}:
                         self.analyses[root] = result
                 if not self._dirty:
@@ -178,6 +181,24 @@ class FzServer(LanguageServer):
             self._running = False
             if self._dirty:
                 self.changed(next(iter(self._dirty)))
+
+    async def _analyse(self, root: Path, texts: dict[Path, str]) -> Analysis | None:
+        """`analyse` on the worker thread; with a long open text, in a child process that a
+        change to the tree kills (None then)."""
+        long = [p for p, t in texts.items() if len(t) > SYNC_PARSE_LIMIT]
+        if not long:
+            return await asyncio.get_running_loop().run_in_executor(None, analyse, root, texts)
+        tree = {root} | (self.analyses[root].files if root in self.analyses else set())
+        sent = dict(texts)
+        done = await analyse_isolated(root, texts, long, lambda: bool(self._dirty & tree))
+        if done is None:
+            return None
+        result, views = done
+        for path, parsed in views.items():
+            doc = self.doc_at(path)
+            if doc is not None and doc.text == sent[path]:
+                doc.set_view(doc.text, parsed)
+        return result
 
     def publish(self) -> None:
         by_file: dict[Path, list[Diagnostic]] = {}
@@ -344,17 +365,21 @@ def document_symbols(ls: FzServer, params: lsp.DocumentSymbolParams
 
 
 @server.feature(lsp.TEXT_DOCUMENT_FORMATTING)
-def formatting(ls: FzServer, params: lsp.DocumentFormattingParams) -> list[lsp.TextEdit]:
-    def run(doc: Document) -> list[lsp.TextEdit]:
-        try:
-            out = format_checked(doc.text, display_path(doc.path))
-        except FuzzyDslError:
-            return []  # the diagnostics already say why
-        if out == doc.text:
-            return []
-        end = lsp.Position(*doc.lines.end())
-        return [lsp.TextEdit(lsp.Range(lsp.Position(0, 0), end), out)]
-    return _with_doc(params.text_document.uri, run, [])
+async def formatting(ls: FzServer, params: lsp.DocumentFormattingParams) -> list[lsp.TextEdit]:
+    """`fuzzydsl fmt`'s text as one edit, formatted off the loop (a long text takes its
+    parse seconds: the other requests are answered meanwhile)."""
+    doc = ls.docs.get(params.text_document.uri)
+    if doc is None:
+        return []
+    text, lines = doc.text, doc.lines
+    try:
+        out = await asyncio.get_running_loop().run_in_executor(
+            None, format_checked, text, display_path(doc.path))
+    except FuzzyDslError:
+        return []  # the diagnostics already say why
+    if out == text:
+        return []
+    return [lsp.TextEdit(lsp.Range(lsp.Position(0, 0), lsp.Position(*lines.end())), out)]
 
 
 _COMPLETION_KINDS = {"term": lsp.CompletionItemKind.EnumMember,
