@@ -14,5 +14,6 @@ vim.api.nvim_create_autocmd("FileType", {
       root_dir = vim.fs.root(args.buf, { ".git", "pyproject.toml" })
         or vim.fs.dirname(vim.api.nvim_buf_get_name(args.buf)),
     })
+    vim.lsp.inlay_hint.enable(true, { bufnr = args.buf })  -- constants' values in tables
   end,
 })
