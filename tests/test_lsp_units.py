@@ -7,7 +7,7 @@ import importlib.util
 from pathlib import Path
 
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from fuzzydsl.cli import main
@@ -32,6 +32,26 @@ def test_offsets_and_positions_round_trip(text: str) -> None:
         start = index.offset(n, 0)
         assert index.offset(n, 10**6) == start + len(ln)
         assert index.position(start + len(ln)) == (n, utf16_length(ln))
+
+
+@given(TEXT, st.integers(0, 40), st.integers(0, 5), TEXT)
+@example("a\rb", 2, 0, "\n")  # an \n typed after a line's \r: one break, \r\n
+@example("a\rx\nb", 2, 1, "")  # the x between \r and \n deleted: the two lines join
+def test_an_edited_index_is_the_index_of_the_edited_text(text: str, at: int, cut: int,
+                                                         inserted: str) -> None:
+    """Rescanning only the edited lines gives the line starts a full scan gives, whatever
+    breaks the edit splits, joins (\r then \n) or inserts."""
+    start = min(at, len(text))
+    end = min(start + cut, len(text))
+    edited = LineIndex.edited(LineIndex(text), start, end, inserted)
+    new = text[:start] + inserted + text[end:]
+    assert edited.text == new
+    starts, i = [0], 0  # the line rule walked by hand: \r\n, \r or \n ends a line
+    while i < len(new):
+        i += 2 if new.startswith("\r\n", i) else 1
+        if new[i - 1] in "\r\n":
+            starts.append(i)
+    assert edited.starts == starts
 
 
 def test_a_character_outside_the_bmp_is_two_units() -> None:

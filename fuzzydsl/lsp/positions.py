@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from bisect import bisect_right
 
-from ..lines import line_starts
+from ..lines import LINE_BREAK, line_starts
 
 
 def utf16_length(text: str) -> int:
@@ -25,6 +25,26 @@ class LineIndex:
     def __init__(self, text: str) -> None:
         self.text = text
         self.starts = line_starts(text)
+
+    @classmethod
+    def edited(cls, old: LineIndex, start: int, end: int, inserted: str) -> LineIndex:
+        """The index of `old`'s text with [start, end) replaced by `inserted`, rescanning
+        only the lines the edit touches (a keystroke in a 10 MB text costs no full scan)."""
+        text = old.text[:start] + inserted + old.text[end:]
+        new = cls.__new__(cls)
+        new.text = text
+        # From the line before the edit's (an inserted \n may join that line's \r into a
+        # \r\n); lines starting two characters past its end keep their breaks, shifted.
+        first = max(0, bisect_right(old.starts, start) - 2)
+        after = bisect_right(old.starts, end + 1)
+        shift = len(inserted) - (end - start)
+        tail = [s + shift for s in old.starts[after:]]
+        stop = tail[0] if tail else len(text)
+        mid = [m.end() for m in LINE_BREAK.finditer(text, old.starts[first], stop)]
+        if tail and mid and mid[-1] == tail[0]:
+            mid.pop()
+        new.starts = [*old.starts[:first + 1], *mid, *tail]
+        return new
 
     def line_end(self, line: int) -> int:
         """The offset just past the last character of `line` (its break excluded)."""

@@ -44,16 +44,18 @@ class Document:
         self._last_view: FileView | None = FileView("", None, FileDecls(display_path(path)))
         self.set_text(text)
 
-    def set_text(self, text: str) -> None:
+    def set_text(self, text: str, lines: LineIndex | None = None) -> None:
         self.text = clean_text(text)
-        self.lines = LineIndex(self.text)
+        self.lines = lines if lines is not None and self.text is text else LineIndex(self.text)
         self._view: FileView | None = None
 
     def apply(self, change: Any) -> None:
         if isinstance(change, lsp.TextDocumentContentChangePartial):
             start = self.lines.offset(change.range.start.line, change.range.start.character)
-            end = self.lines.offset(change.range.end.line, change.range.end.character)
-            self.set_text(self.text[:start] + change.text + self.text[max(start, end):])
+            end = max(start, self.lines.offset(change.range.end.line,
+                                               change.range.end.character))
+            lines = LineIndex.edited(self.lines, start, end, change.text)
+            self.set_text(lines.text, lines)
         else:
             self.set_text(change.text)
 
