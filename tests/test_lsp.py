@@ -277,6 +277,8 @@ SNIPPETS = ["", "}", "{", "|", " is ", "table T(d, phi) : speed {\n", "\n", "~",
 async def test_random_edits_are_all_answered(client: LanguageClient) -> None:
     import random
 
+    from pygls.exceptions import JsonRpcException
+
     rng = random.Random(16)
     text = open_doc(client, VELOCITY)
     open_doc(client, HIERARCHY)
@@ -304,6 +306,19 @@ async def test_random_edits_are_all_answered(client: LanguageClient) -> None:
         await client.text_document_document_symbol_async(lsp.DocumentSymbolParams(ident))
         await client.text_document_formatting_async(lsp.DocumentFormattingParams(
             ident, lsp.FormattingOptions(2, True)))
+        await client.text_document_semantic_tokens_full_async(lsp.SemanticTokensParams(ident))
+        await client.text_document_inlay_hint_async(lsp.InlayHintParams(
+            ident, lsp.Range(lsp.Position(0, 0), lsp.Position(60, 0))))
+        await client.text_document_references_async(lsp.ReferenceParams(
+            text_document=ident, position=pos,
+            context=lsp.ReferenceContext(include_declaration=True)))
+        for request in (client.text_document_prepare_rename_async(
+                            lsp.PrepareRenameParams(ident, pos)),
+                        client.text_document_rename_async(lsp.RenameParams(ident, pos, "R2"))):
+            try:
+                await request
+            except JsonRpcException as exc:  # refused: an answer, with the reason
+                assert exc.code == -32803, exc
     # The server kept the same text as we did: its diagnostics are compile's on it.
     change(client, doc, 100, text)
     got = shown(await diagnostics(client, doc, 100))
