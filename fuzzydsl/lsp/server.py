@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from lsprotocol import types as lsp
+from pygls.exceptions import JsonRpcException
 from pygls.lsp.server import LanguageServer
 from pygls.protocol import LanguageServerProtocol, lsp_method
 from pygls.uris import from_fs_path, to_fs_path
@@ -25,8 +26,9 @@ from ..diagnostics import Diagnostic, FuzzyDslError, Severity, Span
 from ..fmt import format_checked
 from ..loader import display_path
 from ..lower import FileDecls
-from . import features
+from . import features, rename, semantic
 from .analysis import Analysis, FileView, analyse, clean_text, file_of, view
+from .isolated import analyse_isolated
 from .positions import LineIndex
 
 log = logging.getLogger("fuzzydsl.lsp")
@@ -42,16 +44,18 @@ class Document:
         self._last_view: FileView | None = FileView("", None, FileDecls(display_path(path)))
         self.set_text(text)
 
-    def set_text(self, text: str) -> None:
+    def set_text(self, text: str, lines: LineIndex | None = None) -> None:
         self.text = clean_text(text)
-        self.lines = LineIndex(self.text)
+        self.lines = lines if lines is not None and self.text is text else LineIndex(self.text)
         self._view: FileView | None = None
 
     def apply(self, change: Any) -> None:
         if isinstance(change, lsp.TextDocumentContentChangePartial):
             start = self.lines.offset(change.range.start.line, change.range.start.character)
-            end = self.lines.offset(change.range.end.line, change.range.end.character)
-            self.set_text(self.text[:start] + change.text + self.text[max(start, end):])
+            end = max(start, self.lines.offset(change.range.end.line,
+                                               change.range.end.character))
+            lines = LineIndex.edited(self.lines, start, end, change.text)
+            self.set_text(lines.text, lines)
         else:
             self.set_text(change.text)
 
@@ -117,6 +121,17 @@ class FzServer(LanguageServer):
                 for f in a.files if f != a.root}
         return {p for p in paths if p not in held}
 
+    def tree_views(self, doc: Document) -> list[FileView]:
+        """The parsed files of every checked tree holding `doc` (open ones from memory)."""
+        trees = [a for a in self.analyses.values() if doc.path in a.files]
+        paths = sorted({p for a in trees for p in a.files} | {doc.path})
+        views = []
+        for path in paths:
+            open_doc = self.doc_at(path)
+            views.append(open_doc.view if open_doc is not None
+                         else view(path, self.text_of(path)))
+        return views
+
     def names_for(self, doc: Document) -> features.Names:
         tree = next((a for a in self.analyses.values() if doc.path in a.files), None)
         decls = [fd for p, fd in tree.decls.items() if p != doc.path] if tree else []
@@ -143,10 +158,12 @@ class FzServer(LanguageServer):
                     if root in self._dirty:
                         continue  # superseded: the next round checks the newer text
                     try:
-                        result = await loop.run_in_executor(None, analyse, root, texts)
+                        result = await self._analyse(root, texts)
                     except Exception:  # an internal error: logged, the server goes on
                         log.exception("checking %s failed", root)
                         continue
+                    if result is None:
+                        continue  # superseded: the next round checks the newer text
                     if root in {d.path for d in self.docs.values()}:
                         self.analyses[root] = result
                 if not self._dirty:
@@ -166,6 +183,24 @@ class FzServer(LanguageServer):
             self._running = False
             if self._dirty:
                 self.changed(next(iter(self._dirty)))
+
+    async def _analyse(self, root: Path, texts: dict[Path, str]) -> Analysis | None:
+        """`analyse` on the worker thread; with a long open text, in a child process that a
+        change to the tree kills (None then)."""
+        long = [p for p, t in texts.items() if len(t) > SYNC_PARSE_LIMIT]
+        if not long:
+            return await asyncio.get_running_loop().run_in_executor(None, analyse, root, texts)
+        tree = {root} | (self.analyses[root].files if root in self.analyses else set())
+        sent = dict(texts)
+        done = await analyse_isolated(root, texts, long, lambda: bool(self._dirty & tree))
+        if done is None:
+            return None
+        result, views = done
+        for path, parsed in views.items():
+            doc = self.doc_at(path)
+            if doc is not None and doc.text == sent[path]:
+                doc.set_view(doc.text, parsed)
+        return result
 
     def publish(self) -> None:
         by_file: dict[Path, list[Diagnostic]] = {}
@@ -332,17 +367,21 @@ def document_symbols(ls: FzServer, params: lsp.DocumentSymbolParams
 
 
 @server.feature(lsp.TEXT_DOCUMENT_FORMATTING)
-def formatting(ls: FzServer, params: lsp.DocumentFormattingParams) -> list[lsp.TextEdit]:
-    def run(doc: Document) -> list[lsp.TextEdit]:
-        try:
-            out = format_checked(doc.text, display_path(doc.path))
-        except FuzzyDslError:
-            return []  # the diagnostics already say why
-        if out == doc.text:
-            return []
-        end = lsp.Position(*doc.lines.end())
-        return [lsp.TextEdit(lsp.Range(lsp.Position(0, 0), end), out)]
-    return _with_doc(params.text_document.uri, run, [])
+async def formatting(ls: FzServer, params: lsp.DocumentFormattingParams) -> list[lsp.TextEdit]:
+    """`fuzzydsl fmt`'s text as one edit, formatted off the loop (a long text takes its
+    parse seconds: the other requests are answered meanwhile)."""
+    doc = ls.docs.get(params.text_document.uri)
+    if doc is None:
+        return []
+    text, lines = doc.text, doc.lines
+    try:
+        out = await asyncio.get_running_loop().run_in_executor(
+            None, format_checked, text, display_path(doc.path))
+    except FuzzyDslError:
+        return []  # the diagnostics already say why
+    if out == text:
+        return []
+    return [lsp.TextEdit(lsp.Range(lsp.Position(0, 0), lsp.Position(*lines.end())), out)]
 
 
 _COMPLETION_KINDS = {"term": lsp.CompletionItemKind.EnumMember,
@@ -385,14 +424,8 @@ def references(ls: FzServer, params: lsp.ReferenceParams) -> list[lsp.Location]:
         decl = features.definition(doc.view, names, offset)
         if decl is None:
             return []
-        tree = next((a for a in ls.analyses.values() if doc.path in a.files), None)
-        paths = sorted(tree.files) if tree is not None else [doc.path]
-        views = []
-        for path in paths:
-            open_doc = ls.doc_at(path)
-            views.append(open_doc.view if open_doc is not None
-                         else view(path, ls.text_of(path)))
-        found = features.references(views, names, decl, params.context.include_declaration)
+        found = features.references(ls.tree_views(doc), names, decl,
+                                    params.context.include_declaration)
         out = []
         for shown, start, end in found:
             path = file_of(shown)
@@ -428,7 +461,117 @@ def code_action(ls: FzServer, params: lsp.CodeActionParams) -> list[lsp.CodeActi
     return _with_doc(params.text_document.uri, run, [])
 
 
+# LSP's RequestFailed: the request was valid but is refused (the message says why).
+REQUEST_FAILED = -32803
+
+
+def _refused(exc: rename.RenameRefused) -> JsonRpcException:
+    return JsonRpcException(str(exc), code=REQUEST_FAILED)
+
+
+@server.feature(lsp.TEXT_DOCUMENT_PREPARE_RENAME)
+def prepare_rename(ls: FzServer, params: lsp.PrepareRenameParams
+                   ) -> lsp.PrepareRenamePlaceholder | None:
+    """The name a rename at the cursor renames, or an error saying why none is."""
+    def run(doc: Document) -> lsp.PrepareRenamePlaceholder:
+        offset = doc.lines.offset(params.position.line, params.position.character)
+        try:
+            target, _node = rename.subject(doc.view, ls.names_for(doc), offset)
+        except rename.RenameRefused as exc:
+            raise _refused(exc) from None
+        rng = lsp.Range(lsp.Position(*doc.lines.position(target.start)),
+                        lsp.Position(*doc.lines.position(target.end)))
+        return lsp.PrepareRenamePlaceholder(rng, target.name)
+    return _with_doc(params.text_document.uri, run, None)
+
+
+@server.feature(lsp.TEXT_DOCUMENT_RENAME, lsp.RenameOptions(prepare_provider=True))
+async def rename_symbol(ls: FzServer, params: lsp.RenameParams) -> lsp.WorkspaceEdit | None:
+    """Every occurrence of a term, constant, table or controller in its model tree, renamed;
+    refused when the new name is taken, not a name, or would add an error."""
+    doc = ls.docs.get(params.text_document.uri)
+    if doc is None:
+        return None
+    offset = doc.lines.offset(params.position.line, params.position.character)
+    names = ls.names_for(doc)
+    new = params.new_name
+    try:
+        _target, node = rename.subject(doc.view, names, offset)
+        rename.check_new_name(names, node, new)
+    except rename.RenameRefused as exc:
+        raise _refused(exc) from None
+    assert node.span is not None  # subject() gives only declarations it can place
+    found = [(file_of(shown), a, b) for shown, a, b in
+             features.references(ls.tree_views(doc), names, node.span, True)]
+    if new == node.name or not found:
+        return lsp.WorkspaceEdit(changes={})
+    texts = {path: ls.text_of(path) for path, _a, _b in found}
+    renamed = rename.renamed_texts(texts, found, new)
+    loop = asyncio.get_running_loop()
+    for before in [a for a in list(ls.analyses.values()) if a.files & set(renamed)]:
+        after = await loop.run_in_executor(None, analyse, before.root,
+                                           {**ls.texts(), **renamed})
+        broken = rename.added_errors(before, after)
+        if broken:
+            d = broken[0]
+            where = f"{d.span.file}:{d.span.line}: " if d.span else ""
+            raise _refused(rename.RenameRefused(
+                f"renaming {rename.what(node)} '{node.name}' to '{new}' would break the "
+                f"model: {where}{d.message}"))
+    changes: dict[str, list[lsp.TextEdit]] = {}
+    for path, start, end in sorted(found):
+        span = Span(file=display_path(path), line=1, column=1, end_line=1, end_column=1,
+                    start=start, end=end)
+        target_doc = ls.doc_at(path)
+        u = target_doc.uri if target_doc is not None else from_fs_path(str(path)) \
+            or path.as_uri()
+        changes.setdefault(u, []).append(lsp.TextEdit(ls.range_of(path, span), new))
+    return lsp.WorkspaceEdit(changes=changes)
+
+
+SEMANTIC_LEGEND = lsp.SemanticTokensLegend(token_types=list(semantic.TOKEN_TYPES),
+                                           token_modifiers=[])
+
+
+@server.feature(lsp.TEXT_DOCUMENT_SEMANTIC_TOKENS_FULL, SEMANTIC_LEGEND)
+def semantic_tokens(ls: FzServer, params: lsp.SemanticTokensParams) -> lsp.SemanticTokens:
+    """Every token of the document, classified (none for a text too long to parse here:
+    the TextMate grammar still colours it)."""
+    def run(doc: Document) -> lsp.SemanticTokens:
+        if len(doc.text) > SYNC_PARSE_LIMIT:
+            return lsp.SemanticTokens(data=[])
+        tokens = semantic.classify(doc.view, ls.names_for(doc))
+        return lsp.SemanticTokens(data=semantic.encode(doc.text, tokens))
+    return _with_doc(params.text_document.uri, run, lsp.SemanticTokens(data=[]))
+
+
+@server.feature(lsp.TEXT_DOCUMENT_INLAY_HINT)
+def inlay_hints(ls: FzServer, params: lsp.InlayHintParams) -> list[lsp.InlayHint]:
+    """A named constant's value after each table cell in the range that names it."""
+    def run(doc: Document) -> list[lsp.InlayHint]:
+        r = params.range
+        bom = 1 if doc.text.startswith("\ufeff") else 0  # the view's offsets skip it
+        start = doc.lines.offset(r.start.line, r.start.character) - bom
+        end = doc.lines.offset(r.end.line, r.end.character) - bom
+        return [lsp.InlayHint(lsp.Position(*doc.lines.position(at + bom)), label,
+                              kind=lsp.InlayHintKind.Parameter, tooltip=tip)
+                for at, label, tip in
+                features.constant_hints(doc.view, ls.names_for(doc), start, end)]
+    return _with_doc(params.text_document.uri, run, [])
+
+
+class RefusalsUnlogged(logging.Filter):
+    """pygls logs every error answer with its traceback; a refused rename is an answer,
+    not a failure of the server."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return not (isinstance(exc, JsonRpcException) and exc.code == REQUEST_FAILED)
+
+
 def run() -> None:
     """Serve over stdin and stdout until the client says exit."""
     logging.basicConfig(level=logging.WARNING, format="fuzzydsl lsp: %(message)s")
+    for handler in logging.getLogger().handlers:
+        handler.addFilter(RefusalsUnlogged())
     server.start_io()
