@@ -107,7 +107,8 @@ def _rename_rules(k: ir.Controller, set_name: str, names: dict[str, str]) -> ir.
             blocks.append(blk)
             continue
         rules = [r.model_copy(update={"consequents": [
-            q.model_copy(update={"label": names[q.label]}) if q.label in names else q
+            q.model_copy(update={"label": names[q.label]})
+            if isinstance(q, ir.LabelConsequent) and q.label in names else q
             for q in r.consequents]}) for r in blk.rules]
         blocks.append(blk.model_copy(update={"rules": rules}))
     return k.model_copy(update={"rule_blocks": blocks})
