@@ -32,8 +32,8 @@ from pathlib import Path
 import numpy as np
 
 import fuzzydsl
-from fuzzydsl.emit_c import DOUBLE, FLOAT, Precision, emit_c
-from fuzzydsl.graph_compiler import GraphPlan
+from fuzzydsl.backends.emit_c import DOUBLE, FLOAT, Precision, emit_c
+from fuzzydsl.backends.systems import GraphPlan
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = (("target controller", ROOT / "models" / "target_flc.fz", "target"),
@@ -143,7 +143,7 @@ def numba_figures(model: fuzzydsl.CompiledModel, target: object, repeats: int
     try:
         import numba
 
-        from fuzzydsl.numba_backend import compile_controller_kernel, compile_graph_kernel
+        from fuzzydsl.backends.numba import compile_controller_kernel, compile_graph_kernel
     except ImportError:
         return None
     numba.set_num_threads(1)

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import fuzzydsl
-from fuzzydsl.data import DataReader
+from fuzzydsl.data.csv_table import DataReader
 
 ROOT = Path(__file__).resolve().parent.parent
 MODEL = ROOT / "models" / "target_flc.fz"

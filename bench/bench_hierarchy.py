@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import fuzzydsl
-from fuzzydsl.graph_compiler import GraphPlan
+from fuzzydsl.backends.systems import GraphPlan
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_controller import interleaved, naive_evaluator

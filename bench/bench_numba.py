@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 import fuzzydsl
-from fuzzydsl.evaluate import evaluate_plan
-from fuzzydsl.scenarios import load_scenarios
+from fuzzydsl.backends.evaluate import evaluate_plan
 from fuzzydsl.sim.runner import run_scenarios
+from fuzzydsl.sim.scenarios import load_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGET = ROOT / "models" / "target_flc.fz"
@@ -49,7 +49,7 @@ def best_seconds(fn: Callable[[], object], repeats: int,
 
 def controller_rates(repeats: int, sizes: tuple[int, ...]) -> None:
     """Target controller evaluations per second, NumPy beside numba."""
-    from fuzzydsl.numba_backend import compile_controller_kernel
+    from fuzzydsl.backends.numba import compile_controller_kernel
 
     plan = fuzzydsl.compile(fuzzydsl.load(TARGET)).controllers["target"].plan
     kernel = compile_controller_kernel(plan)
@@ -81,7 +81,7 @@ def controller_rates(repeats: int, sizes: tuple[int, ...]) -> None:
 
 def graph_rates(repeats: int) -> None:
     """Hierarchy system evaluations per second, NumPy beside numba."""
-    from fuzzydsl.numba_backend import compile_graph_kernel
+    from fuzzydsl.backends.numba import compile_graph_kernel
 
     graph = fuzzydsl.compile(fuzzydsl.load(HIERARCHY)).systems["khepera"]
     gk = compile_graph_kernel(graph)
@@ -101,7 +101,7 @@ def closed_loop_rates(repeats: int) -> None:
     """Robot-steps per second at a batch of 70, NumPy beside numba (1 and all threads)."""
     import numba
 
-    from fuzzydsl.numba_backend import simulate_compiled
+    from fuzzydsl.backends.numba import simulate_compiled
 
     compiled = fuzzydsl.compile(fuzzydsl.load(HIERARCHY))
     scen = load_scenarios(PAPER)
@@ -136,7 +136,7 @@ def closed_loop_rates(repeats: int) -> None:
 
 def generation_times(repeats: int) -> None:
     """One GA generation: 10 slot variants on the 7 paper scenarios, run until all stop."""
-    from fuzzydsl.numba_backend import simulate_compiled
+    from fuzzydsl.backends.numba import simulate_compiled
 
     compiled = fuzzydsl.compile(fuzzydsl.load(HIERARCHY))
     scen = load_scenarios(PAPER)
@@ -159,8 +159,8 @@ COMPILE_SNIPPET = """
 import time, sys
 t0 = time.perf_counter()
 import numpy as np, fuzzydsl
-from fuzzydsl.scenarios import load_scenarios
-from fuzzydsl.numba_backend import compile_controller_kernel, simulate_compiled
+from fuzzydsl.sim.scenarios import load_scenarios
+from fuzzydsl.backends.numba import compile_controller_kernel, simulate_compiled
 what = sys.argv[1]
 if what == "controller":
     plan = fuzzydsl.compile(fuzzydsl.load(sys.argv[2])).controllers["target"].plan
@@ -191,7 +191,7 @@ def compile_times() -> None:
 
 def check_every_scenario() -> None:
     """The closed loop on every bundled scenario file, NumPy against numba: flags and J."""
-    from fuzzydsl.numba_backend import simulate_compiled
+    from fuzzydsl.backends.numba import simulate_compiled
 
     compiled = fuzzydsl.compile(fuzzydsl.load(HIERARCHY))
     print("\n[check] hierarchy, every scenario of models/scenarios/*.yaml")

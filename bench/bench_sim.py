@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 import fuzzydsl
-from fuzzydsl.scenarios import ScenarioSet, load_scenarios
 from fuzzydsl.sim.runner import run_scenarios
+from fuzzydsl.sim.scenarios import ScenarioSet, load_scenarios
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -37,7 +37,7 @@ def measure(compiled: fuzzydsl.CompiledModel, scenarios: ScenarioSet, backend: s
     for _ in range(repeats):
         t0 = time.perf_counter()
         if backend == "numba":
-            from fuzzydsl.numba_backend import simulate_compiled  # type: ignore[attr-defined]
+            from fuzzydsl.backends.numba import simulate_compiled  # type: ignore[attr-defined]
 
             simulate_compiled(compiled, scenarios, dt=dt, t_max=t_max, record=False)
         else:

@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 
 from fuzzydsl.api import compile, load
-from fuzzydsl.diagnostics import FuzzyDslError
 from fuzzydsl.formats import FormatError, import_model, read_engine
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 
 DEFAULT_PEER = "/work/main/.venv-peer/bin/python"
 FLL_EVAL = Path(__file__).resolve().parent.parent / "tests" / "peer" / "fll_eval.py"

@@ -1,7 +1,7 @@
 """fuzzydsl: a declarative language and compiler for fuzzy inference systems."""
 
 from .api import CompiledController, CompiledModel, LoadedModel, compile, load
-from .diagnostics import Diagnostic, FuzzyDslError, Span
+from .lang.diagnostics import Diagnostic, FuzzyDslError, Span
 
 __all__ = [
     "CompiledController", "CompiledModel", "Diagnostic", "FuzzyDslError", "LoadedModel",

@@ -1,5 +1,5 @@
 """`python -m fuzzydsl`: the same command line as the `fuzzydsl` script."""
 
-from .cli import entry
+from .cli.main import entry
 
 entry()

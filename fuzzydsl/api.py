@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import os
 
-from .checks import check_model
+from .backends.systems import GraphPlan, compile_system
 from .compiled import CompiledController, CompiledModel, LoadedModel
-from .compiler import compile_controller
-from .diagnostics import DiagnosticSink, FuzzyDslError
-from .graph_compiler import GraphPlan, compile_system
-from .loader import load_files
-from .slots import collect_slots
+from .compiler.controllers import compile_controller
+from .lang.checks import check_model
+from .lang.diagnostics import DiagnosticSink, FuzzyDslError
+from .lang.loader import load_files
+from .lang.slots import collect_slots
 
 
 def load(path: str | os.PathLike[str], *, text: str | None = None) -> LoadedModel:

@@ -11,15 +11,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import ir
-from .backend import controller_evaluator_for, system_evaluator_for
-from .batch import check_input_names
-from .diagnostics import Diagnostic, SourceCache
-from .evaluate import evaluate_plan
-from .graph import ResolvedSystem
-from .graph_compiler import GraphPlan
-from .plan import ControllerPlan
-from .slots import SlotTable
+from .backends.evaluate import evaluate_plan
+from .backends.selection import controller_evaluator_for, system_evaluator_for
+from .backends.systems import GraphPlan
+from .compiler.batch import check_input_names
+from .compiler.plan import ControllerPlan
+from .lang import ir
+from .lang.diagnostics import Diagnostic, SourceCache
+from .lang.graph import ResolvedSystem
+from .lang.slots import SlotTable
 
 F64 = NDArray[np.float64]
 

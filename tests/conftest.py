@@ -85,8 +85,8 @@ class CliRun:
 
 
 def run_cli(argv: Sequence[str]) -> CliRun:
-    """Run `fuzzydsl.cli.main(argv)` in-process, capturing both streams."""
-    from fuzzydsl.cli import main
+    """Run `fuzzydsl.cli.main.main(argv)` in-process, capturing both streams."""
+    from fuzzydsl.cli.main import main
 
     out, err = io.StringIO(), io.StringIO()
     with redirect_stdout(out), redirect_stderr(err):

@@ -5,7 +5,7 @@ bench/fuzz_campaign.py (10^5 seeded mutants, in worker processes with timeouts).
 a bundled example (a "seed") with a few structured edits applied: delete, duplicate or
 replace a token, insert garbage bytes or invalid UTF-8, deep nesting, huge and non-finite
 numbers, odd line breaks, truncation. A target runs the CLI, or the loader the CLI calls,
-in-process, as `fuzzydsl.cli.main` would: a FuzzyDslError is printed and gives status 2, any
+in-process, as `fuzzydsl.cli.main.main` would: a FuzzyDslError is printed and gives status 2, any
 other exception escapes (a traceback, in the CLI).
 
 The rule every input must pass (issue 12): it is accepted (status 0) or refused with status
@@ -255,16 +255,16 @@ def watchdog(seconds: float) -> Iterator[None]:
 
 
 def _cli(argv: list[str], err: io.StringIO) -> int:
-    from fuzzydsl.cli import main
+    from fuzzydsl.cli.main import main
 
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
         return main(argv)
 
 
 def _guarded(load: Callable[[], object], err: io.StringIO) -> int:
-    """`load()` handled as `fuzzydsl.cli.main` handles a command: FuzzyDslError -> status 2."""
-    from fuzzydsl.cli import print_diagnostics
-    from fuzzydsl.diagnostics import FuzzyDslError
+    """`load()` handled as `fuzzydsl.cli.main.main` handles a command: FuzzyDslError -> status 2."""
+    from fuzzydsl.cli.main import print_diagnostics
+    from fuzzydsl.lang.diagnostics import FuzzyDslError
 
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
         try:
@@ -294,7 +294,7 @@ def run_target(kind: str, path: Path, timeout: float = 0) -> Outcome:
 
 
 def _run(kind: str, path: Path, timeout: float, err: io.StringIO) -> Outcome:
-    from fuzzydsl.scenarios import load_scenarios
+    from fuzzydsl.sim.scenarios import load_scenarios
     from fuzzydsl.tune.settings import load_settings
 
     try:
@@ -350,7 +350,7 @@ class WrongLine:
 
 def wrong_caret_lines(stderr: str, base: Path | None = None) -> list[WrongLine]:
     """Each positioned message of `stderr` whose quoted source line is not the line named."""
-    from fuzzydsl.diagnostics import MAX_SHOWN_LINE
+    from fuzzydsl.lang.diagnostics import MAX_SHOWN_LINE
 
     shown = stderr.split("\n")
     wrong = []

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import fuzzydsl
-from fuzzydsl.columns import evaluator_for
+from fuzzydsl.data.columns import evaluator_for
 from fuzzydsl.tune.anfis import _jacobian, fit_anfis
 from fuzzydsl.tune.data_fit import DataSet, FitProblem, split_linear
 from tests.conftest import run_cli

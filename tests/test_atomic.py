@@ -6,7 +6,7 @@ import os
 import stat
 from pathlib import Path
 
-from fuzzydsl.atomic import write_text_atomic
+from fuzzydsl.files.atomic import write_text_atomic
 
 
 def test_keeps_mode_of_existing_file(tmp_path: Path) -> None:
@@ -43,7 +43,7 @@ def test_symlink_written_through_keeping_link_and_mode(tmp_path: Path) -> None:
 
 
 def test_a_text_stream_lands_whole_or_not_at_all(tmp_path: Path) -> None:
-    from fuzzydsl.atomic import open_text_atomic
+    from fuzzydsl.files.atomic import open_text_atomic
 
     target = tmp_path / "deep" / "out.csv"
     with open_text_atomic(target) as fh:

@@ -41,10 +41,10 @@ import pytest
 from conftest import FIXTURES, ROOT, VALID, emit_and_import
 
 import fuzzydsl
-from fuzzydsl import ir
-from fuzzydsl.backend import numba_available, system_evaluator_for
-from fuzzydsl.nan_policy import NanInputError
-from fuzzydsl.slots import SlotTable
+from fuzzydsl.backends.nan_policy import NanInputError
+from fuzzydsl.backends.selection import numba_available, system_evaluator_for
+from fuzzydsl.lang import ir
+from fuzzydsl.lang.slots import SlotTable
 
 BACKENDS = ("numpy", "python", "numba")
 IMPLICATIONS = ("min", "product")

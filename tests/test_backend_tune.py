@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from fuzzydsl.backend import numba_available
-from fuzzydsl.cli import main
+from fuzzydsl.backends.selection import numba_available
+from fuzzydsl.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -12,8 +12,8 @@ from hypothesis import strategies as st
 
 import fuzzydsl
 from fuzzydsl.api import CompiledController
-from fuzzydsl.batch import check_input_names
-from fuzzydsl.diagnostics import Span
+from fuzzydsl.compiler.batch import check_input_names
+from fuzzydsl.lang.diagnostics import Span
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 

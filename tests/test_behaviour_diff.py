@@ -14,8 +14,8 @@ import pytest
 from conftest import ROOT, run_cli
 
 import fuzzydsl
-from fuzzydsl.behaviour_diff import behaviour_diff
-from fuzzydsl.diff import diff_models
+from fuzzydsl.review.behaviour_diff import behaviour_diff
+from fuzzydsl.review.diff import diff_models
 
 TARGET = ROOT / "models" / "target_flc.fz"
 

@@ -16,8 +16,8 @@ from fuzzydsl.analysis import analyse
 from fuzzydsl.analysis.bounds import SystemBounds, controller_bounds, sample_system
 from fuzzydsl.analysis.completeness import completeness
 from fuzzydsl.analysis.monotonicity import axis_report
-from fuzzydsl.cli import main
-from fuzzydsl.membership import evaluate
+from fuzzydsl.cli.main import main
+from fuzzydsl.lang.membership import evaluate
 
 ROOT = Path(__file__).resolve().parents[1]
 FIX = ROOT / "tests" / "fixtures" / "check"

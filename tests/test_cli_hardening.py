@@ -16,8 +16,8 @@ import pytest
 from conftest import run_cli
 
 from fuzzydsl import __version__
-from fuzzydsl.cli import build_parser, json_text, main
-from fuzzydsl.loader import display_path
+from fuzzydsl.cli.main import build_parser, json_text, main
+from fuzzydsl.lang.loader import display_path
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 MODEL = str(MODELS / "target_flc.fz")
@@ -181,7 +181,7 @@ def test_every_tune_option_has_help_and_its_default() -> None:
 
 @pytest.mark.parametrize(("n", "text"), [(0, "0 rules"), (1, "1 rule"), (2, "2 rules")])
 def test_counted_nouns_agree_with_their_number(n: int, text: str) -> None:
-    from fuzzydsl.wording import plural
+    from fuzzydsl.lang.wording import plural
 
     assert plural(n, "rule") == text
     assert plural(n, "weaker rule").endswith("rule" if n == 1 else "rules")
@@ -207,9 +207,9 @@ def test_auto_takes_numba_only_when_the_work_repays_compiling(
 ) -> None:
     import sys
 
-    from fuzzydsl.backend import AUTO_NUMBA_WORK, choose, numba_available
-    from fuzzydsl.cli_sim import resolve_backend
-    from fuzzydsl.scenarios import load_scenarios
+    from fuzzydsl.backends.selection import AUTO_NUMBA_WORK, choose, numba_available
+    from fuzzydsl.cli.run import resolve_backend
+    from fuzzydsl.sim.scenarios import load_scenarios
 
     big = "numba" if numba_available() else "numpy"
     assert choose("auto", AUTO_NUMBA_WORK - 1) == "numpy"

@@ -17,8 +17,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
 
-from fuzzydsl.scenarios import Scenario, load_scenarios
 from fuzzydsl.sim import KHEPERA_II, Observation, simulate
+from fuzzydsl.sim.scenarios import Scenario, load_scenarios
 
 FloatArray = NDArray[np.float64]
 SCENARIOS = Path(__file__).resolve().parents[1] / "models" / "scenarios"

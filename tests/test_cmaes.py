@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import ROOT, run_cli
 
-from fuzzydsl.diagnostics import FuzzyDslError
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 from fuzzydsl.tune.cmaes import run_cmaes
 from fuzzydsl.tune.settings import GASettings
 

@@ -2,7 +2,7 @@
 the errors are positioned, and tuned values written back reload under the same constraints.
 
 The invariants are checked on the decoded slot values laid back into their tables by name,
-by loops written here, not through the relations `fuzzydsl.constraints` derives.
+by loops written here, not through the relations `fuzzydsl.lang.constraints` derives.
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl import constraints
-from fuzzydsl.checks import coverage
-from fuzzydsl.constraints import slot_constraints
-from fuzzydsl.fmt import format_checked
+from fuzzydsl.lang import constraints
+from fuzzydsl.lang.checks import coverage
+from fuzzydsl.lang.constraints import slot_constraints
+from fuzzydsl.review.fmt import format_checked
 from fuzzydsl.tune.genome import search_space
 from fuzzydsl.tune.splice import tuned_texts, written_value
 

@@ -16,8 +16,8 @@ from conftest import VALID, run_cli
 from reference_shapes import tri
 
 import fuzzydsl
-from fuzzydsl.fmt import format_text
 from fuzzydsl.formats import export_model, import_model
+from fuzzydsl.review.fmt import format_text
 
 MODEL = VALID / "default_nan.fz"
 

@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fuzzydsl import api
-from fuzzydsl.cli import main
-from fuzzydsl.diff import (
+from fuzzydsl.cli.main import main
+from fuzzydsl.review.diff import (
     NO_CHANGE,
     Change,
     diff_models,
@@ -19,7 +19,7 @@ from fuzzydsl.diff import (
     render_markdown,
     render_text,
 )
-from fuzzydsl.fmt import format_text
+from fuzzydsl.review.fmt import format_text
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = Path(__file__).parent / "fixtures" / "diff"

@@ -110,11 +110,11 @@ def test_doc_commands(doc: Path, tmp_path: Path) -> None:
 
 
 def test_cli_reference_is_current() -> None:
-    """docs/cli.md is what `python -m fuzzydsl.cli_reference` generates today."""
-    from fuzzydsl.cli_reference import reference
+    """docs/cli.md is what `python -m fuzzydsl.cli.reference` generates today."""
+    from fuzzydsl.cli.reference import reference
 
     assert (ROOT / "docs" / "cli.md").read_text() == reference(), (
-        "docs/cli.md is out of date: run `python -m fuzzydsl.cli_reference > docs/cli.md`")
+        "docs/cli.md is out of date: run `python -m fuzzydsl.cli.reference > docs/cli.md`")
 
 
 # ---- the README's quick start: one line each, its own venv, the test line is what CI runs ----

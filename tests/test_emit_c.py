@@ -38,12 +38,12 @@ from test_backend_matrix import (
 )
 
 import fuzzydsl
-from fuzzydsl import ir
-from fuzzydsl.emit_c import DOUBLE, FLOAT, Precision, emit_c
-from fuzzydsl.graph_compiler import GraphPlan
-from fuzzydsl.nan_policy import NanInputError
-from fuzzydsl.operators import Defuzzifier
-from fuzzydsl.slots import SlotTable
+from fuzzydsl.backends.emit_c import DOUBLE, FLOAT, Precision, emit_c
+from fuzzydsl.backends.nan_policy import NanInputError
+from fuzzydsl.backends.systems import GraphPlan
+from fuzzydsl.lang import ir
+from fuzzydsl.lang.operators import Defuzzifier
+from fuzzydsl.lang.slots import SlotTable
 
 CC = next((c for c in (os.environ.get("CC"), "cc", "gcc", "clang") if c and shutil.which(c)),
           None)
@@ -314,10 +314,10 @@ def test_hierarchy_in_c_drives_the_paper_scenarios(library: Library) -> None:
     """The hierarchy's C code as the simulator's policy (through ctypes) on the seven paper
     scenarios: the same flags and J as the NumPy backend, to 1e-9 relative. At dt = 0.02 s
     (the file's is 0.005 s) to keep the NumPy run short; both runs use the same dt."""
-    from fuzzydsl.scenarios import load_scenarios
     from fuzzydsl.sim.closed_loop import Observation, simulate
     from fuzzydsl.sim.model_policy import interface_of, robot_for
     from fuzzydsl.sim.runner import run_scenarios
+    from fuzzydsl.sim.scenarios import load_scenarios
 
     case = next(c for c in CASES if c.label == "models/khepera_hierarchy.fz"
                 and c.kind == "system")
@@ -347,8 +347,8 @@ def test_hierarchy_in_c_drives_the_paper_scenarios(library: Library) -> None:
 def test_a_form_c_cannot_spell_is_a_positioned_error() -> None:
     """A shape whose scalar form uses what the C target has no spelling for is refused at
     the term that uses it, never written as wrong code."""
-    from fuzzydsl.diagnostics import FuzzyDslError
-    from fuzzydsl.membership import SHAPES, Shape
+    from fuzzydsl.lang.diagnostics import FuzzyDslError
+    from fuzzydsl.lang.membership import SHAPES, Shape
 
     odd = Shape("odd", 98, ("a",), lambda x, a: np.ones_like(x * a), (), "gamma-shaped",
                 "{mu} = 1.0 / math.gamma(1.0 + abs({x} - {a}))")

@@ -15,8 +15,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl import lines
-from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity, SourceCache, render
+from fuzzydsl.lang import lines
+from fuzzydsl.lang.diagnostics import Diagnostic, FuzzyDslError, Severity, SourceCache, render
 
 # fixture -> (code, line, column, a fragment of the message) of its first diagnostic.
 KINDS: dict[str, tuple[str, int, int, str]] = {
@@ -233,7 +233,7 @@ def test_split_lines_follows_the_rule(text: str) -> None:
 
 
 def test_grammar_breaks_lines_where_the_rule_does() -> None:
-    grammar = (Path(fuzzydsl.__file__).parent / "fz.lark").read_text(encoding="utf-8")
+    grammar = (Path(fuzzydsl.__file__).parent / "lang" / "fz.lark").read_text(encoding="utf-8")
     assert "_NL: /(\\r\\n|\\r|\\n)+/" in grammar
     assert lines.LINE_BREAK.pattern == "\\r\\n|\\r|\\n"
 

@@ -216,8 +216,8 @@ def test_bad_options(tmp_path: Path, argv: list[str], message: str) -> None:
 def test_any_numbers_round_trip_to_the_api(rows: list[tuple[float, float]]) -> None:
     compiled = _TARGET_CACHE.setdefault("m", fuzzydsl.compile(fuzzydsl.load(TARGET)))
     text = "d,phi\n" + "".join(f"{a!r},{b!r}\n" for a, b in rows)
-    from fuzzydsl.columns import evaluator_for
-    from fuzzydsl.data import DataReader
+    from fuzzydsl.data.columns import evaluator_for
+    from fuzzydsl.data.csv_table import DataReader
 
     ev = evaluator_for(compiled, None, "numpy")
     reader = DataReader(io.BytesIO(text.encode()), "mem.csv", ev.columns)

@@ -19,12 +19,12 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 import fuzzydsl
-from fuzzydsl import evaluate
 from fuzzydsl.api import CompiledModel
-from fuzzydsl.evaluate import evaluate_plan
-from fuzzydsl.graph_compiler import GraphPlan, InstanceStage
-from fuzzydsl.nan_policy import NanInputError
-from fuzzydsl.plan import ControllerPlan
+from fuzzydsl.backends import evaluate
+from fuzzydsl.backends.evaluate import evaluate_plan
+from fuzzydsl.backends.nan_policy import NanInputError
+from fuzzydsl.backends.systems import GraphPlan, InstanceStage
+from fuzzydsl.compiler.plan import ControllerPlan
 
 F64 = NDArray[np.float64]
 MODELS = Path(__file__).resolve().parent.parent / "models"

@@ -15,8 +15,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl.expectations import evaluate_expectations
-from fuzzydsl.fmt import format_checked
+from fuzzydsl.analysis.expectations import evaluate_expectations
+from fuzzydsl.review.fmt import format_checked
 
 EXPECT = FIXTURES / "expect"
 
@@ -189,8 +189,8 @@ def test_fmt_prints_expectations_back() -> None:
 
 
 def test_the_editor_features_take_expectations(here: Path) -> None:
-    features = pytest.importorskip("fuzzydsl.lsp.features")
-    from fuzzydsl.lsp.analysis import view
+    features = pytest.importorskip("fuzzydsl.editor.lsp.features")
+    from fuzzydsl.editor.lsp.analysis import view
 
     text = (here / "ramp.fz").read_text()
     v = view(here / "ramp.fz", text)

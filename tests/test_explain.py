@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from fuzzydsl import api
-from fuzzydsl.cli import main
-from fuzzydsl.explain import (
+from fuzzydsl.cli.main import main
+from fuzzydsl.review.explain import (
     ExplainError,
     explain_controller,
     explain_system,

@@ -12,9 +12,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from fuzzydsl import api
-from fuzzydsl.cli import main
-from fuzzydsl.diagnostics import FuzzyDslError
-from fuzzydsl.fmt import collect_comments, format_checked, format_text, lowered
+from fuzzydsl.cli.main import main
+from fuzzydsl.lang.diagnostics import FuzzyDslError
+from fuzzydsl.review.fmt import collect_comments, format_checked, format_text, lowered
 
 ROOT = Path(__file__).resolve().parent.parent
 FIXTURES = Path(__file__).parent / "fixtures" / "fmt"

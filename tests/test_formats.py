@@ -11,10 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl.cli import main
-from fuzzydsl.diagnostics import FuzzyDslError
+from fuzzydsl.cli.main import main
 from fuzzydsl.formats import FormatError, export_model, import_model
 from fuzzydsl.formats.engine import number
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "tests" / "fixtures" / "formats"

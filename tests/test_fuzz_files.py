@@ -32,8 +32,8 @@ from fuzz_support import (
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from fuzzydsl.diagnostics import SourceCache
 from fuzzydsl.formats.engine import MAX_RESOLUTION
+from fuzzydsl.lang.diagnostics import SourceCache
 
 # Each example takes a few ms to a few tens of ms: 15 per kind keep the file at seconds.
 FEW = settings(max_examples=15, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -26,8 +26,8 @@ import pytest
 from peer_support import PEER_ABSENT_REASON, peer_python, requires_peer, run_peer_batch
 
 import fuzzydsl
-from fuzzydsl.diagnostics import FuzzyDslError
 from fuzzydsl.formats import FormatError, export_model, import_model, read_engine
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 
 TOLERANCE = 1e-6  # of the output's range
 

@@ -28,9 +28,9 @@ from peer_support import fuzzylite_cli, requires_peer_cli
 from test_fuzzylite_examples import ENGINES, EXAMPLES, _rows
 
 import fuzzydsl
-from fuzzydsl.diagnostics import FuzzyDslError
 from fuzzydsl.formats import FormatError, controller_name, import_model, read_engine
 from fuzzydsl.formats.fz_writer import write_fz
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 
 RESOLUTION = 100  # fuzzylite's and our reading of a FIS or FCL Mamdani output
 

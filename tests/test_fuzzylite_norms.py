@@ -21,11 +21,11 @@ from conftest import FIXTURES
 from peer_support import peer_python, requires_peer, run_peer
 
 import fuzzydsl
-from fuzzydsl import norms
-from fuzzydsl.backend import numba_available, system_evaluator_for
-from fuzzydsl.emit_python import emit_module
+from fuzzydsl.backends.emit_python import emit_module
+from fuzzydsl.backends.selection import numba_available, system_evaluator_for
 from fuzzydsl.formats import FormatError, export_model, import_model
-from fuzzydsl.operators import Aggregation, Implication, SNorm, TNorm
+from fuzzydsl.lang import norms
+from fuzzydsl.lang.operators import Aggregation, Implication, SNorm, TNorm
 
 Array = np.ndarray
 
@@ -170,7 +170,7 @@ def test_c(model: fuzzydsl.CompiledModel, tmp_path: Path) -> None:
     import ctypes
     import shutil
 
-    from fuzzydsl.emit_c import emit_c
+    from fuzzydsl.backends.emit_c import emit_c
 
     cc = next((c for c in ("cc", "gcc", "clang") if shutil.which(c)), None)
     if cc is None:

@@ -17,11 +17,11 @@ from conftest import one_output_per_term
 from peer_support import requires_peer, run_peer
 
 import fuzzydsl
-from fuzzydsl.backend import numba_available
-from fuzzydsl.diagnostics import FuzzyDslError
-from fuzzydsl.emit_python import emit_module
+from fuzzydsl.backends.emit_python import emit_module
+from fuzzydsl.backends.selection import numba_available
 from fuzzydsl.formats import export_model, import_model
-from fuzzydsl.membership import SHAPES
+from fuzzydsl.lang.diagnostics import FuzzyDslError
+from fuzzydsl.lang.membership import SHAPES
 
 TERMS = {  # term name: (shape, parameters), over x in [0, 10]
     "Z": ("zshape", (2.0, 8.0)),
@@ -134,7 +134,7 @@ def test_emitted_python(controller: fuzzydsl.CompiledController, tmp_path: Path)
 
 @pytest.mark.skipif(not numba_available(), reason="numba is not installed")
 def test_numba(controller: fuzzydsl.CompiledController) -> None:
-    from fuzzydsl.numba_backend import compile_controller_kernel
+    from fuzzydsl.backends.numba import compile_controller_kernel
 
     kernel = compile_controller_kernel(controller.plan)
     np.testing.assert_allclose(kernel(XS[:, None], None), _expected(), rtol=1e-12, atol=1e-15)

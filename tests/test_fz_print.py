@@ -17,8 +17,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl import ir
-from fuzzydsl.fz_print import EXACT, SHORT, exact_number, short_number
+from fuzzydsl.lang import ir
+from fuzzydsl.review.fz_print import EXACT, SHORT, exact_number, short_number
 
 MODELS = [*sorted((ROOT / "models").rglob("*.fz")), *sorted(VALID.glob("*.fz"))]
 EXAMPLES = settings(max_examples=80, deadline=None)

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fuzzydsl.diagnostics import FuzzyDslError
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 from fuzzydsl.tune import (
     GAResult,
     GASettings,

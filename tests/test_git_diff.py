@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from fuzzydsl.cli_review import git_external_diff
+from fuzzydsl.cli.review import git_external_diff
 
 ROOT = Path(__file__).resolve().parent.parent
 DRIVER = f"{shlex.quote(sys.executable)} -m fuzzydsl git-diff"

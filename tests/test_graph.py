@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import fuzzydsl
-from fuzzydsl.cli import main
-from fuzzydsl.diagnostics import FuzzyDslError
+from fuzzydsl.cli.main import main
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 
 sys.path.insert(0, str(Path(__file__).parent))
 import reference_hierarchy as ref

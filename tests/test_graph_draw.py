@@ -12,8 +12,8 @@ from matplotlib.patches import ArrowStyle
 from matplotlib.text import Annotation
 
 from fuzzydsl.api import load
-from fuzzydsl.cli import main
-from fuzzydsl.graph_draw import figure, layout, picture
+from fuzzydsl.cli.main import main
+from fuzzydsl.review.graph_draw import figure, layout, picture
 
 HIERARCHY = Path(__file__).resolve().parents[1] / "models" / "khepera_hierarchy.fz"
 

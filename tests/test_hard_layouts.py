@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzydsl.scenarios import Scenario, load_scenarios
 from fuzzydsl.sim.layouts import HARD_RULES, generate_layouts, main
 from fuzzydsl.sim.robot import KHEPERA_II
+from fuzzydsl.sim.scenarios import Scenario, load_scenarios
 from fuzzydsl.sim.shortest_path import scenario_shortest_path
 
 ROOT_MODELS = Path(__file__).resolve().parents[1] / "models"

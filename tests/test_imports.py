@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import fuzzydsl
-from fuzzydsl.diagnostics import FuzzyDslError
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 
 SENSOR = """input dist [0, 10] m {
   NEAR FAR = tri_partition()
@@ -116,8 +116,8 @@ def test_an_error_in_an_imported_file_names_that_file(tmp_path: Path) -> None:
 
 def test_an_imported_file_can_be_read_from_memory(tmp_path: Path) -> None:
     """`load_files(texts=...)`: an editor's unsaved import is read instead of the disk."""
-    from fuzzydsl.diagnostics import DiagnosticSink
-    from fuzzydsl.loader import load_files
+    from fuzzydsl.lang.diagnostics import DiagnosticSink
+    from fuzzydsl.lang.loader import load_files
 
     (tmp_path / "lib.fz").write_text("consts k {\n  A = 1\n}\n")
     root = tmp_path / "m.fz"

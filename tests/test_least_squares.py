@@ -150,7 +150,7 @@ def test_losses() -> None:
 @pytest.mark.parametrize("model", ["fit", "target"])
 def test_the_plans_map_equals_the_probed_one(controller: fuzzydsl.CompiledModel,
                                              model: str) -> None:
-    from fuzzydsl.evaluate import sugeno_linear_map
+    from fuzzydsl.backends.evaluate import sugeno_linear_map
 
     compiled = controller if model == "fit" else fuzzydsl.compile(
         fuzzydsl.load(ROOT / "models" / "target_flc.fz"))

@@ -17,8 +17,8 @@ import pytest_lsp
 from lsprotocol import types as lsp
 from pytest_lsp import ClientServerConfig, LanguageClient
 
-from fuzzydsl import diagnostics as fzd
-from fuzzydsl.fmt import format_checked
+from fuzzydsl.lang import diagnostics as fzd
+from fuzzydsl.review.fmt import format_checked
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"

@@ -60,7 +60,7 @@ def test_the_manifest_names_files_that_exist() -> None:
 
 
 def test_every_keyword_of_the_grammar_is_scoped_a_keyword() -> None:
-    words = set(re.findall(r'"([a-z]+)"', (ROOT / "fuzzydsl/fz.lark").read_text()))
+    words = set(re.findall(r'"([a-z]+)"', (ROOT / "fuzzydsl/lang/fz.lark").read_text()))
     for word in words:
         ((_text, scope),) = scopes(word)
         assert scope.startswith(("keyword.", "storage.")), (word, scope)
@@ -85,7 +85,7 @@ def test_the_textmate_grammar_names_every_registered_shape() -> None:
     import json
     import re
 
-    from fuzzydsl.membership import SHAPES
+    from fuzzydsl.lang.membership import SHAPES
 
     grammar = json.loads((ROOT / "editors" / "vscode" / "syntaxes" / "fz.tmLanguage.json")
                          .read_text(encoding="utf-8"))

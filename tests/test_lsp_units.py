@@ -10,9 +10,9 @@ import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from fuzzydsl.cli import main
-from fuzzydsl.lines import split_lines
-from fuzzydsl.lsp.positions import LineIndex, utf16_length
+from fuzzydsl.cli.main import main
+from fuzzydsl.editor.lsp.positions import LineIndex, utf16_length
+from fuzzydsl.lang.lines import split_lines
 
 TEXT = st.lists(st.sampled_from(["a", "é", "\U0001f600", "\n", "\r", "\r\n", "\x0b",
                                   "\u2028", " "]), max_size=40).map("".join)
@@ -74,8 +74,8 @@ def test_lsp_without_pygls_says_how_to_install_it(
 
 def test_a_half_typed_table_gives_a_view_and_no_exception() -> None:
     pytest.importorskip("lark")
-    from fuzzydsl.lsp.analysis import view
-    from fuzzydsl.lsp.features import Names, completions, hover, symbols
+    from fuzzydsl.editor.lsp.analysis import view
+    from fuzzydsl.editor.lsp.features import Names, completions, hover, symbols
 
     text = "consts s { A = 1 }\ntable T(x) : s {\n  x | P Q\n    | A"
     v = view(Path("half.fz").resolve(), text)
@@ -87,8 +87,8 @@ def test_a_half_typed_table_gives_a_view_and_no_exception() -> None:
 
 
 def test_hover_on_the_hierarchys_system_constant_and_instance() -> None:
-    from fuzzydsl.lsp.analysis import analyse, view
-    from fuzzydsl.lsp.features import Names, hover
+    from fuzzydsl.editor.lsp.analysis import analyse, view
+    from fuzzydsl.editor.lsp.features import Names, hover
 
     root = Path(__file__).resolve().parent.parent / "models" / "khepera_hierarchy.fz"
     tree = analyse(root, {})

@@ -16,8 +16,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl import ir
-from fuzzydsl.mamdani import defuzzify
+from fuzzydsl.backends.mamdani import defuzzify
+from fuzzydsl.lang import ir
 
 ROOT = Path(__file__).resolve().parents[1]
 MAMDANI = ROOT / "tests" / "fixtures" / "formats" / "mamdani.fz"
@@ -27,7 +27,7 @@ AGGREGATIONS = ["max", "sum", "probor"]
 
 
 def mu(term: ir.Term, x: float) -> float:
-    """Membership by hand, one float at a time (independent of fuzzydsl.membership)."""
+    """Membership by hand, one float at a time (independent of fuzzydsl.lang.membership)."""
     p = [q.value for q in term.params]
     if term.shape in ("tri", "trap"):
         a, b, c, d = (p[0], p[1], p[1], p[2]) if term.shape == "tri" else p
@@ -161,7 +161,7 @@ def test_every_combination_matches_the_reference(implication: str, aggregation: 
 
 def test_batches_are_chunked_without_changing_results(tmp_path: Path,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
-    import fuzzydsl.mamdani as mamdani
+    import fuzzydsl.backends.mamdani as mamdani
 
     model = variant("product", "probor", "bisector", tmp_path)
     compiled = fuzzydsl.compile(model).controller("climate")

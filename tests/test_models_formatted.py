@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from fuzzydsl.fmt import format_text
+from fuzzydsl.review.fmt import format_text
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = sorted((ROOT / "models").rglob("*.fz"))

@@ -108,7 +108,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_every_module_imports(name: str) -> None:
     if name == "fuzzydsl.__main__":
         pytest.skip("runs the CLI when imported")
-    if name.startswith("fuzzydsl.numba_backend"):
+    if name.startswith("fuzzydsl.backends.numba"):
         pytest.importorskip("numba")
     importlib.import_module(name)
 
@@ -128,5 +128,5 @@ def test_lower_stages_never_import_the_api() -> None:
 
 def test_the_checker_sees_local_imports() -> None:
     # backend imports the numba package inside a function (numba is optional)
-    assert "fuzzydsl.numba_backend" in _imports("fuzzydsl.backend")
+    assert "fuzzydsl.backends.numba" in _imports("fuzzydsl.backends.selection")
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]

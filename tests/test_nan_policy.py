@@ -20,10 +20,10 @@ from reference_shapes import trap, tri
 
 import fuzzydsl
 from fuzzydsl.api import CompiledModel
-from fuzzydsl.backend import numba_available, system_evaluator_for
-from fuzzydsl.emit_python import emit_module
+from fuzzydsl.backends.emit_python import emit_module
+from fuzzydsl.backends.nan_policy import NanInputError
+from fuzzydsl.backends.selection import numba_available, system_evaluator_for
 from fuzzydsl.formats import export_model, import_model
-from fuzzydsl.nan_policy import NanInputError
 
 F64 = NDArray[np.float64]
 NAN = math.nan
@@ -167,9 +167,9 @@ def test_error_policy_names_the_input_and_first_sample(tmp_path: Path, backend: 
 @pytest.mark.parametrize("shapes", ["tri", "gauss"])
 def test_membership_of_nan_is_never_one(tmp_path: Path, shapes: str) -> None:
     """The bug this policy replaced: a NaN met the trapezoid's shoulders as full membership."""
-    from fuzzydsl.membership import gauss as gauss_formula
-    from fuzzydsl.membership import trap as trap_formula
-    from fuzzydsl.membership import tri as tri_formula
+    from fuzzydsl.lang.membership import gauss as gauss_formula
+    from fuzzydsl.lang.membership import trap as trap_formula
+    from fuzzydsl.lang.membership import tri as tri_formula
 
     nan = np.array([NAN])
     for mu in (tri_formula(nan, 0.0, 0.0, 1.0), trap_formula(nan, 0.0, 0.0, 1.0, 1.0),

@@ -18,11 +18,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl.backend import choose, numba_available
-from fuzzydsl.evaluate import evaluate_plan
-from fuzzydsl.graph_compiler import GraphPlan
-from fuzzydsl.plan import ControllerPlan
-from fuzzydsl.slots import SlotTable
+from fuzzydsl.backends.evaluate import evaluate_plan
+from fuzzydsl.backends.selection import choose, numba_available
+from fuzzydsl.backends.systems import GraphPlan
+from fuzzydsl.compiler.plan import ControllerPlan
+from fuzzydsl.lang.slots import SlotTable
 
 pytestmark = pytest.mark.skipif(not numba_available(),
                                 reason="numba is not installed (pip install 'fuzzydsl[fast]')")
@@ -75,7 +75,7 @@ def random_slots(rows: int, seed: int, slots: SlotTable) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def kernels() -> dict[str, object]:
-    from fuzzydsl.numba_backend import compile_controller_kernel
+    from fuzzydsl.backends.numba import compile_controller_kernel
 
     return {key: compile_controller_kernel(plan_of(key)) for key in CONTROLLER_MODELS}
 
@@ -119,7 +119,7 @@ def test_controller_rejects_bad_shapes(kernels: dict[str, object]) -> None:
 @given(st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-10, 10)), min_size=1,
                 max_size=20))
 def test_target_any_finite_inputs(pairs: list[tuple[float, float]]) -> None:
-    from fuzzydsl.numba_backend import compile_controller_kernel
+    from fuzzydsl.backends.numba import compile_controller_kernel
 
     plan = plan_of("target")
     x = np.array(pairs, dtype=np.float64)
@@ -139,7 +139,7 @@ def test_mamdani_matches_numpy(implication: str, aggregation: str, defuzzify_: s
                                tmp_path: Path) -> None:
     """Every implication x aggregation x defuzzifier, against NumPy's fuzzylite-exact
     evaluator (tests/test_mamdani.py checks that against a hand-written reference)."""
-    from fuzzydsl.numba_backend import compile_controller_kernel
+    from fuzzydsl.backends.numba import compile_controller_kernel
 
     text = ((FIXTURES / "formats" / "mamdani.fz").read_text()
             .replace("implication min", f"implication {implication}")
@@ -180,7 +180,7 @@ def paper_hierarchy() -> fuzzydsl.CompiledModel:
 
 
 def test_system_matches_graph_plan(paper_hierarchy: fuzzydsl.CompiledModel) -> None:
-    from fuzzydsl.numba_backend import compile_graph_kernel
+    from fuzzydsl.backends.numba import compile_graph_kernel
 
     compiled = paper_hierarchy
     graph = compiled.systems["khepera"]
@@ -205,7 +205,7 @@ def test_system_matches_graph_plan(paper_hierarchy: fuzzydsl.CompiledModel) -> N
 
 
 def test_system_with_builtins_and_broadcast_inputs() -> None:
-    from fuzzydsl.numba_backend import compile_graph_kernel
+    from fuzzydsl.backends.numba import compile_graph_kernel
 
     compiled = fuzzydsl.compile(fuzzydsl.load(FIXTURES / "valid" / "system.fz"))
     graph = compiled.systems["guard"]
@@ -242,9 +242,9 @@ def assert_same_runs(a: object, b: object) -> None:
 @pytest.mark.parametrize("scenario_file", SCENARIO_FILES, ids=lambda p: p.stem)
 def test_closed_loop_matches_simulator(paper_hierarchy: fuzzydsl.CompiledModel,
                                        scenario_file: Path) -> None:
-    from fuzzydsl.numba_backend import simulate_compiled
-    from fuzzydsl.scenarios import ScenarioSet, load_scenarios
+    from fuzzydsl.backends.numba import simulate_compiled
     from fuzzydsl.sim.runner import run_scenarios
+    from fuzzydsl.sim.scenarios import ScenarioSet, load_scenarios
 
     scen = load_scenarios(scenario_file)
     t_max = None
@@ -265,9 +265,9 @@ def test_closed_loop_matches_simulator(paper_hierarchy: fuzzydsl.CompiledModel,
 
 def test_closed_loop_variants(paper_hierarchy: fuzzydsl.CompiledModel) -> None:
     """A GA population: variant v's slots drive its own copy of every scenario."""
-    from fuzzydsl.numba_backend import simulate_compiled
-    from fuzzydsl.scenarios import load_scenarios
+    from fuzzydsl.backends.numba import simulate_compiled
     from fuzzydsl.sim.runner import run_scenarios
+    from fuzzydsl.sim.scenarios import load_scenarios
 
     scen = load_scenarios(ROOT / "models" / "scenarios" / "paper.yaml")
     table = paper_hierarchy.slots
@@ -282,8 +282,8 @@ def test_closed_loop_variants(paper_hierarchy: fuzzydsl.CompiledModel) -> None:
 
 
 def _closed_loop_module(compiled: fuzzydsl.CompiledModel) -> object:
-    from fuzzydsl.numba_backend.cache import load_source
-    from fuzzydsl.numba_backend.closed_loop import _main_plan, simulation_source
+    from fuzzydsl.backends.numba.cache import load_source
+    from fuzzydsl.backends.numba.closed_loop import _main_plan, simulation_source
     from fuzzydsl.sim.model_policy import interface_of
 
     return load_source(simulation_source(_main_plan(compiled), interface_of(compiled)))
@@ -348,7 +348,7 @@ def test_mamdani_ties_choose_numpys_points() -> None:
     """Maxima and bisector pick grid points by exact ties; at midpoints and centres of
     evenly spaced Gaussians, symmetric terms tie, so the kernel needs NumPy's bits (the
     Sugeno recurrence for such partitions would move them by an ulp)."""
-    from fuzzydsl.numba_backend import compile_graph_kernel
+    from fuzzydsl.backends.numba import compile_graph_kernel
 
     compiled = fuzzydsl.compile(fuzzydsl.load(FIXTURES / "numba" / "mamdani_ties.fz"))
     graph = compiled.systems["ties"]
@@ -388,7 +388,7 @@ controller m(x) -> (y) {
 def test_mamdani_fired_by_area_with_slots_out_of_bounds(tmp_path: Path) -> None:
     """Slot values past a weight's bounds (the API does not clip them) can make the summed
     set negative somewhere: both backends call an output fired by its area, not by a peak."""
-    from fuzzydsl.numba_backend import compile_controller_kernel
+    from fuzzydsl.backends.numba import compile_controller_kernel
 
     plan = fuzzydsl.compile(fuzzydsl.load(tmp_path / "m.fz", text=NEGATIVE_AREA)).controller().plan
     x = np.linspace(0.0, 4.0, 41)[:, None]
@@ -401,9 +401,9 @@ def test_mamdani_fired_by_area_with_slots_out_of_bounds(tmp_path: Path) -> None:
 def test_mamdani_system_and_closed_loop() -> None:
     """A Mamdani controller inside a system: the graph kernel (probes too) and the
     closed loop give NumPy's results."""
-    from fuzzydsl.numba_backend import compile_graph_kernel, simulate_compiled
-    from fuzzydsl.scenarios import load_scenarios
+    from fuzzydsl.backends.numba import compile_graph_kernel, simulate_compiled
     from fuzzydsl.sim.runner import run_scenarios
+    from fuzzydsl.sim.scenarios import load_scenarios
 
     compiled = fuzzydsl.compile(fuzzydsl.load(FIXTURES / "numba" / "mamdani_robot.fz"))
     graph = compiled.systems["drive"]
@@ -427,8 +427,8 @@ def test_mamdani_system_and_closed_loop() -> None:
 
 def test_source_is_structure_only_and_cached(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
                                              ) -> None:
-    from fuzzydsl.numba_backend.cache import load_source, source_hash
-    from fuzzydsl.numba_backend.codegen import controller_module
+    from fuzzydsl.backends.numba.cache import load_source, source_hash
+    from fuzzydsl.backends.numba.codegen import controller_module
 
     monkeypatch.setenv("FUZZYDSL_CACHE_DIR", str(tmp_path))
     plan = plan_of("target")
@@ -449,8 +449,8 @@ FRESH_OR_CACHED = """
 import sys
 import numpy as np
 import fuzzydsl
-from fuzzydsl.numba_backend import simulate_compiled
-from fuzzydsl.scenarios import load_scenarios
+from fuzzydsl.backends.numba import simulate_compiled
+from fuzzydsl.sim.scenarios import load_scenarios
 
 c = fuzzydsl.compile(fuzzydsl.load(sys.argv[1]))
 rng = np.random.default_rng(5)
@@ -474,8 +474,12 @@ def test_fresh_and_cached_kernels_agree_bit_for_bit(tmp_path: Path) -> None:
 
 
 def test_backend_choice_and_evaluators(paper_hierarchy: fuzzydsl.CompiledModel) -> None:
-    from fuzzydsl.backend import closed_loop_for, controller_evaluator_for, system_evaluator_for
-    from fuzzydsl.numba_backend import GraphKernel, simulate_compiled
+    from fuzzydsl.backends.numba import GraphKernel, simulate_compiled
+    from fuzzydsl.backends.selection import (
+        closed_loop_for,
+        controller_evaluator_for,
+        system_evaluator_for,
+    )
     from fuzzydsl.sim.runner import run_scenarios
 
     assert (choose("auto"), choose("numpy"), choose("numba")) == ("numba", "numpy", "numba")
@@ -498,7 +502,7 @@ def test_emitted_module_stands_alone(tmp_path: Path, monkeypatch: pytest.MonkeyP
     import importlib.util
     import sys
 
-    from fuzzydsl.numba_backend import emit_numba_source
+    from fuzzydsl.backends.numba import emit_numba_source
 
     plan = plan_of("target")
     path = tmp_path / "target_numba.py"
@@ -518,10 +522,10 @@ def test_emitted_module_stands_alone(tmp_path: Path, monkeypatch: pytest.MonkeyP
 def test_decimated_trajectories_match_numpy(paper_hierarchy: fuzzydsl.CompiledModel,
                                             monkeypatch: pytest.MonkeyPatch) -> None:
     """Every k-th step and the last, frozen after each robot's stop, on both backends."""
-    from fuzzydsl.numba_backend import simulate_compiled
-    from fuzzydsl.scenarios import load_scenarios
+    from fuzzydsl.backends.numba import simulate_compiled
     from fuzzydsl.sim import closed_loop
     from fuzzydsl.sim.runner import run_scenarios
+    from fuzzydsl.sim.scenarios import load_scenarios
 
     monkeypatch.setattr(closed_loop, "RECORD_POINTS", 37)
     scen = load_scenarios(ROOT / "models" / "scenarios" / "paper.yaml")

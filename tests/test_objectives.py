@@ -12,11 +12,11 @@ import pytest
 from conftest import ROOT, run_cli
 
 import fuzzydsl
-from fuzzydsl.diagnostics import FuzzyDslError
-from fuzzydsl.scenarios import load_scenarios
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 from fuzzydsl.sim.closed_loop import Observation, simulate
 from fuzzydsl.sim.robot import KHEPERA_II
 from fuzzydsl.sim.runner import run_scenarios
+from fuzzydsl.sim.scenarios import load_scenarios
 from fuzzydsl.tune.fitness import penalised_cost
 from fuzzydsl.tune.objectives import (
     DEFAULT_OBJECTIVE,
@@ -171,7 +171,7 @@ def test_an_objective_left_partial_weighs_only_its_terms() -> None:
 
 def test_numpy_and_numba_give_the_same_term_values() -> None:
     pytest.importorskip("numba")
-    from fuzzydsl.numba_backend.closed_loop import run_scenarios_numba
+    from fuzzydsl.backends.numba.closed_loop import run_scenarios_numba
 
     model = fuzzydsl.load(ROOT / "models" / "khepera_hierarchy.fz")
     compiled = fuzzydsl.compile(model)

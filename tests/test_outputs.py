@@ -2,7 +2,7 @@
 
 Each refused case exits 2 with one line per problem and leaves every file of the tree as it
 was (bytes, mtimes, symlinks); each allowed case writes exactly the expected content, through
-a symlink to its target, with the link kept. The rules are in `fuzzydsl/outputs.py`.
+a symlink to its target, with the link kept. The rules are in `fuzzydsl/files/outputs.py`.
 
 The read-only folder: the tests run as root, which ignores permission bits, so the folder is
 made immutable with `chattr +i` (root cannot create files in it either, and `os.access`
@@ -23,9 +23,9 @@ from pathlib import Path
 
 import pytest
 
-from fuzzydsl import cli_tune
-from fuzzydsl.atomic import WriteError, write_files_atomic
-from fuzzydsl.cli import main
+from fuzzydsl.cli import tune as cli_tune
+from fuzzydsl.cli.main import main
+from fuzzydsl.files.atomic import WriteError, write_files_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

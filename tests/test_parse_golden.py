@@ -11,8 +11,8 @@ import pytest
 from conftest import ROOT, VALID, fixture_pairs
 
 import fuzzydsl
-from fuzzydsl import ir
-from fuzzydsl.fmt import format_checked
+from fuzzydsl.lang import ir
+from fuzzydsl.review.fmt import format_checked
 
 PAIRS = fixture_pairs(VALID, ".json")
 
@@ -207,7 +207,7 @@ def test_line_endings_do_not_change_the_formatted_text(model: Path, expected: Pa
 
 def test_every_terminal_is_named_in_the_grammar() -> None:
     """No code may depend on a name lark makes up (`__ANON_0`): every literal has its own."""
-    from fuzzydsl.parser import TOKEN_LABELS, _parser
+    from fuzzydsl.lang.parser import TOKEN_LABELS, _parser
 
     names = {t.name for t in _parser().terminals}
     assert not {n for n in names if n.startswith("__")}
@@ -216,8 +216,8 @@ def test_every_terminal_is_named_in_the_grammar() -> None:
 
 def test_every_declaration_kind_has_its_lowering() -> None:
     """Each alternative of the grammar's `item` rule is lowered by a transformer of its own."""
-    from fuzzydsl.lower import DECLARATIONS
-    from fuzzydsl.parser import _parser
+    from fuzzydsl.lang.lower import DECLARATIONS
+    from fuzzydsl.lang.parser import _parser
 
     kinds = {str(r.expansion[0].name) for r in _parser().rules if r.origin.name == "item"}
     assert kinds == set(DECLARATIONS)
@@ -236,7 +236,7 @@ def test_every_declaration_kind_has_its_lowering() -> None:
 ])
 def test_lowering_evaluates_only_what_its_declaration_asks(body: str,
                                                            expected: list[str]) -> None:
-    from fuzzydsl.diagnostics import FuzzyDslError, Severity
+    from fuzzydsl.lang.diagnostics import FuzzyDslError, Severity
 
     with pytest.raises(FuzzyDslError) as exc:
         fuzzydsl.load(VALID / "t.fz", text=body)

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 import fuzzydsl
-from fuzzydsl.scenarios import load_scenarios
 from fuzzydsl.sim.khepera_plant import khepera_plant, sim_result
 from fuzzydsl.sim.plant import read_plant_scenarios
 from fuzzydsl.sim.plant_runner import run_on_plant
 from fuzzydsl.sim.runner import run_scenarios
+from fuzzydsl.sim.scenarios import load_scenarios
 from tests.conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from fuzzydsl import api
-from fuzzydsl.cli import main
-from fuzzydsl.explain import explain_controller
-from fuzzydsl.plot import (
+from fuzzydsl.cli.main import main
+from fuzzydsl.review.explain import explain_controller
+from fuzzydsl.review.plot import (
     PlotError,
     format_of,
     plot_memberships,

@@ -11,7 +11,7 @@ import io
 
 import pytest
 
-from fuzzydsl.progress import Progress, bar_format, format_value
+from fuzzydsl.cli.progress import Progress, bar_format, format_value
 
 
 class FakeClock:

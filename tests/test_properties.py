@@ -14,9 +14,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import fuzzydsl
-from fuzzydsl import ir, parser
-from fuzzydsl.diagnostics import FuzzyDslError, render_all
-from fuzzydsl.fz_print import condition_text
+from fuzzydsl.lang import ir, parser
+from fuzzydsl.lang.diagnostics import FuzzyDslError, render_all
+from fuzzydsl.review.fz_print import condition_text
 
 TARGET = ROOT / "models" / "target_flc.fz"
 SHORT = settings(max_examples=40, deadline=None,

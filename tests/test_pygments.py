@@ -14,7 +14,7 @@ pytest.importorskip("pygments", reason="the lexer needs pygments")
 
 from pygments.token import Error, Keyword
 
-from fuzzydsl.pygments_lexer import FzLexer
+from fuzzydsl.editor.pygments_lexer import FzLexer
 
 ROOT = Path(__file__).resolve().parent.parent
 FILES = sorted([*(ROOT / "models").rglob("*.fz"), *(ROOT / "tests/fixtures/valid").rglob("*.fz")])
@@ -29,7 +29,7 @@ def test_no_error_token_and_every_character_covered(path: Path) -> None:
 
 
 def test_the_grammars_keywords_are_keywords() -> None:
-    grammar = (ROOT / "fuzzydsl" / "fz.lark").read_text(encoding="utf-8")
+    grammar = (ROOT / "fuzzydsl" / "lang" / "fz.lark").read_text(encoding="utf-8")
     words = set(re.findall(r'"([a-z]+)"', grammar))
     for word in words:
         kinds = [t for _, t, _ in FzLexer().get_tokens_unprocessed(word)]

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from fuzzydsl import api
-from fuzzydsl.cli import main
-from fuzzydsl.ir import DEFAULT_RESOLUTION
+from fuzzydsl.cli.main import main
+from fuzzydsl.lang.ir import DEFAULT_RESOLUTION
 
 MODEL = """\
 input x [0, 1] {

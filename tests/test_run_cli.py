@@ -9,8 +9,8 @@ from typing import Any
 
 import pytest
 
-from fuzzydsl.cli import main
-from fuzzydsl.scenarios import load_scenarios
+from fuzzydsl.cli.main import main
+from fuzzydsl.sim.scenarios import load_scenarios
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 PAPER = MODELS / "scenarios" / "paper.yaml"
@@ -77,7 +77,7 @@ VARIANT = MODELS / "variants" / "table4_fixed"
 
 
 def test_copies_in_subfolders_find_the_bundled_scenarios() -> None:
-    from fuzzydsl.cli_sim import default_scenarios
+    from fuzzydsl.cli.run import default_scenarios
 
     paper = MODELS / "scenarios" / "paper.yaml"
     for model in ("khepera_hierarchy.fz", "variants/tuned/khepera_hierarchy.fz",
@@ -87,7 +87,7 @@ def test_copies_in_subfolders_find_the_bundled_scenarios() -> None:
 
 def test_scenario_search_stops_at_the_project_root(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
-    from fuzzydsl.cli_sim import default_scenarios
+    from fuzzydsl.cli.run import default_scenarios
 
     (tmp_path / "scenarios").mkdir()
     (tmp_path / "scenarios" / "paper.yaml").write_text("scenarios: []\n")

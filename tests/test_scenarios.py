@@ -9,9 +9,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fuzzydsl.diagnostics import FuzzyDslError
-from fuzzydsl.scenarios import load_scenarios, parse_angle, parse_scenarios
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 from fuzzydsl.sim.layouts import LayoutRules, generate_layouts, layouts_yaml, write_layouts
+from fuzzydsl.sim.scenarios import load_scenarios, parse_angle, parse_scenarios
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "models" / "scenarios"
 

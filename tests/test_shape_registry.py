@@ -18,10 +18,10 @@ import pytest
 from conftest import one_output_per_term
 
 import fuzzydsl
-from fuzzydsl.backend import numba_available
-from fuzzydsl.emit_python import emit_module
-from fuzzydsl.membership import SHAPES, Shape, _ordered
-from fuzzydsl.operators import Defuzzifier, TNorm
+from fuzzydsl.backends.emit_python import emit_module
+from fuzzydsl.backends.selection import numba_available
+from fuzzydsl.lang.membership import SHAPES, Shape, _ordered
+from fuzzydsl.lang.operators import Defuzzifier, TNorm
 
 Array = np.ndarray
 
@@ -119,8 +119,8 @@ def test_emitted_python(ramp_first: fuzzydsl.CompiledController, tmp_path: Path)
 
 @pytest.mark.skipif(not numba_available(), reason="numba is not installed")
 def test_numba(ramp_first: fuzzydsl.CompiledController) -> None:
-    from fuzzydsl.numba_backend import compile_controller_kernel
-    from fuzzydsl.numba_backend.codegen import controller_module
+    from fuzzydsl.backends.numba import compile_controller_kernel
+    from fuzzydsl.backends.numba.codegen import controller_module
 
     source = controller_module(ramp_first.plan)
     kernel = compile_controller_kernel(ramp_first.plan)
@@ -146,7 +146,7 @@ def test_c(ramp_first: fuzzydsl.CompiledController, tmp_path: Path) -> None:
     import shutil
     import subprocess
 
-    from fuzzydsl.emit_c import emit_c
+    from fuzzydsl.backends.emit_c import emit_c
 
     cc = next((c for c in ("cc", "gcc", "clang") if shutil.which(c)), None)
     if cc is None:

@@ -9,8 +9,8 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fuzzydsl.scenarios import Scenario, load_scenarios
 from fuzzydsl.sim.robot import KHEPERA_II
+from fuzzydsl.sim.scenarios import Scenario, load_scenarios
 from fuzzydsl.sim.shortest_path import SAGITTA, scenario_shortest_path, shortest_path
 
 BODY = KHEPERA_II.body_radius

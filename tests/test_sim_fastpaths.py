@@ -19,11 +19,11 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 
 import fuzzydsl
-from fuzzydsl.scenarios import Scenario, ScenarioSet, load_scenarios, parse_scenarios
 from fuzzydsl.sim import KHEPERA_II, Observation, RobotSpec, SimResult, closed_loop, simulate
 from fuzzydsl.sim.kinematics import _sinc, arc_step, arc_step_and_advance, saturate, wrap_angle
 from fuzzydsl.sim.model_policy import make_policy
 from fuzzydsl.sim.scenario_arrays import scenario_arrays
+from fuzzydsl.sim.scenarios import Scenario, ScenarioSet, load_scenarios, parse_scenarios
 from fuzzydsl.sim.sensing import (
     ObstacleField,
     _wrap_large,

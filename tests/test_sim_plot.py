@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzydsl.scenarios import Scenario, ScenarioSet
 from fuzzydsl.sim import Observation, simulate
 from fuzzydsl.sim.plot import MAX_PANELS, plot_trajectories, trajectory_figure
+from fuzzydsl.sim.scenarios import Scenario, ScenarioSet
 
 
 def _forward(obs: Observation) -> tuple[np.ndarray, np.ndarray]:

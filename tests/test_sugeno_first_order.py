@@ -10,7 +10,7 @@ import pytest
 from reference_shapes import trap, tri
 
 import fuzzydsl
-from fuzzydsl.diagnostics import FuzzyDslError
+from fuzzydsl.lang.diagnostics import FuzzyDslError
 
 ROOT = Path(__file__).resolve().parents[1]
 SUGENO1 = ROOT / "tests" / "fixtures" / "formats" / "sugeno1.fz"

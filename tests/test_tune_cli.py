@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 import fuzzydsl
-from fuzzydsl import cli_tune
-from fuzzydsl.cli import main
+from fuzzydsl.cli import tune as cli_tune
+from fuzzydsl.cli.main import main
 from fuzzydsl.tune.splice import format_value, splice_text
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fuzzydsl.tune.ga import GAResult, HistoryEntry
-from fuzzydsl.tune_plot import convergence_figure
+from fuzzydsl.tune.plot import convergence_figure
 
 
 def _result(best: list[float], mean: list[float]) -> GAResult:

@@ -13,8 +13,8 @@ import pkgutil
 import pytest
 
 import fuzzydsl
-from fuzzydsl import ir
-from fuzzydsl.visitor import MissingVisit, NodeVisitor
+from fuzzydsl.lang import ir
+from fuzzydsl.lang.visitor import MissingVisit, NodeVisitor
 
 N1, N2 = ir.NumExpr(num=ir.Num(value=1.0)), ir.RefExpr(name="x")
 LEAF = ir.IsCond(port="x", term="LOW")
@@ -42,7 +42,7 @@ FAMILIES = {"conditions": ir.CONDITIONS, "consequents": ir.CONSEQUENTS, "express
 
 def _visitors() -> list[type[NodeVisitor[object]]]:
     for mod in pkgutil.walk_packages(fuzzydsl.__path__, "fuzzydsl."):
-        if mod.name != "fuzzydsl.__main__" and not mod.name.startswith("fuzzydsl.numba_backend"):
+        if mod.name != "fuzzydsl.__main__" and not mod.name.startswith("fuzzydsl.backends.numba"):
             importlib.import_module(mod.name)
     found: list[type[NodeVisitor[object]]] = []
     todo = list(NodeVisitor.__subclasses__())

@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from .. import ir
 from ..compiled import CompiledModel
-from ..diagnostics import Diagnostic, Severity, Span
-from ..wording import plural
+from ..lang import ir
+from ..lang.diagnostics import Diagnostic, Severity, Span
+from ..lang.wording import plural
 from .bounds import SystemBounds, controller_bounds, sample_system
 from .completeness import Completeness, completeness, sample_budget, sample_grid
 from .monotonicity import axis_report, output_monotonicity, table_values

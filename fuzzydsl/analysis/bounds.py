@@ -16,11 +16,11 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .. import ir
-from ..graph_compiler import AssignStage, GraphPlan, InstanceStage
-from ..operators import Defuzzifier
-from ..plan import ControllerPlan
-from ..visitor import NodeVisitor
+from ..backends.systems import AssignStage, GraphPlan, InstanceStage
+from ..compiler.plan import ControllerPlan
+from ..lang import ir
+from ..lang.operators import Defuzzifier
+from ..lang.visitor import NodeVisitor
 from .completeness import output_rules
 
 Interval = tuple[float, float]

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..evaluate import clamp_inputs, firing, memberships
-from ..operators import TNorm
-from ..plan import ControllerPlan, GridBlock
+from ..backends.evaluate import clamp_inputs, firing, memberships
+from ..compiler.plan import ControllerPlan, GridBlock
+from ..lang.operators import TNorm
 
 F64 = np.ndarray
 SAMPLE_BUDGET = 40_000

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import ir
-from ..plan import ControllerPlan
+from ..compiler.plan import ControllerPlan
+from ..lang import ir
 from .completeness import points_per_axis, sample_budget, sample_grid
 
 F64 = np.ndarray

@@ -6,9 +6,9 @@ import json
 from collections.abc import Iterator
 from typing import Any
 
-from .. import ir
-from ..diagnostics import Diagnostic, Severity, Span
-from ..visitor import NodeVisitor
+from ..lang import ir
+from ..lang.diagnostics import Diagnostic, Severity, Span
+from ..lang.visitor import NodeVisitor
 
 
 class _Canonical(NodeVisitor[Any]):

@@ -2,7 +2,7 @@
 
 Exporters build an `Engine` from a compiled controller and print it; importers parse a
 file into an `Engine` (with spans into that file) and `fz_writer` prints it as .fz.
-Terms use fuzzydsl's own shape names and parameter order (`fuzzydsl.membership.SHAPES`),
+Terms use fuzzydsl's own shape names and parameter order (`fuzzydsl.lang.membership.SHAPES`),
 plus `constant` (value) and `linear` (one coefficient per engine input, then the constant)
 for Sugeno outputs. Operators use fuzzydsl's names (`min`, `product`, `max`, `probor`,
 `sum`); each format maps them to its own words.
@@ -15,13 +15,13 @@ import math
 import re
 from dataclasses import dataclass, field
 
-from ..diagnostics import Diagnostic, FuzzyDslError, Severity, Span
-from ..fz_print import exact_number
-from ..ir import Condition
+from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity, Span
+from ..lang.ir import Condition
 
 # The largest Mamdani resolution an imported file may ask for is the .fz language's own
 # (issue 12, A4), so that every import compiles.
-from ..lower import MAX_RESOLUTION
+from ..lang.lower import MAX_RESOLUTION
+from ..review.fz_print import exact_number
 
 SUGENO_TERM_KINDS = ("constant", "linear")
 
@@ -167,7 +167,7 @@ def checked(engine: Engine) -> Engine:
     that model, which is never written. So names, ranges and term parameters are checked
     here, with spans in the imported file.
     """
-    from ..membership import SHAPES
+    from ..lang.membership import SHAPES
 
     seen: set[str] = set()
     for var in (*engine.inputs, *engine.outputs):

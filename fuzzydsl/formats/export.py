@@ -11,10 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import ir
 from ..api import CompiledController, LoadedModel
-from ..diagnostics import Span
-from ..plan import ControllerPlan
+from ..compiler.plan import ControllerPlan
+from ..lang import ir
+from ..lang.diagnostics import Span
 from .engine import Conclusion, Engine, FormatError, Rule, Term, Variable
 
 

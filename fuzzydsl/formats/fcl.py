@@ -12,7 +12,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
-from ..diagnostics import Span
+from ..lang.diagnostics import Span
 from .engine import (
     SUGENO_TERM_KINDS,
     Engine,

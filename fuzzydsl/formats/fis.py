@@ -12,8 +12,8 @@ import math
 import re
 from collections.abc import Sequence
 
-from ..diagnostics import Span
-from ..ir import AndCond, Condition, IsCond, NotCond, OrCond
+from ..lang.diagnostics import Span
+from ..lang.ir import AndCond, Condition, IsCond, NotCond, OrCond
 from .engine import (
     Conclusion,
     Engine,

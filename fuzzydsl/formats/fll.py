@@ -14,9 +14,9 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ..diagnostics import Span
-from ..ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond
-from ..visitor import NodeVisitor
+from ..lang.diagnostics import Span
+from ..lang.ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond
+from ..lang.visitor import NodeVisitor
 from .engine import (
     MAX_NESTING,
     Conclusion,

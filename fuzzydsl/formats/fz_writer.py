@@ -3,7 +3,7 @@
 Mamdani rules become one rule block; Takagi-Sugeno rules one block per output, with the
 output's Constant terms as a named constant set (`consts OUT_values`) and Linear terms
 written inline (`then y = 2*a - b + 1`). Names that are .fz keywords get a trailing `_`.
-The engine is turned into IR nodes here and spelled by `fuzzydsl.fz_print`, the printer
+The engine is turned into IR nodes here and spelled by `fuzzydsl.review.fz_print`, the printer
 `diff` uses too, so a construct is written the same way wherever .fz text comes from.
 """
 
@@ -14,10 +14,10 @@ from collections.abc import Callable
 from functools import partial
 from typing import Literal
 
-from .. import ir
-from ..fz_print import EXACT
-from ..ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond, leaves
-from ..visitor import NodeVisitor
+from ..lang import ir
+from ..lang.ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond, leaves
+from ..lang.visitor import NodeVisitor
+from ..review.fz_print import EXACT
 from .engine import Engine, FormatError, Rule, Term, Variable, fz_name, number
 
 

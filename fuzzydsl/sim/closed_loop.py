@@ -9,11 +9,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity
-from fuzzydsl.scenarios import DEFAULT_DT, DEFAULT_T_MAX, MAX_STEPS, Scenario, ScenarioSet
+from fuzzydsl.lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 from fuzzydsl.sim.kinematics import FloatArray, arc_step_and_advance, saturate
 from fuzzydsl.sim.robot import KHEPERA_II, RobotSpec
 from fuzzydsl.sim.scenario_arrays import scenario_arrays
+from fuzzydsl.sim.scenarios import DEFAULT_DT, DEFAULT_T_MAX, MAX_STEPS, Scenario, ScenarioSet
 from fuzzydsl.sim.sensing import (
     bearings,
     field_arrays,

@@ -14,13 +14,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzydsl.scenarios import load_scenarios
 from fuzzydsl.sim.closed_loop import Observation, SimResult, Trajectories, mean_change
 from fuzzydsl.sim.kinematics import arc_step_and_advance, saturate
 from fuzzydsl.sim.model_policy import RobotInterface, interface_of, model_inputs, robot_for
 from fuzzydsl.sim.plant import PlantRun, PlantScenarios, State
 from fuzzydsl.sim.robot import KHEPERA_II, RobotSpec
 from fuzzydsl.sim.scenario_arrays import scenario_arrays
+from fuzzydsl.sim.scenarios import load_scenarios
 from fuzzydsl.sim.sensing import (
     FieldArrays,
     Geometry,

@@ -21,11 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzydsl.atomic import write_text_atomic
-from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity
-from fuzzydsl.outputs import Wanted, plan_outputs
-from fuzzydsl.scenarios import Obstacle, Scenario, load_scenarios, parse_scenarios
+from fuzzydsl.files.atomic import write_text_atomic
+from fuzzydsl.files.outputs import Wanted, plan_outputs
+from fuzzydsl.lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 from fuzzydsl.sim.robot import KHEPERA_II
+from fuzzydsl.sim.scenarios import Obstacle, Scenario, load_scenarios, parse_scenarios
 from fuzzydsl.sim.shortest_path import scenario_shortest_path
 
 HEADINGS = ("0", "pi/4", "pi/2", "3*pi/4", "pi", "-3*pi/4", "-pi/2", "-pi/4")

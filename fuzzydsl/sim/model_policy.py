@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..diagnostics import Diagnostic, FuzzyDslError, Severity
-from ..graph_compiler import GraphPlan
+from ..backends.systems import GraphPlan
+from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 from .closed_loop import Observation
 from .robot import KHEPERA_II, RobotSpec
 

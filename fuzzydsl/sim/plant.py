@@ -20,9 +20,9 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from fuzzydsl import yaml_source
-from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity, Span
-from fuzzydsl.scenarios import DEFAULT_DT, DEFAULT_T_MAX, MAX_STEPS
+from fuzzydsl.files import yaml_source
+from fuzzydsl.lang.diagnostics import Diagnostic, FuzzyDslError, Severity, Span
+from fuzzydsl.sim.scenarios import DEFAULT_DT, DEFAULT_T_MAX, MAX_STEPS
 
 F64 = NDArray[np.float64]
 State = Mapping[str, NDArray[Any]]

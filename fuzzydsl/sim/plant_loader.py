@@ -17,7 +17,7 @@ from pathlib import Path
 from types import FunctionType, ModuleType
 from typing import Any
 
-from fuzzydsl.diagnostics import Diagnostic, FuzzyDslError, Severity, did_you_mean
+from fuzzydsl.lang.diagnostics import Diagnostic, FuzzyDslError, Severity, did_you_mean
 from fuzzydsl.sim.plant import Plant, protocol_problem
 
 

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..atomic import write_bytes_atomic
+from ..files.atomic import write_bytes_atomic
 from .plant import PlantRun
 
 if TYPE_CHECKING:

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..diagnostics import Diagnostic, FuzzyDslError, Severity
-from ..graph_compiler import GraphPlan
+from ..backends.systems import GraphPlan
+from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 from .plant import Controller, Plant, PlantError, PlantRun, PlantScenarios, run_plant
 
 if TYPE_CHECKING:  # the compiled objects sit above the simulator: types only

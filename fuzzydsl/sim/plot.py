@@ -9,10 +9,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..atomic import write_bytes_atomic
-from ..scenarios import ScenarioSet
+from ..files.atomic import write_bytes_atomic
 from .closed_loop import SimResult
 from .robot import KHEPERA_II, RobotSpec
+from .scenarios import ScenarioSet
 from .shortest_path import scenario_shortest_path
 
 if TYPE_CHECKING:

@@ -12,10 +12,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..scenarios import ScenarioSet
 from .closed_loop import SimResult, simulate
 from .model_policy import interface_of, make_policy, robot_for
 from .robot import KHEPERA_II, RobotSpec
+from .scenarios import ScenarioSet
 
 if TYPE_CHECKING:  # the compiled objects sit above the simulator: types only
     from ..compiled import CompiledModel

@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzydsl.scenarios import DEFAULT_OBSTACLE_RADIUS, Scenario
 from fuzzydsl.sim.kinematics import FloatArray
+from fuzzydsl.sim.scenarios import DEFAULT_OBSTACLE_RADIUS, Scenario
 from fuzzydsl.sim.sensing import ObstacleField
 
 

@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzydsl.scenarios import DEFAULT_OBSTACLE_RADIUS, Scenario
 from fuzzydsl.sim.robot import KHEPERA_II, RobotSpec
+from fuzzydsl.sim.scenarios import DEFAULT_OBSTACLE_RADIUS, Scenario
 
 F64 = NDArray[np.float64]
 TAU = 2.0 * math.pi

@@ -24,10 +24,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from ..evaluate import clamp_inputs, firing, memberships, resolve_slots
-from ..membership import SHAPES
-from ..operators import Defuzzifier, TNorm
-from ..plan import ControllerPlan
+from ..backends.evaluate import clamp_inputs, firing, memberships, resolve_slots
+from ..compiler.plan import ControllerPlan
+from ..lang.membership import SHAPES
+from ..lang.operators import Defuzzifier, TNorm
 from .data_fit import FitProblem
 from .least_squares import LinearMap, cross, fit_linear_slots, loss
 

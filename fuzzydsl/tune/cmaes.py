@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ..atomic import write_text_atomic
-from ..diagnostics import Diagnostic, FuzzyDslError, Severity
+from ..files.atomic import write_text_atomic
+from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 from .ga import RESUMABLE_CHANGES, Evaluate, GAResult, GenerationStats, HistoryEntry
 from .settings import GASettings
 

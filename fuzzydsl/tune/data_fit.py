@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..evaluate import sugeno_linear_map
-from ..plan import ControllerPlan
+from ..backends.evaluate import sugeno_linear_map
+from ..compiler.plan import ControllerPlan
 from .least_squares import LinearMap, NotLinear, fit_linear_slots, linear_map, loss
 
 F64 = NDArray[np.float64]

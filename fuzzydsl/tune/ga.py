@@ -41,10 +41,10 @@ import numpy as np
 import numpy.typing as npt
 from pydantic import ValidationError
 
-from fuzzydsl.atomic import write_text_atomic
-from fuzzydsl.diagnostics import DiagnosticSink, FuzzyDslError
+from fuzzydsl.files.atomic import write_text_atomic
+from fuzzydsl.lang.diagnostics import DiagnosticSink, FuzzyDslError
+from fuzzydsl.lang.wording import plural
 from fuzzydsl.tune.settings import GASettings
-from fuzzydsl.wording import plural
 
 CHECKPOINT_FORMAT = "fuzzydsl-ga-checkpoint"
 CHECKPOINT_VERSION = 1

@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..constraints import SlotConstraints
-from ..slots import SlotTable
+from ..lang.constraints import SlotConstraints
+from ..lang.slots import SlotTable
 
 F64 = NDArray[np.float64]
 
@@ -140,7 +140,7 @@ def _topological(below: list[set[int]], above: list[set[int]]) -> list[int]:
             waiting[s] -= 1
             if waiting[s] == 0:
                 ready.append(s)
-    if len(out) != len(below):  # pragma: no cover - refused by fuzzydsl.constraints
+    if len(out) != len(below):  # pragma: no cover - refused by fuzzydsl.lang.constraints
         raise ValueError("the order relations go round")
     return out
 

@@ -124,7 +124,7 @@ def match_targets(objective: Objective, names: Sequence[str],
             if p is not None:
                 out[k] = p[pick]
         return out
-    from fuzzydsl.diagnostics import did_you_mean
+    from fuzzydsl.lang.diagnostics import did_you_mean
 
     for name, value in (m.values or {}).items():
         if name not in names:

@@ -9,9 +9,9 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from fuzzydsl import yaml_source
-from fuzzydsl.atomic import write_text_atomic
-from fuzzydsl.diagnostics import DiagnosticSink, FuzzyDslError, Span, did_you_mean
+from fuzzydsl.files import yaml_source
+from fuzzydsl.files.atomic import write_text_atomic
+from fuzzydsl.lang.diagnostics import DiagnosticSink, FuzzyDslError, Span, did_you_mean
 from fuzzydsl.tune.objectives import DEFAULT_OBJECTIVE, TERMS, Objective
 
 

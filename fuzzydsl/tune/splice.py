@@ -9,7 +9,7 @@ when there is room.
 at the same path relative to OUT as it had relative to the root, so imports resolve
 unchanged. Files without a tuned slot are copied byte for byte; a copy that would land on
 its own original is skipped when the file has no slot being tuned and refused otherwise
-(use --in-place). `fuzzydsl.outputs` checks every target before the GA starts, and
+(use --in-place). `fuzzydsl.files.outputs` checks every target before the GA starts, and
 `write_tuned` writes them all or none.
 """
 
@@ -20,9 +20,9 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..atomic import real_target, write_files_atomic
-from ..outputs import shown_path
-from ..slots import SlotTable
+from ..files.atomic import real_target, write_files_atomic
+from ..files.outputs import shown_path
+from ..lang.slots import SlotTable
 
 RESOLUTION = 1e-4  # a written value resolves its slot's range to one part in 10 000
 

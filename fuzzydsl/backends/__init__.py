@@ -1,0 +1,1 @@
+"""Plans to numbers: the NumPy interpreter (the reference), emitted Python, numba."""

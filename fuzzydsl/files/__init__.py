@@ -1,0 +1,1 @@
+"""Reading and writing files: atomic writes, checked outputs, bounded YAML input."""

@@ -1,0 +1,2 @@
+"""The language: text to checked IR (grammar, parser, lowering, loader, IR, checks, slots),
+and its vocabulary (shapes, operators, norms, NaN policies, diagnostics)."""

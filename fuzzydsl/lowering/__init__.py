@@ -1,1 +1,0 @@
-"""Tree to IR, one module per declaration kind; `fuzzydsl.lower` is the entry point."""

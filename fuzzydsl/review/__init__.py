@@ -1,0 +1,1 @@
+"""What a reviewer reads: canonical text, semantic diffs, explanations, plots and graphs."""
