@@ -152,6 +152,25 @@ def test_the_tank_example_tunes_and_improves_its_cost(tmp_path: Path) -> None:
 
 
 
+def test_a_plant_tune_that_breaks_an_expectation_writes_nothing(tmp_path: Path) -> None:
+    """As `tune` on scenarios: the tuned model is checked against its source's `expect`
+    statements before it is written. The point holds for the untuned model (q = 0.590535 at
+    e = 0.5, rate = 0, read off `explain`) and no 3-generation tune keeps it to 1e-9."""
+    (tmp_path / "tank.fz").write_text((TANK / "tank.fz").read_text()
+                                      + "\nexpect level(e = 0.5, rate = 0) -> q = 0.590535 "
+                                        "within 1e-6\n")
+    argv = ["tune", str(tmp_path / "tank.fz"), "--plant", f"{TANK / 'tank_plant.py'}:plant",
+            "--scenarios", str(TANK / "scenarios.yaml"), "--generations", "3", "--seed", "1",
+            "-o", str(tmp_path / "tuned.fz")]
+    refused = run_cli(argv)
+    assert refused.status == 1, refused.stderr
+    assert "nothing written (--ignore-expectations writes it anyway)" in refused.stderr
+    assert not (tmp_path / "tuned.fz").exists()
+    forced = run_cli([*argv, "--ignore-expectations"])
+    assert forced.status == 0, forced.stderr
+    assert (tmp_path / "tuned.fz").is_file()
+
+
 def _write_plants(folder: Path) -> None:
     tank = (TANK / "tank_plant.py").read_text()
     (folder / "good.py").write_text(tank)

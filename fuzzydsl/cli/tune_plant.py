@@ -39,6 +39,7 @@ from ..tune.plot import paths_plot_name, plot_convergence
 from ..tune.splice import tuned_texts, write_tuned, written_value
 from .main import ExitCode, json_text
 from .progress import Progress
+from .test import refuse_tuned
 
 F64 = NDArray[np.float64]
 Search = Callable[..., GAResult]
@@ -295,7 +296,10 @@ def tune_with_plant(args: argparse.Namespace, model: api.LoadedModel,
         best = watch.best
     tuned = tuned_texts(slots, list(best), indices,
                         {f: model.sources.text(f) or "" for f in model.ir.files})
-    written = write_tuned(tuned, targets, only_changed=args.in_place) if targets else []
+    # A tuned model that breaks its source's `expect` statements is not written (as `tune`).
+    refused = bool(targets) and refuse_tuned(model, tuned.texts, args.ignore_expectations)
+    written = (write_tuned(tuned, targets, only_changed=args.in_place)
+               if targets and not refused else [])
     # The figures after: the values as written (rounded to 6 digits), not the search's floats.
     rounded = np.array([written_value(float(v), slots.slots[i].lo, slots.slots[i].hi)
                         for v, i in zip(best, indices, strict=True)])
@@ -347,4 +351,6 @@ def tune_with_plant(args: argparse.Namespace, model: api.LoadedModel,
         plot_traces(paths_plot_name(args.plot), [before, after], ["before", "after"],
                     title=f"plant {plant.name}: before and after tuning")
         print(f"wrote {args.plot} and {paths_plot_name(args.plot)}", file=sys.stderr)
+    if refused:
+        return ExitCode.FAILED
     return ExitCode.INTERRUPTED if result.interrupted else ExitCode.OK
