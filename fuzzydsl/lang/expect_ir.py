@@ -7,32 +7,16 @@ module does not import `ir`: its base class mirrors `ir.Node`.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from .diagnostics import Span
+from .node import MeaningNode
 
 
-class Node(BaseModel):
+class Node(MeaningNode):
     """Base of the expectation nodes: frozen, spans excluded from dumps and equality."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    span: Span | None = Field(default=None, exclude=True, repr=False)
-
-    def __eq__(self, other: object) -> bool:
-        if type(self) is not type(other):
-            return NotImplemented
-        assert isinstance(other, Node)
-        return self.model_dump() == other.model_dump()
-
-    def __hash__(self) -> int:
-        return hash(self.model_dump_json())
-
-    def semantic(self) -> dict[str, Any]:
-        """The node's meaning as plain data: spans and source formatting left out."""
-        return self.model_dump()
 
 
 BinaryOp = Literal["+", "-", "*", "/", "^"]

@@ -15,32 +15,16 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Annotated, Any, ClassVar, Literal, get_args
 
-from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
+from pydantic import ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer
 
 from .diagnostics import Span
 from .expect_ir import Expectation
+from .node import MeaningNode
 from .operators import MAMDANI_METHODS, SUGENO_METHODS
 
 
-class Node(BaseModel):
+class Node(MeaningNode):
     """Base of every IR node: frozen, spans excluded from dumps and equality."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    span: Span | None = Field(default=None, exclude=True, repr=False)
-
-    def __eq__(self, other: object) -> bool:
-        if type(self) is not type(other):
-            return NotImplemented
-        assert isinstance(other, Node)
-        return self.model_dump() == other.model_dump()
-
-    def __hash__(self) -> int:
-        return hash(self.model_dump_json())
-
-    def semantic(self) -> dict[str, Any]:
-        """The node's meaning as plain data: spans and source formatting left out."""
-        return self.model_dump()
 
     def walk(self) -> Iterator[Node]:
         """This node and every node below it, depth first, left to right."""
