@@ -104,6 +104,9 @@ class FzServer(LanguageServer):
         self.docs: dict[str, Document] = {}
         self.analyses: dict[Path, Analysis] = {}
         self.published: dict[str, list[lsp.Diagnostic]] = {}
+        # roots whose last check failed inside the server: the error's one-line text, shown
+        # on the file so the user is not left with stale or no diagnostics and no reason
+        self.failed: dict[Path, str] = {}
         self._dirty: set[Path] = set()
         self._running = False
 
@@ -159,16 +162,21 @@ class FzServer(LanguageServer):
                         continue  # superseded: the next round checks the newer text
                     try:
                         result = await self._analyse(root, texts)
-                    except Exception:  # an internal error: logged, the server goes on
+                    except Exception as exc:  # an internal error: logged, the server goes on
                         log.exception("checking %s failed", root)
+                        self.analyses.pop(root, None)
+                        self.failed[root] = f"{type(exc).__name__}: {exc}"
                         continue
                     if result is None:
                         continue  # superseded: the next round checks the newer text
+                    self.failed.pop(root, None)
                     if root in {d.path for d in self.docs.values()}:
                         self.analyses[root] = result
                 if not self._dirty:
                     for stale in set(self.analyses) - self.roots():
                         del self.analyses[stale]
+                    for stale in set(self.failed) - self.roots():
+                        del self.failed[stale]
                     self.publish()
                     for doc in list(self.docs.values()):
                         if doc._view is None and not self._dirty:
@@ -211,6 +219,11 @@ class FzServer(LanguageServer):
             if a.unplaced:
                 into = by_file.setdefault(a.root, [])
                 into += [d for d in a.unplaced if d not in into]
+        for path, reason in self.failed.items():
+            by_file.setdefault(path, []).append(Diagnostic(
+                Severity.ERROR, "internal", f"internal error of the language server while "
+                f"checking this file ({reason}); its log has the details, and `fuzzydsl "
+                "compile` may say more", None))
         fresh: dict[str, list[lsp.Diagnostic]] = {}
         for path, diags in by_file.items():
             uri = from_fs_path(str(path)) or path.as_uri()
