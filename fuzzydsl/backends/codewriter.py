@@ -686,13 +686,11 @@ class GraphWriter(Writer):
     def expr(self, e: ir.Expr, loop: dict[str, int]) -> str:
         """A system expression, with every index resolved (`loop`: the sum and instance
         variables in scope)."""
-        op = e.op
         g = self.graph
-        if op == "num":
-            return self.lit(e.num.value if e.num is not None else math.nan)
-        if op == "ref":
+        if isinstance(e, ir.NumExpr):
+            return self.lit(e.num.value)
+        if isinstance(e, ir.RefExpr):
             name = e.name
-            assert name is not None
             if name in self.signals:
                 return f"s_{name}"
             if name in g.consts:
@@ -700,40 +698,37 @@ class GraphWriter(Writer):
                     return self.const_slot(g.const_slots[name], g.consts[name])
                 return self.lit(g.consts[name])
             return self.input_ref(name)
-        if op == "index":
+        if isinstance(e, ir.IndexExpr):
             base, idx = e.args
-            assert base.name is not None
+            assert isinstance(base, ir.RefExpr)  # resolve_system refused any other base
             lo = self.inputs[base.name].lo or 0
             return self.input_at(base.name, self._index(idx, loop) - lo)
-        if op == "attr":
+        if isinstance(e, ir.AttrExpr):
             base = e.args[0]
-            assert e.name is not None
-            if base.op == "ref":
-                assert base.name is not None
+            if isinstance(base, ir.RefExpr):
                 return self.instance_vars[f"{base.name}[{g.instance_lo[base.name]}].{e.name}"]
+            assert isinstance(base, ir.IndexExpr) and isinstance(base.args[0], ir.RefExpr)
             inst = base.args[0].name
             return self.instance_vars[f"{inst}[{self._index(base.args[1], loop)}].{e.name}"]
-        if op == "neg":
+        if isinstance(e, ir.NegExpr):
             return f"(-{self.expr(e.args[0], loop)})"
-        if op in ("+", "-", "*", "/"):
+        if isinstance(e, ir.AddExpr | ir.SubExpr | ir.MulExpr | ir.DivExpr):
             a, b = (self.expr(x, loop) for x in e.args)
-            return f"({a} {op} {b})"
-        if op == "^":
+            return f"({a} {e.op} {b})"
+        if isinstance(e, ir.PowExpr):
             a, b = (self.expr(x, loop) for x in e.args)
             return self.power(a, b)
-        if op == "sum":
-            assert e.name is not None and e.lo is not None and e.hi is not None
+        if isinstance(e, ir.SumExpr):
             return tree_sum([self.expr(e.args[0], {**loop, e.name: i})
                              for i in range(e.lo, e.hi + 1)])
-        if op == "call":
-            assert e.name is not None
+        if isinstance(e, ir.CallExpr):
             return self.fn_call(e.name, [self.expr(a, loop) for a in e.args])
-        raise NotImplementedError(f"cannot generate expression '{op}'")
+        raise NotImplementedError(f"cannot generate expression '{e.op}'")
 
     def _index(self, idx: ir.Expr, loop: dict[str, int]) -> int:
-        if idx.op == "num" and idx.num is not None:
+        if isinstance(idx, ir.NumExpr):
             return int(idx.num.value)
-        assert idx.name is not None
+        assert isinstance(idx, ir.RefExpr)  # resolve_system allows a number or a loop variable
         return loop[idx.name]
 
 
