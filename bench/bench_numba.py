@@ -101,7 +101,7 @@ def closed_loop_rates(repeats: int) -> None:
     """Robot-steps per second at a batch of 70, NumPy beside numba (1 and all threads)."""
     import numba
 
-    from fuzzydsl.backends.numba import simulate_compiled
+    from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
 
     compiled = fuzzydsl.compile(fuzzydsl.load(HIERARCHY))
     scen = load_scenarios(PAPER)
@@ -111,17 +111,17 @@ def closed_loop_rates(repeats: int) -> None:
                    compiled.slots.upper)
     dt, t_max = 0.01, 2.0
     steps = 70 * round(t_max / dt)
-    simulate_compiled(compiled, scen, slots=rows, dt=dt, t_max=t_max, record=False)
+    run_scenarios_numba(compiled, scen, slots=rows, dt=dt, t_max=t_max, record=False)
     t_np = best_seconds(lambda: run_scenarios(compiled, scen, slots=rows, dt=dt, t_max=t_max,
                                               record=False), max(1, repeats // 2))
     all_threads = numba.get_num_threads()
-    t_nb = best_seconds(lambda: simulate_compiled(compiled, scen, slots=rows, dt=dt,
-                                                  t_max=t_max, record=False), repeats)
+    t_nb = best_seconds(lambda: run_scenarios_numba(compiled, scen, slots=rows, dt=dt,
+                                                    t_max=t_max, record=False), repeats)
     numba.set_num_threads(1)
-    t_1 = best_seconds(lambda: simulate_compiled(compiled, scen, slots=rows, dt=dt,
-                                                 t_max=t_max, record=False), repeats)
-    c_1 = best_seconds(lambda: simulate_compiled(compiled, scen, slots=rows, dt=dt,
-                                                 t_max=t_max, record=False), repeats,
+    t_1 = best_seconds(lambda: run_scenarios_numba(compiled, scen, slots=rows, dt=dt,
+                                                   t_max=t_max, record=False), repeats)
+    c_1 = best_seconds(lambda: run_scenarios_numba(compiled, scen, slots=rows, dt=dt,
+                                                   t_max=t_max, record=False), repeats,
                        time.process_time)
     numba.set_num_threads(all_threads)
     c_np = best_seconds(lambda: run_scenarios(compiled, scen, slots=rows, dt=dt, t_max=t_max,
@@ -136,7 +136,7 @@ def closed_loop_rates(repeats: int) -> None:
 
 def generation_times(repeats: int) -> None:
     """One GA generation: 10 slot variants on the 7 paper scenarios, run until all stop."""
-    from fuzzydsl.backends.numba import simulate_compiled
+    from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
 
     compiled = fuzzydsl.compile(fuzzydsl.load(HIERARCHY))
     scen = load_scenarios(PAPER)
@@ -144,10 +144,10 @@ def generation_times(repeats: int) -> None:
     base = compiled.slots.values
     rows = np.clip(base + rng.normal(0, 2.0, (10, base.size)), compiled.slots.lower,
                    compiled.slots.upper)
-    res = simulate_compiled(compiled, scen, slots=rows, record=False)
+    res = run_scenarios_numba(compiled, scen, slots=rows, record=False)
     steps = round(float(res.time.sum()) / res.dt)
     t_np = best_seconds(lambda: run_scenarios(compiled, scen, slots=rows, record=False), 1)
-    t_nb = best_seconds(lambda: simulate_compiled(compiled, scen, slots=rows, record=False),
+    t_nb = best_seconds(lambda: run_scenarios_numba(compiled, scen, slots=rows, record=False),
                         repeats)
     print(f"\n[5] one GA generation (population 10 x 7 paper scenarios, until all stop; "
           f"{steps} robot-steps)")
@@ -160,7 +160,8 @@ import time, sys
 t0 = time.perf_counter()
 import numpy as np, fuzzydsl
 from fuzzydsl.sim.scenarios import load_scenarios
-from fuzzydsl.backends.numba import compile_controller_kernel, simulate_compiled
+from fuzzydsl.backends.numba import compile_controller_kernel
+from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
 what = sys.argv[1]
 if what == "controller":
     plan = fuzzydsl.compile(fuzzydsl.load(sys.argv[2])).controllers["target"].plan
@@ -170,7 +171,7 @@ else:
     c = fuzzydsl.compile(fuzzydsl.load(sys.argv[2]))
     sc = load_scenarios(sys.argv[3])
     t1 = time.perf_counter()
-    simulate_compiled(c, sc, t_max=0.05, record=False)
+    run_scenarios_numba(c, sc, t_max=0.05, record=False)
 print(f"{time.perf_counter() - t1:.2f}")
 """
 
@@ -191,14 +192,14 @@ def compile_times() -> None:
 
 def check_every_scenario() -> None:
     """The closed loop on every bundled scenario file, NumPy against numba: flags and J."""
-    from fuzzydsl.backends.numba import simulate_compiled
+    from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
 
     compiled = fuzzydsl.compile(fuzzydsl.load(HIERARCHY))
     print("\n[check] hierarchy, every scenario of models/scenarios/*.yaml")
     for path in sorted((ROOT / "models" / "scenarios").glob("*.yaml")):
         scen = load_scenarios(path)
         a = run_scenarios(compiled, scen, record=False)
-        b = simulate_compiled(compiled, scen, record=False)
+        b = run_scenarios_numba(compiled, scen, record=False)
         flags = all(np.array_equal(getattr(a, f), getattr(b, f))
                     for f in ("reached", "collided", "timed_out"))
         rel = float(np.max(np.abs(a.J - b.J) / np.maximum(np.abs(a.J), 1e-300)))

@@ -37,9 +37,9 @@ def measure(compiled: fuzzydsl.CompiledModel, scenarios: ScenarioSet, backend: s
     for _ in range(repeats):
         t0 = time.perf_counter()
         if backend == "numba":
-            from fuzzydsl.backends.numba import simulate_compiled  # type: ignore[attr-defined]
+            from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
 
-            simulate_compiled(compiled, scenarios, dt=dt, t_max=t_max, record=False)
+            run_scenarios_numba(compiled, scenarios, dt=dt, t_max=t_max, record=False)
         else:
             run_scenarios(compiled, scenarios, dt=dt, t_max=t_max, record=False)
         seconds = time.perf_counter() - t0

@@ -2,7 +2,8 @@
 
 Read from the source with `ast`, so a function-local import counts as much as a top-level
 one: a circle hidden in a function breaks only when that function first runs. Imports under
-`if TYPE_CHECKING:` are for annotations and never run, so they are no edge of the graph.
+`if TYPE_CHECKING:` are for annotations and never run, so they are no edge of the circle
+check; the package-level direction counts them too, as a reader of the code does.
 """
 
 from __future__ import annotations
@@ -16,13 +17,27 @@ import pytest
 import fuzzydsl
 
 PACKAGE = Path(fuzzydsl.__file__).parent
-# The stages below the public API: they may use the compiled objects, never `fuzzydsl.api`.
-LOWER = ("sim", "numba_backend", "tune", "checks", "parser", "lower", "loader", "ir",
-         "slots", "diagnostics", "membership", "operators", "plan", "compiler",
-         "graph_compiler", "graph", "evaluate", "mamdani", "codewriter", "emit_python",
-         "emit_c", "compiled",
-         "backend", "batch", "scenarios", "atomic", "progress", "visitor",
-         "lowering")
+# The packages each package may import (besides itself): the pipeline of README's Layout
+# section, read one way. `api` is api.py and the root package, which re-exports it;
+# `__main__` is `python -m fuzzydsl`. A new package gets its row here.
+ALLOWED: dict[str, set[str]] = {
+    "lang": set(),
+    "files": {"lang"},
+    "compiler": {"lang", "files"},
+    "backends": {"lang", "files", "compiler"},
+    "compiled": {"lang", "files", "compiler", "backends"},
+    "api": {"lang", "files", "compiler", "backends", "compiled"},
+    "sim": {"lang", "files", "compiler", "backends", "compiled"},
+    "tune": {"lang", "files", "compiler", "backends", "compiled", "sim"},
+    "data": {"lang", "files", "compiler", "backends", "compiled", "api"},
+    "analysis": {"lang", "files", "compiler", "backends", "compiled", "api", "sim"},
+    "review": {"lang", "files", "compiler", "backends", "compiled", "api", "sim", "analysis"},
+    "formats": {"lang", "files", "compiler", "backends", "compiled", "api", "review"},
+    "editor": {"lang", "files", "compiler", "backends", "compiled", "api", "review"},
+    "cli": {"lang", "files", "compiler", "backends", "compiled", "api", "sim", "tune", "data",
+            "analysis", "review", "formats", "editor"},
+    "__main__": {"cli"},
+}
 
 
 def _module_name(path: Path) -> str:
@@ -31,6 +46,12 @@ def _module_name(path: Path) -> str:
 
 
 MODULES = {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def _package(module: str) -> str:
+    """The row of ALLOWED a module belongs to: its package, or its own name at the top."""
+    parts = module.split(".")
+    return "api" if len(parts) == 1 else parts[1]
 
 
 def _is_type_checking(node: ast.If) -> bool:
@@ -119,14 +140,33 @@ def test_no_import_circle_local_or_not() -> None:
     assert _cycles(graph) == []
 
 
-def test_lower_stages_never_import_the_api() -> None:
-    lower = [n for n in MODULES
-             if n != "fuzzydsl" and n.split(".")[1] in LOWER]
-    offenders = {n: "fuzzydsl.api" for n in lower if "fuzzydsl.api" in _imports(n, typing_too=True)}
-    assert offenders == {}
+def _against_the_flow(graph: dict[str, set[str]]) -> dict[str, list[str]]:
+    """Each `module -> module` edge whose packages ALLOWED has no edge for, by package pair."""
+    found: dict[str, list[str]] = {}
+    for name, targets in graph.items():
+        for target in sorted(targets):
+            a, b = _package(name), _package(target)
+            if a != b and b not in ALLOWED.get(a, set()):
+                found.setdefault(f"{a} -> {b}", []).append(f"{name} -> {target}")
+    return found
+
+
+def test_every_package_has_a_row_and_the_rows_run_one_way() -> None:
+    assert {_package(n) for n in MODULES} == set(ALLOWED)
+    assert _cycles(ALLOWED) == []
+
+
+def test_packages_import_one_way() -> None:
+    graph = {name: _imports(name, typing_too=True) for name in MODULES}
+    assert _against_the_flow(graph) == {}
 
 
 def test_the_checker_sees_local_imports() -> None:
     # backend imports the numba package inside a function (numba is optional)
     assert "fuzzydsl.backends.numba" in _imports("fuzzydsl.backends.selection")
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    # an edge with no entry in its package's row is reported; the root package is the API's row
+    assert _against_the_flow({"fuzzydsl.sim.x": {"fuzzydsl.cli.y", "fuzzydsl.lang.z"},
+                              "fuzzydsl.lang.z": {"fuzzydsl"}}) == {
+        "sim -> cli": ["fuzzydsl.sim.x -> fuzzydsl.cli.y"],
+        "lang -> api": ["fuzzydsl.lang.z -> fuzzydsl"]}

@@ -242,7 +242,7 @@ def assert_same_runs(a: object, b: object) -> None:
 @pytest.mark.parametrize("scenario_file", SCENARIO_FILES, ids=lambda p: p.stem)
 def test_closed_loop_matches_simulator(paper_hierarchy: fuzzydsl.CompiledModel,
                                        scenario_file: Path) -> None:
-    from fuzzydsl.backends.numba import simulate_compiled
+    from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
     from fuzzydsl.sim.runner import run_scenarios
     from fuzzydsl.sim.scenarios import ScenarioSet, load_scenarios
 
@@ -254,7 +254,7 @@ def test_closed_loop_matches_simulator(paper_hierarchy: fuzzydsl.CompiledModel,
         scen = ScenarioSet(defaults=scen.defaults, scenarios=scen.scenarios[::5])
         t_max = 15.0
     a = run_scenarios(paper_hierarchy, scen, t_max=t_max)
-    b = simulate_compiled(paper_hierarchy, scen, t_max=t_max)
+    b = run_scenarios_numba(paper_hierarchy, scen, t_max=t_max)
     assert_same_runs(a, b)
     assert a.reached.any()  # the comparison covers robots that arrive
     assert a.trajectories is not None and b.trajectories is not None
@@ -265,7 +265,7 @@ def test_closed_loop_matches_simulator(paper_hierarchy: fuzzydsl.CompiledModel,
 
 def test_closed_loop_variants(paper_hierarchy: fuzzydsl.CompiledModel) -> None:
     """A GA population: variant v's slots drive its own copy of every scenario."""
-    from fuzzydsl.backends.numba import simulate_compiled
+    from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
     from fuzzydsl.sim.runner import run_scenarios
     from fuzzydsl.sim.scenarios import load_scenarios
 
@@ -275,7 +275,7 @@ def test_closed_loop_variants(paper_hierarchy: fuzzydsl.CompiledModel) -> None:
     rows = np.clip(table.values + rng.normal(0, 8.0, (3, len(table))), table.lower,
                    table.upper)
     a = run_scenarios(paper_hierarchy, scen, slots=rows, t_max=4.0, record=False)
-    b = simulate_compiled(paper_hierarchy, scen, slots=rows, t_max=4.0, record=False)
+    b = run_scenarios_numba(paper_hierarchy, scen, slots=rows, t_max=4.0, record=False)
     assert_same_runs(a, b)
     assert b.J.shape == (3, len(scen.scenarios)) and b.trajectories is None
     assert not np.allclose(b.J[0], b.J[1])  # the variants really differ
@@ -283,8 +283,8 @@ def test_closed_loop_variants(paper_hierarchy: fuzzydsl.CompiledModel) -> None:
 
 def _closed_loop_module(compiled: fuzzydsl.CompiledModel) -> object:
     from fuzzydsl.backends.numba.cache import load_source
-    from fuzzydsl.backends.numba.closed_loop import _main_plan, simulation_source
     from fuzzydsl.sim.model_policy import interface_of
+    from fuzzydsl.sim.numba_closed_loop import _main_plan, simulation_source
 
     return load_source(simulation_source(_main_plan(compiled), interface_of(compiled)))
 
@@ -401,7 +401,8 @@ def test_mamdani_fired_by_area_with_slots_out_of_bounds(tmp_path: Path) -> None:
 def test_mamdani_system_and_closed_loop() -> None:
     """A Mamdani controller inside a system: the graph kernel (probes too) and the
     closed loop give NumPy's results."""
-    from fuzzydsl.backends.numba import compile_graph_kernel, simulate_compiled
+    from fuzzydsl.backends.numba import compile_graph_kernel
+    from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
     from fuzzydsl.sim.runner import run_scenarios
     from fuzzydsl.sim.scenarios import load_scenarios
 
@@ -417,7 +418,7 @@ def test_mamdani_system_and_closed_loop() -> None:
         close(got[name], want[name])
     scen = load_scenarios(ROOT / "models" / "scenarios" / "free_space.yaml")
     a = run_scenarios(compiled, scen, slots=rows[:3], record=False)
-    b = simulate_compiled(compiled, scen, slots=rows[:3], record=False)
+    b = run_scenarios_numba(compiled, scen, slots=rows[:3], record=False)
     assert_same_runs(a, b)
     assert a.reached.sum() >= 12  # most runs arrive, so the comparison covers whole paths
 
@@ -449,14 +450,14 @@ FRESH_OR_CACHED = """
 import sys
 import numpy as np
 import fuzzydsl
-from fuzzydsl.backends.numba import simulate_compiled
+from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
 from fuzzydsl.sim.scenarios import load_scenarios
 
 c = fuzzydsl.compile(fuzzydsl.load(sys.argv[1]))
 rng = np.random.default_rng(5)
 rows = np.clip(c.slots.values + rng.normal(0, 8.0, (4, len(c.slots))), c.slots.lower,
                c.slots.upper)
-r = simulate_compiled(c, load_scenarios(sys.argv[2]), slots=rows, t_max=3.0, record=False)
+r = run_scenarios_numba(c, load_scenarios(sys.argv[2]), slots=rows, t_max=3.0, record=False)
 print(r.J.tobytes().hex(), r.min_clearance.tobytes().hex())
 """
 
@@ -474,13 +475,10 @@ def test_fresh_and_cached_kernels_agree_bit_for_bit(tmp_path: Path) -> None:
 
 
 def test_backend_choice_and_evaluators(paper_hierarchy: fuzzydsl.CompiledModel) -> None:
-    from fuzzydsl.backends.numba import GraphKernel, simulate_compiled
-    from fuzzydsl.backends.selection import (
-        closed_loop_for,
-        controller_evaluator_for,
-        system_evaluator_for,
-    )
-    from fuzzydsl.sim.runner import run_scenarios
+    from fuzzydsl.backends.numba import GraphKernel
+    from fuzzydsl.backends.selection import controller_evaluator_for, system_evaluator_for
+    from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
+    from fuzzydsl.sim.runner import closed_loop_for, run_scenarios
 
     assert (choose("auto"), choose("numpy"), choose("numba")) == ("numba", "numpy", "numba")
     with pytest.raises(fuzzydsl.FuzzyDslError, match="unknown backend"):
@@ -494,7 +492,7 @@ def test_backend_choice_and_evaluators(paper_hierarchy: fuzzydsl.CompiledModel) 
     graph = paper_hierarchy.systems["khepera"]
     assert isinstance(system_evaluator_for(graph, "auto"), GraphKernel)
     assert system_evaluator_for(graph, "numpy") == graph.evaluate
-    assert closed_loop_for("numba") is simulate_compiled
+    assert closed_loop_for("numba") is run_scenarios_numba
     assert closed_loop_for("numpy") is run_scenarios
 
 
@@ -522,15 +520,15 @@ def test_emitted_module_stands_alone(tmp_path: Path, monkeypatch: pytest.MonkeyP
 def test_decimated_trajectories_match_numpy(paper_hierarchy: fuzzydsl.CompiledModel,
                                             monkeypatch: pytest.MonkeyPatch) -> None:
     """Every k-th step and the last, frozen after each robot's stop, on both backends."""
-    from fuzzydsl.backends.numba import simulate_compiled
     from fuzzydsl.sim import closed_loop
+    from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
     from fuzzydsl.sim.runner import run_scenarios
     from fuzzydsl.sim.scenarios import load_scenarios
 
     monkeypatch.setattr(closed_loop, "RECORD_POINTS", 37)
     scen = load_scenarios(ROOT / "models" / "scenarios" / "paper.yaml")
     a = run_scenarios(paper_hierarchy, scen, t_max=9.0)
-    b = simulate_compiled(paper_hierarchy, scen, t_max=9.0)
+    b = run_scenarios_numba(paper_hierarchy, scen, t_max=9.0)
     assert_same_runs(a, b)
     assert a.trajectories is not None and b.trajectories is not None
     assert a.trajectories.t.size <= 39

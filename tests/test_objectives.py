@@ -171,7 +171,7 @@ def test_an_objective_left_partial_weighs_only_its_terms() -> None:
 
 def test_numpy_and_numba_give_the_same_term_values() -> None:
     pytest.importorskip("numba")
-    from fuzzydsl.backends.numba.closed_loop import run_scenarios_numba
+    from fuzzydsl.sim.numba_closed_loop import run_scenarios_numba
 
     model = fuzzydsl.load(ROOT / "models" / "khepera_hierarchy.fz")
     compiled = fuzzydsl.compile(model)

@@ -17,7 +17,6 @@ from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 
 if TYPE_CHECKING:
     from ..compiler.plan import ControllerPlan
-    from ..sim.closed_loop import SimResult
     from .systems import GraphPlan
 
 F64 = NDArray[np.float64]
@@ -91,16 +90,5 @@ def system_evaluator_for(graph: GraphPlan, backend: str) -> Callable[..., dict[s
     return graph.evaluate
 
 
-def closed_loop_for(backend: str) -> Callable[..., SimResult]:
-    """`f(compiled, scenarios, *, slots, dt, t_max, record, robot, progress)` -> SimResult."""
-    if choose(backend) == "numba":
-        from .numba import simulate_compiled
-
-        return simulate_compiled
-    from ..sim.runner import run_scenarios
-
-    return run_scenarios
-
-
-__all__ = ["AUTO_NUMBA_WORK", "BACKENDS", "choose", "closed_loop_for", "controller_evaluator_for",
+__all__ = ["AUTO_NUMBA_WORK", "BACKENDS", "choose", "controller_evaluator_for",
            "numba_available", "require_numba", "system_evaluator_for"]

@@ -156,7 +156,7 @@ def simulate_model(compiled: api.CompiledModel, scenarios: ScenarioSet, *,
                    slots: Any = None, record: bool = True, label: str = "simulating"
                    ) -> SimResult:
     """Run the scenarios with a progress bar, on the chosen backend."""
-    from ..backends.selection import closed_loop_for
+    from ..sim.runner import closed_loop_for
 
     simulate = closed_loop_for(backend)
     with Progress(0, label) as bar:

@@ -250,7 +250,7 @@ class TuneProblem:
 
     def simulate(self, rows: F64, record: bool = False) -> SimResult:
         """All rows of slot values on every scenario, as one batch."""
-        from ..backends.selection import closed_loop_for
+        from ..sim.runner import closed_loop_for
 
         return closed_loop_for(self.backend)(self.compiled, self.scenarios, slots=rows,
                                              dt=self.dt, t_max=self.t_max, record=record)

@@ -31,7 +31,7 @@ from fuzzydsl.sim.sensing import (
     sensor_arrays,
 )
 
-if TYPE_CHECKING:  # the compiled objects sit above the simulator: types only
+if TYPE_CHECKING:  # for annotations only
     from fuzzydsl.compiled import CompiledModel
 
 F64 = NDArray[np.float64]

@@ -26,7 +26,7 @@ from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 from .closed_loop import Observation
 from .robot import KHEPERA_II, RobotSpec
 
-if TYPE_CHECKING:  # the compiled objects sit above the simulator: types only
+if TYPE_CHECKING:  # for annotations only
     from ..compiled import CompiledModel
 
 F64 = NDArray[np.float64]

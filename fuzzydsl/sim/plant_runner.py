@@ -16,7 +16,7 @@ from ..backends.systems import GraphPlan
 from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 from .plant import Controller, Plant, PlantError, PlantRun, PlantScenarios, run_plant
 
-if TYPE_CHECKING:  # the compiled objects sit above the simulator: types only
+if TYPE_CHECKING:  # for annotations only
     from ..compiled import CompiledModel
 
 F64 = NDArray[np.float64]

@@ -12,12 +12,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ..backends.selection import choose
 from .closed_loop import SimResult, simulate
 from .model_policy import interface_of, make_policy, robot_for
 from .robot import KHEPERA_II, RobotSpec
 from .scenarios import ScenarioSet
 
-if TYPE_CHECKING:  # the compiled objects sit above the simulator: types only
+if TYPE_CHECKING:  # for annotations only
     from ..compiled import CompiledModel
 
 F64 = NDArray[np.float64]
@@ -52,3 +53,13 @@ def run_scenarios(
         record=record,
         progress=progress,
     )
+
+
+def closed_loop_for(backend: str) -> Callable[..., SimResult]:
+    """`f(compiled, scenarios, *, slots, dt, t_max, record, robot, progress)` -> SimResult:
+    `run_scenarios` on NumPy, the whole loop in one kernel on numba."""
+    if choose(backend) == "numba":
+        from .numba_closed_loop import run_scenarios_numba  # numba is optional
+
+        return run_scenarios_numba
+    return run_scenarios

@@ -3,7 +3,6 @@
     kernel = compile_controller_kernel(plan)      # kernel(x (N, n_in), slots) -> (N, O)
     gk = compile_graph_kernel(graph_plan)         # gk(slots, **inputs) -> {output: (N,)}
     text = emit_numba_source(plan_or_graph)       # the generated module, for --emit
-    result = simulate_compiled(compiled, scenarios, slots=rows)   # = sim.runner.run_scenarios
 
 Only import this package when numba is installed (`fuzzydsl.backends.selection.require_numba`).
 """
@@ -12,7 +11,6 @@ from __future__ import annotations
 
 from ...compiler.plan import ControllerPlan
 from ..systems import GraphPlan
-from .closed_loop import run_scenarios_numba
 from .codegen import controller_module, graph_module
 from .kernels import (
     ControllerKernel,
@@ -23,8 +21,6 @@ from .kernels import (
     own_slot_row,
     threads,
 )
-
-simulate_compiled = run_scenarios_numba
 
 
 def emit_numba_source(target: ControllerPlan | GraphPlan) -> str:
@@ -85,7 +81,5 @@ __all__ = [
     "compile_controller_kernel",
     "compile_graph_kernel",
     "emit_numba_source",
-    "run_scenarios_numba",
-    "simulate_compiled",
     "threads",
 ]

@@ -18,26 +18,26 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ...compiler.plan import ControllerPlan
-from ...sim.closed_loop import (
+from ..backends.numba.cache import load_source
+from ..backends.numba.codegen import HEADER, controller_function, func_name, graph_body, helpers
+from ..backends.numba.kernels import graph_slot_row, own_slot_row, run_parallel, slot_rows
+from ..backends.systems import GraphPlan
+from ..compiler.plan import ControllerPlan
+from .closed_loop import (
     SimResult,
     Trajectories,
     mean_change,
     record_stride,
     step_and_horizon,
 )
-from ...sim.kinematics import wrap_angle
-from ...sim.model_policy import RobotInterface, interface_of, robot_for
-from ...sim.robot import KHEPERA_II, RobotSpec
-from ...sim.scenario_arrays import scenario_arrays
-from ...sim.scenarios import ScenarioSet
-from ..systems import GraphPlan
-from .cache import load_source
-from .codegen import HEADER, controller_function, func_name, graph_body, helpers
-from .kernels import graph_slot_row, own_slot_row, run_parallel, slot_rows
+from .kinematics import wrap_angle
+from .model_policy import RobotInterface, interface_of, robot_for
+from .robot import KHEPERA_II, RobotSpec
+from .scenario_arrays import scenario_arrays
+from .scenarios import ScenarioSet
 
-if TYPE_CHECKING:  # the compiled objects sit above the backends: types only
-    from ...compiled import CompiledModel
+if TYPE_CHECKING:  # for annotations only
+    from ..compiled import CompiledModel
 
 F64 = NDArray[np.float64]
 
