@@ -18,7 +18,9 @@ import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from lark import Token, Tree
+from lark import Token, Tree, v_args
+from lark.tree import Meta
+from lark.visitors import Interpreter
 
 from ..lang.diagnostics import DiagnosticSink, FuzzyDslError, Span
 from ..lang.lines import LINE_BREAK
@@ -87,10 +89,10 @@ class Line:
         return self.depth + 1 if self.closing else self.depth
 
 
-def _lines_of(node: Node | Token) -> tuple[int, int]:
+def _lines_of(node: Node | Token | Meta) -> tuple[int, int]:
     if isinstance(node, Token):
         return node.line or 1, node.end_line or node.line or 1
-    meta = node.meta
+    meta = node.meta if isinstance(node, Tree) else node
     if getattr(meta, "empty", True):
         return 1, 1
     return meta.line, meta.end_line
@@ -102,6 +104,52 @@ def _trees(node: Node) -> list[Node]:
 
 def _tokens(node: Node) -> list[Token]:
     return [c for c in node.children if isinstance(c, Token)]
+
+
+# ---- phrases: one method per grammar rule, its children by name ----------------------------
+
+
+@v_args(inline=True)
+class Phrases(Interpreter[Token, str]):
+    """The text of the small rules, each method named after its rule and called with the
+    rule's children as named arguments (as lowering's transformers are): `visit(node)`."""
+
+    def generator(self, body: Node, var: Token, lo: Token, hi: Token) -> str:
+        return f"{expr_text(body)} for {var} in {lo}..{hi}"
+
+    def cond_is(self, port: Token, negated: Token | None, term: Token) -> str:
+        return f"{port} is {'not ' if negated is not None else ''}{term}"
+
+    def port(self, name: Token, var: Token | None) -> str:
+        return str(name) if var is None else f"{name}: {var}"
+
+    def sys_port(self, name: Token, count: Node | None, var: Token) -> str:
+        return f"{name}{'' if count is None else self.visit(count)}: {var}"
+
+    def index_range(self, lo: Token, hi: Token) -> str:
+        return f"[{lo}..{hi}]"
+
+    def default_item(self, output: Token | None, value: Node | Token) -> str:
+        # a Token: `default nan`; a Tree: a number, maybe tunable
+        shown = slot_text(value) if isinstance(value, Tree) else str(value)
+        return (f"{output} = " if output is not None else "") + shown
+
+    def conseq_value(self, output: Token, slot: Node) -> str:
+        return f"{output} = {slot_text(slot)}"
+
+    def conseq_term(self, output: Token, term: Token) -> str:
+        return f"{output} is {term}"
+
+    def rule_weight(self, slot: Node) -> str:
+        return f" weight {slot_text(slot)}"
+
+    def rule(self, condition: Node, *parts: Node) -> str:
+        consequents = [self.visit(c) for c in parts if c.data != "rule_weight"]
+        weight = "".join(self.visit(c) for c in parts if c.data == "rule_weight")
+        return f"if {condition_text(condition)} then {', '.join(consequents)}{weight}"
+
+
+PHRASES = Phrases()
 
 
 # ---- expressions --------------------------------------------------------------------------
@@ -167,8 +215,7 @@ def _plain(node: Node | Token) -> bool:
 def _call_args(node: Node | Token) -> str:
     assert isinstance(node, Tree)
     if node.data == "generator":
-        body, var, lo, hi = node.children
-        return f"{expr_text(body)} for {var} in {lo}..{hi}"
+        return PHRASES.visit(node)
     return ", ".join(expr_text(a) for a in node.children if a is not None)
 
 
@@ -201,8 +248,7 @@ def _cond(node: Node | Token) -> tuple[str, int]:
     assert isinstance(node, Tree)
     kind = node.data
     if kind == "cond_is":
-        port, negated, term = node.children
-        return f"{port} is {'not ' if negated is not None else ''}{term}", COND_ATOM
+        return PHRASES.visit(node), COND_ATOM
     if kind == "cond_not":
         inner, ip = _cond(_trees(node)[0])
         return f"not {_wrap(inner, ip, COND_ATOM)}", COND_ATOM
@@ -328,13 +374,15 @@ class Item:
 
 
 @dataclass
-class Printer:
-    """Prints one parsed file; `lines` collects the code lines."""
+class Printer(Interpreter[Token, None]):
+    """Prints one parsed file; `lines` collects the code lines. A declaration is printed by
+    the method named after its rule (`visit`); those that read their children get them by
+    name, with the rule's `meta` for its lines."""
 
     blank: set[int]
     lines: list[Line] = field(default_factory=list)
 
-    def emit(self, text: str, depth: int, node: Node | Token, **flags: bool) -> None:
+    def emit(self, text: str, depth: int, node: Node | Token | Meta, **flags: bool) -> None:
         first, last = _lines_of(node)
         self.lines.append(Line(text, depth, first, last, **flags))
 
@@ -364,20 +412,20 @@ class Printer:
                 text = it.text if it.lhs is None else f"{it.lhs.ljust(width)} = {it.text}"
                 self.emit(text, depth, it.node)
 
-    def block(self, header: str, node: Node, depth: int, items: Sequence[Item]) -> None:
+    def block(self, header: str, node: Node | Meta, depth: int, items: Sequence[Item]) -> None:
         """`header {`, the items, `}`; or `header {}` when empty."""
         if not items:
             self.header(f"{header} {{}}", depth, node)
             return
-        first = node.meta.line
+        first, end = _lines_of(node)
         # The header owns the source lines up to the first item (for trailing comments).
         head_last = max(first, _lines_of(items[0].node)[0] - 1)
         self.header(f"{header} {{", depth, _span_token(first, head_last), opening=True)
         self.items(items, depth + 1)
-        end = node.meta.end_line
         self.emit("}", depth, _span_token(end, end), closing=True)
 
-    def header(self, text: str, depth: int, node: Node | Token, opening: bool = False) -> None:
+    def header(self, text: str, depth: int, node: Node | Token | Meta,
+               opening: bool = False) -> None:
         """A declaration's first line; broken before `->` when longer than MAX_LINE."""
         if len(INDENT * depth + text) > MAX_LINE and ") -> (" in text:
             a, b = text.split(") -> (", 1)
@@ -389,15 +437,15 @@ class Printer:
     # ---- top level ---------------------------------------------------------------------------
     def file(self, tree: Node) -> None:
         for item in _trees(tree):
-            getattr(self, f"_{item.data}")(item)
+            self.visit(item)
 
-    def _expect_stmt(self, node: Node) -> None:
+    def expect_stmt(self, node: Node) -> None:
         self.emit(expect_text(node, expr_text), 0, node)
 
-    def _import_stmt(self, node: Node) -> None:
+    def import_stmt(self, node: Node) -> None:
         self.emit(f"import {node.children[0]}", 0, node)
 
-    def _consts_decl(self, node: Node) -> None:
+    def consts_decl(self, node: Node) -> None:
         name = node.children[0]
         unit = next((c for c in _trees(node) if c.data == "unit"), None)
         header = f"consts {name}" + (f" {unit_text(unit)}" if unit is not None else "")
@@ -405,9 +453,9 @@ class Printer:
                  for c in _trees(node) if c.data == "const_item"]
         self.block(header, node, 0, items)
 
-    def _var_decl(self, node: Node) -> None:
-        role, name, universe, *rest = node.children
-        assert isinstance(universe, Tree)
+    @v_args(inline=True, meta=True)
+    def var_decl(self, meta: Meta, role: Token, name: Token, universe: Node,
+                 *rest: Node | Token) -> None:
         header = f"{role} {name} [{expr_text(universe.children[0])}, " \
                  f"{expr_text(universe.children[1])}]"
         terms: list[Item] = []
@@ -419,17 +467,17 @@ class Printer:
             elif isinstance(child, Tree) and child.data == "term_block":
                 terms = [self._term(t) for t in _trees(child)]
         if terms:
-            self.block(header, node, 0, terms)
+            self.block(header, meta, 0, terms)
         else:
-            self.emit(header, 0, node)
+            self.emit(header, 0, meta)
 
     def _term(self, node: Node) -> Item:
         *labels, fn = _tokens(node)
         args = ", ".join(slot_text(a) for a in _trees(node))
         return Item(f"{fn}({args})", node, lhs=" ".join(str(t) for t in labels), group="term")
 
-    def _table_decl(self, node: Node) -> None:
-        name, *rest = node.children
+    @v_args(inline=True, meta=True)
+    def table_decl(self, meta: Meta, name: Token, *rest: Node | Token) -> None:
         axes = [str(t) for t in rest if isinstance(t, Token)]
         header = f"table {name}({', '.join(axes)})"
         grid: Node | None = None
@@ -446,26 +494,26 @@ class Printer:
             elif child.data == "grid":
                 grid = child
         if grid is None:
-            self.emit(f"{header} {{}}", 0, node)
+            self.emit(f"{header} {{}}", 0, meta)
             return
         rows = grid_segments(len(axes), grid)
         texts = align_grid([segs for segs, _ in rows])
         items = [Item(t, line) for t, (_, line) in zip(texts, rows, strict=True)]
-        self.block(header, node, 0, items)
+        self.block(header, meta, 0, items)
 
-    def _tie_decl(self, node: Node) -> None:
+    def tie_decl(self, node: Node) -> None:
         self.emit(tie_text(node), 0, node)
 
-    def _monotone_decl(self, node: Node) -> None:
+    def monotone_decl(self, node: Node) -> None:
         self.emit(monotone_text(node), 0, node)
 
-    def _ordered_decl(self, node: Node) -> None:
+    def ordered_decl(self, node: Node) -> None:
         self.emit(f"ordered {node.children[1]}", 0, node)
 
-    def _controller_decl(self, node: Node) -> None:
-        name, ins, outs, *rest = node.children
-        assert isinstance(ins, Tree) and isinstance(outs, Tree)
-        header = f"controller {name}({port_list(ins)}) -> ({port_list(outs)})"
+    @v_args(inline=True, meta=True)
+    def controller_decl(self, meta: Meta, name: Token, inputs: Node, outputs: Node,
+                        *rest: Node | Token) -> None:
+        header = f"controller {name}({port_list(inputs)}) -> ({port_list(outputs)})"
         items: list[Item] = []
         for child in rest:
             if not isinstance(child, Tree):
@@ -474,7 +522,7 @@ class Printer:
                 items.append(Item("", child, group="rules"))
             else:
                 items.append(self._ctrl_item(child))
-        self.block(header, node, 0, items)
+        self.block(header, meta, 0, items)
 
     def _ctrl_item(self, node: Node) -> Item:
         simple = {"ctrl_kind": "kind", "ctrl_and": "and", "ctrl_or": "or",
@@ -483,12 +531,7 @@ class Printer:
         if node.data in simple:
             return Item(f"{simple[node.data]} {node.children[0]}", node)
         if node.data == "ctrl_default":
-            parts = []
-            for d in _trees(node):
-                out, value = d.children
-                # a Token: `default nan`; a Tree: a number, maybe tunable
-                shown = slot_text(value) if isinstance(value, Tree) else str(value)
-                parts.append((f"{out} = " if out is not None else "") + shown)
+            parts = [PHRASES.visit(d) for d in _trees(node)]
             return Item(f"default {', '.join(parts)}", node)
         assert node.data == "table_use"
         toks = _tokens(node)
@@ -506,12 +549,12 @@ class Printer:
         rules = [Item(rule_text(r), r) for r in _trees(node) if r.data == "rule"]
         self.block(header, node, depth, rules)
 
-    def _system_decl(self, node: Node) -> None:
-        name, ins, outs, *rest = node.children
-        assert isinstance(ins, Tree) and isinstance(outs, Tree)
-        header = f"system {name}({sys_port_list(ins)}) -> ({sys_port_list(outs)})"
+    @v_args(inline=True, meta=True)
+    def system_decl(self, meta: Meta, name: Token, inputs: Node, outputs: Node,
+                    *rest: Node | Token) -> None:
+        header = f"system {name}({sys_port_list(inputs)}) -> ({sys_port_list(outputs)})"
         items = [self._sys_item(c) for c in rest if isinstance(c, Tree)]
-        self.block(header, node, 0, items)
+        self.block(header, meta, 0, items)
 
     def _sys_item(self, node: Node) -> Item:
         # The rule's children by name, as lowering reads them.
@@ -568,43 +611,17 @@ def unit_text(node: Node) -> str:
 
 def port_list(node: Node) -> str:
     """`d, phi` or `VR: V_R, VL: V_L`."""
-    parts = []
-    for p in _trees(node):
-        name, var = p.children
-        parts.append(str(name) if var is None else f"{name}: {var}")
-    return ", ".join(parts)
+    return ", ".join(PHRASES.visit(p) for p in _trees(node))
 
 
 def sys_port_list(node: Node) -> str:
     """`d_t: d, d_o[1..8]: d_obs`."""
-    parts = []
-    for p in _trees(node):
-        name, rng, var = p.children
-        index = f"[{rng.children[0]}..{rng.children[1]}]" if isinstance(rng, Tree) else ""
-        parts.append(f"{name}{index}: {var}")
-    return ", ".join(parts)
+    return ", ".join(PHRASES.visit(p) for p in _trees(node))
 
 
 def rule_text(node: Node) -> str:
     """`if COND then OUT = v, OUT is T weight w`."""
-    cond, *rest = node.children
-    consequents = []
-    weight = ""
-    for child in rest:
-        if not isinstance(child, Tree):
-            continue
-        if child.data == "conseq_value":
-            out, slot = child.children
-            assert isinstance(slot, Tree)
-            consequents.append(f"{out} = {slot_text(slot)}")
-        elif child.data == "conseq_term":
-            out, term = child.children
-            consequents.append(f"{out} is {term}")
-        elif child.data == "rule_weight":
-            slot = child.children[0]
-            assert isinstance(slot, Tree)
-            weight = f" weight {slot_text(slot)}"
-    return f"if {condition_text(cond)} then {', '.join(consequents)}{weight}"
+    return PHRASES.visit(node)
 
 
 # ---- assembling code and comments ---------------------------------------------------------------
