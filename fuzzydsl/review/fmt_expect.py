@@ -7,7 +7,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from lark import Token, Tree
+from lark import Token, Tree, v_args
+from lark.visitors import Interpreter
 
 from ..lang.lowering.expect import COMPARE
 
@@ -32,29 +33,43 @@ def _compare(node: Node, expr_text: ExprText) -> str:
     return " ".join(parts) + within
 
 
+@v_args(inline=True)
+class ExpectPhrases(Interpreter[Token, str]):
+    """The text of each `expect` rule, a method per rule with its children named (as
+    fmt's `Phrases`); `visit(statement)`."""
+
+    def __init__(self, expr_text: ExprText) -> None:
+        self.expr_text = expr_text
+
+    def expect_stmt(self, _expect: Token, body: Node) -> str:
+        return f"expect {self.visit(body)}"
+
+    def expect_point(self, controller: Token, *parts: Node | None) -> str:
+        args = [self.visit(a) for a in parts if isinstance(a, Tree) and a.data == "expect_arg"]
+        values = [self.visit(v) for v in parts
+                  if isinstance(v, Tree) and v.data == "expect_value"]
+        return f"{controller}({', '.join(args)}) -> {', '.join(values)}"
+
+    def expect_arg(self, name: Token, value: Node | Token) -> str:
+        return f"{name} = {self.expr_text(value)}"
+
+    def expect_value(self, name: Token, value: Node | Token, within: Node | None) -> str:
+        return f"{name} = {self.expr_text(value)}{_within(within, self.expr_text)}"
+
+    def expect_property(self, target: Token, prop: Node) -> str:
+        if prop.data == "expect_compare":
+            return f"{target}: {_compare(prop, self.expr_text)}"
+        return f"{target}: {self.visit(prop)}"
+
+    def expect_monotone(self, output: Token, direction: Token, input_: Token) -> str:
+        return f"{output} {direction} in {input_}"
+
+    def expect_run(self, _run: Token, scenarios: Token, *clauses: Node) -> str:
+        texts = [" ".join(str(t) for t in c.children) if c.data == "run_outcome"
+                 else _compare(c, self.expr_text) for c in clauses]
+        return f"run {scenarios}: {', '.join(texts)}"
+
+
 def expect_text(node: Node, expr_text: ExprText) -> str:
     """`expect ...` on one line, spaced like the rest of fmt's output."""
-    body = next(c for c in node.children if isinstance(c, Tree))
-    kids = body.children
-    if body.data == "expect_point":
-        args = [f"{a.children[0]} = {expr_text(a.children[1])}"
-                for a in kids[1:] if isinstance(a, Tree) and a.data == "expect_arg"]
-        values = [f"{v.children[0]} = {expr_text(v.children[1])}"
-                  f"{_within(v.children[2], expr_text)}"
-                  for v in kids[1:] if isinstance(v, Tree) and v.data == "expect_value"]
-        return f"expect {kids[0]}({', '.join(args)}) -> {', '.join(values)}"
-    if body.data == "expect_property":
-        target, prop = kids
-        assert isinstance(prop, Tree)
-        if prop.data == "expect_compare":
-            return f"expect {target}: {_compare(prop, expr_text)}"
-        output, direction, input_ = prop.children
-        return f"expect {target}: {output} {direction} in {input_}"
-    clauses = []
-    for clause in kids[2:]:
-        assert isinstance(clause, Tree)
-        if clause.data == "run_outcome":
-            clauses.append(" ".join(str(t) for t in clause.children))
-        else:
-            clauses.append(_compare(clause, expr_text))
-    return f"expect run {kids[1]}: {', '.join(clauses)}"
+    return ExpectPhrases(expr_text).visit(node)
