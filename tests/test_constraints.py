@@ -239,15 +239,3 @@ def test_diff_shows_the_constraints_a_model_adds() -> None:
     assert added == ["+ constraint: tie VL(d, phi) = VR(d, -phi)",
                      "+ constraint: monotone VR along d nondecreasing",
                      "+ constraint: monotone VL along d nondecreasing"]
-
-
-def test_a_data_fit_refuses_constrained_slots_in_one_line(tmp_path: Path) -> None:
-    data = tmp_path / "fit.csv"
-    data.write_text("d,phi,VR\n100,0,50\n")
-    run = run_cli(["tune", str(TIED.with_name("target_flc.fz")), "--data", str(data),
-                   "--controller", "target", "--report", str(tmp_path / "r.json")])
-    assert run.status == 2
-    assert run.stderr.endswith("tune --data does not keep tuning constraints (tie, monotone, "
-                               "ordered) yet; tune on scenarios, or select unconstrained "
-                               "slots with --slots\n")
-    assert not (tmp_path / "r.json").exists()

@@ -473,17 +473,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         return ExitCode.ERROR
     # Tied slots join the selection; the search works in the constraints' genes (if any).
     space = search_space(slot_constraints(model.ir, slots), slots, indices)
-    if args.data and space.genome is not None:
-        print(f"fuzzydsl: error: {model.path}: tune --data does not keep tuning constraints "
-              "(tie, monotone, ordered) yet; tune on scenarios, or select unconstrained "
-              "slots with --slots", file=sys.stderr)
-        return ExitCode.ERROR
     indices = space.indices
-    if space.genome is not None and (args.plant or settings.plant is not None):
-        print(f"fuzzydsl: error: {model.path}: tune --plant does not keep tuning constraints "
-              "(tie, monotone, ordered) yet; tune the robot's scenarios, or select "
-              "unconstrained slots with --slots", file=sys.stderr)
-        return ExitCode.ERROR
     if settings.plant is not None and args.data:
         print(f"fuzzydsl: error: {args.settings}: 'plant' applies to tuning on scenarios; "
               "--data fits to data", file=sys.stderr)
@@ -500,7 +490,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         if args.validate:
             plant_inputs[args.validate] = "the --validate scenario file"
         targets = planned_outputs(args, model, indices, plant_inputs)
-        return tune_with_plant(args, model, compiled, indices, targets, settings, search,
+        return tune_with_plant(args, model, compiled, space, targets, settings, search,
                                plant, episodes, validation_episodes)
     if args.data and settings.objective != DEFAULT_OBJECTIVE:
         print(f"fuzzydsl: error: {args.settings}: 'objective' applies to tuning on scenarios; "

@@ -24,10 +24,13 @@ from .. import api
 from ..data.columns import Evaluator, evaluator_for
 from ..data.csv_table import DataError, error_sources, read_all
 from ..files.atomic import write_text_atomic
+from ..lang.constraints import slot_constraints
 from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 from ..lang.loader import display_path
+from ..lang.wording import plural
 from ..tune import GAResult, GASettings, GenerationStats
-from ..tune.data_fit import LOSSES, DataSet, FitProblem, split_linear
+from ..tune.data_fit import LOSSES, DataSet, FitProblem, split_constrained, split_linear
+from ..tune.genome import search_space
 from ..tune.splice import tuned_texts, write_tuned, written_value
 from .main import ExitCode, print_diagnostics
 from .progress import Progress
@@ -172,9 +175,16 @@ def _tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
     values = slots.values.astype(np.float64)
     lower, upper = slots.lower.astype(np.float64), slots.upper.astype(np.float64)
     linear, searched = split_linear(ev.run, train, values, lower, upper, indices, ev.plan)
+    constraints = slot_constraints(model.ir, slots)
+    linear, searched = split_constrained(constraints, linear, searched)
+    solved = search_space(constraints, slots, linear)
+    space = search_space(constraints, slots, searched)
     problem = FitProblem(ev.run, train, values, lower, upper, tuple(linear), tuple(searched),
                          args.loss, _weights(args.output_weight, observed), args.ridge,
-                         ev.plan)
+                         ev.plan, solved.genome)
+    if args.method == "anfis" and searched and space.genome is not None:
+        raise _error("--method anfis does not keep tuning constraints on the slots it "
+                     "searches (membership parameters): use --method ga or cmaes")
     if args.method == "anfis" and searched:
         return _fit_anfis(args, model, problem, indices, targets, observed, linear, searched,
                           train, val)
@@ -185,6 +195,13 @@ def _tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
           + (f", {len(searched)} by {searcher} (population {settings.population}, "
              f"{settings.generations} generations, seed {settings.seed})" if searched else ""),
           file=sys.stderr)
+    genes = [f"least squares solves {plural(solved.genome.size, 'gene')} for "
+             f"{plural(len(linear), 'linear slot')}"] if solved.genome is not None else []
+    if space.genome is not None:
+        genes.append(f"the optimiser searches {plural(space.genome.size, 'gene')} for "
+                     f"{plural(len(searched), 'slot')}")
+    if genes:
+        print(f"constraints: {'; '.join(genes)}", file=sys.stderr)
     started = time.monotonic()
     interrupted = False
     generations = 0
@@ -193,17 +210,22 @@ def _tune_on_data(args: argparse.Namespace, model: api.LoadedModel,
             def on_generation(stats: GenerationStats) -> None:
                 fields: dict[str, object] = {"loss": stats.best_cost}
                 if val is not None:
-                    fields["validate"] = problem.score(val, problem.solve(stats.best_individual))
+                    fields["validate"] = problem.score(
+                        val, problem.solve(space.value(stats.best_individual)))
                 bar.update(stats.generation, **fields)
 
-            result = search(problem.cost, lower[searched], upper[searched], settings,
-                            current=values[searched], checkpoint=args.checkpoint,
-                            resume=args.resume, on_generation=on_generation)
+            def cost(genes: F64) -> F64:
+                return problem.cost(space.values(genes))
+
+            result = search(problem.cost if space.genome is None else cost, space.lower,
+                            space.upper, settings, current=space.genes(values[searched]),
+                            checkpoint=args.checkpoint, resume=args.resume,
+                            on_generation=on_generation)
         if not result.evaluated:
             print("fuzzydsl: interrupted before the first generation was scored; nothing "
                   "written", file=sys.stderr)
             return ExitCode.INTERRUPTED
-        best = problem.solve(result.best)
+        best = problem.solve(space.value(result.best))
         interrupted, generations = result.interrupted, result.generations_done
     else:
         best = problem.solve()

@@ -34,6 +34,7 @@ from ..sim.plant import Plant, PlantRun, PlantScenarios, clock, read_plant_scena
 from ..sim.plant_loader import load_plant
 from ..sim.plant_runner import check_ports, run_on_plant
 from ..tune import GAResult, GASettings, GenerationStats
+from ..tune.genome import SearchSpace
 from ..tune.objectives import Objective, cost_bound, match_targets, objective_cost, term_totals
 from ..tune.plot import paths_plot_name, plot_convergence
 from ..tune.splice import tuned_texts, write_tuned, written_value
@@ -254,14 +255,16 @@ def report_markdown(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
 
 
 def tune_with_plant(args: argparse.Namespace, model: api.LoadedModel,
-                    compiled: api.CompiledModel, indices: list[int],
+                    compiled: api.CompiledModel, space: SearchSpace,
                     targets: dict[str, Path] | None, settings: GASettings, search: Search,
                     plant: Plant, episodes: PlantScenarios,
                     validation: PlantScenarios | None) -> int:
-    """`tune --plant`: search the slots `indices` in closed loop with `plant`, report, write
-    the model files to `targets` (checked by the caller); exit status as `tune`'s."""
+    """`tune --plant`: search the slots of `space` (in its genes, when constraints touch
+    them) in closed loop with `plant`, report, write the model files to `targets` (checked by
+    the caller); exit status as `tune`'s."""
     check_ports(compiled, plant)
     slots = model.slots
+    indices = space.indices
     problem = problem_for(compiled, plant, episodes, model, indices, args, settings.objective)
     check = (problem_for(compiled, plant, validation, model, indices, args, settings.objective,
                          validating=True) if validation is not None else None)
@@ -271,6 +274,9 @@ def tune_with_plant(args: argparse.Namespace, model: api.LoadedModel,
           f"{settings.population}, {plural(settings.generations, 'generation')}, seed "
           f"{settings.seed}" + (f"; validating on {plural(len(validation.rows), 'scenario')}"
                                 if validation is not None else ""), file=sys.stderr)
+    if space.genome is not None:
+        print(f"constraints: the optimiser searches {plural(space.genome.size, 'gene')} for "
+              f"these {plural(len(indices), 'slot')}", file=sys.stderr)
     drawn = bool(args.plot)
     current = slots.values[indices]
     before = problem.run(problem.full(current[None, :]), record=drawn)
@@ -280,18 +286,23 @@ def tune_with_plant(args: argparse.Namespace, model: api.LoadedModel,
         def on_generation(stats: GenerationStats) -> None:
             fields: dict[str, object] = {"best": stats.best_cost, "mean": stats.mean_cost}
             if check is not None:
-                fields["validate"] = watch.score(stats.generation, stats.best_individual)
+                fields["validate"] = watch.score(stats.generation,
+                                                 space.value(stats.best_individual))
             bar.update(stats.generation, **fields)
 
-        result = search(problem.cost, slots.lower[indices], slots.upper[indices], settings,
-                        current=current, checkpoint=args.checkpoint, resume=args.resume,
+        def cost(genes: F64) -> F64:
+            return problem.cost(space.values(genes))
+
+        result = search(problem.cost if space.genome is None else cost, space.lower,
+                        space.upper, settings, current=space.genes(current),
+                        checkpoint=args.checkpoint, resume=args.resume,
                         on_generation=on_generation)
     seconds = time.monotonic() - started
     if not result.evaluated:
         print("fuzzydsl: interrupted before the first generation was scored; nothing written",
               file=sys.stderr)
         return ExitCode.INTERRUPTED
-    best = result.best
+    best = space.value(result.best)
     if args.select_on == "validate" and watch.best is not None:
         best = watch.best
     tuned = tuned_texts(slots, list(best), indices,

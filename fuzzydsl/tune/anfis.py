@@ -193,7 +193,7 @@ def _solved(problem: FitProblem, theta: F64) -> _Point:
     d = problem.train
     slots = fit_linear_slots(lambda v: problem.predict(d, v), s, lin, problem.lower[lin],
                              problem.upper[lin], d.observed, ridge=problem.ridge,
-                             output_weights=problem.weights, known=m)
+                             output_weights=problem.weights, known=m, solver=problem.solver())
     if np.isnan(d.observed).any():
         return _Point(theta, slots, m, problem.score(d, slots))
     predicted = (m.a @ slots[lin] + m.b).reshape(len(d.outputs), -1).T

@@ -18,6 +18,9 @@ from numpy.typing import NDArray
 
 from ..backends.evaluate import sugeno_linear_map
 from ..compiler.plan import ControllerPlan
+from ..lang.constraints import SlotConstraints
+from .constrained_lstsq import gene_solver
+from .genome import Genome
 from .least_squares import LinearMap, NotLinear, fit_linear_slots, linear_map, loss
 
 F64 = NDArray[np.float64]
@@ -49,6 +52,8 @@ class FitProblem:
     weights: F64 | None = None  # per observed output
     ridge: float = 0.0
     plan: ControllerPlan | None = None  # when a controller: its linear map is computed
+    # The ties and order relations among the linear slots (None: no constraint touches them).
+    linear_genome: Genome | None = None
 
     def predict(self, data: DataSet, slots: F64) -> F64:
         """The evaluator's outputs that `data` observes, (N, O)."""
@@ -75,7 +80,14 @@ class FitProblem:
         d = self.train
         return fit_linear_slots(lambda v: self.predict(d, v), s, lin, self.lower[lin],
                                 self.upper[lin], d.observed, ridge=self.ridge,
-                                output_weights=self.weights, known=self.known_map(s))
+                                output_weights=self.weights, known=self.known_map(s),
+                                solver=self.solver())
+
+    def solver(self) -> Callable[[F64, F64, F64 | None, F64], F64] | None:
+        """The constrained solve of the linear slots, or None for the plain bounded one."""
+        if self.linear_genome is None:
+            return None
+        return gene_solver(self.linear_genome, self.linear, self.ridge)
 
     def known_map(self, slots: F64) -> LinearMap | None:
         """The linear slots' map at `slots` from the controller's plan, for the observed
@@ -118,6 +130,29 @@ def split_linear(run: Callable[[F64, F64 | None], F64], data: DataSet, values: F
             bent = set(exc.slots)
             linear = [i for i in linear if i not in bent]
     return linear, [i for i in indices if i not in linear]
+
+
+def split_constrained(constraints: SlotConstraints, linear: Sequence[int],
+                      searched: Sequence[int]) -> tuple[list[int], list[int]]:
+    """`split_linear`'s split moved so that no constraint joins a solved slot to a searched
+    one: a tie holding slots of both kinds, or a linear slot ordered against a searched one,
+    is searched (by the optimiser, in the genes) rather than solved."""
+    solved, other = set(linear), set(searched)
+    moved = True
+    while moved:
+        moved = False
+        for group in constraints.ties:
+            if solved.intersection(group) and not solved.issuperset(group):
+                solved.difference_update(group)
+                other.update(g for g in group if g in linear)
+                moved = True
+        for rel in constraints.order:
+            ends = [e for e in (rel.low, rel.high) if isinstance(e, int)]
+            if any(e in solved for e in ends) and any(e in other for e in ends):
+                other.update(e for e in ends if e in solved)
+                solved.difference_update(ends)
+                moved = True
+    return sorted(solved), sorted(other)
 
 
 def _split_by_plan(plan: ControllerPlan, data: DataSet, values: F64, indices: Sequence[int]

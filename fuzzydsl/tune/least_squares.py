@@ -161,10 +161,10 @@ def bounded_lstsq(a: F64, y: F64, lo: F64, hi: F64, *, ridge: float = 0.0,
         p = np.zeros(n) if prior is None else np.asarray(prior, dtype=np.float64)
         gram = gram + ridge * np.eye(n)
         rhs = rhs + ridge * p
-    return _bvls(gram, rhs, lo, hi, max_iterations or 10 * n + 10)
+    return bvls(gram, rhs, lo, hi, max_iterations or 10 * n + 10)
 
 
-def _bvls(gram: F64, rhs: F64, lo: F64, hi: F64, max_iterations: int) -> F64:
+def bvls(gram: F64, rhs: F64, lo: F64, hi: F64, max_iterations: int) -> F64:
     """BVLS on the normal equations gram x = rhs (see `bounded_lstsq`)."""
     x = np.clip(np.linalg.lstsq(gram, rhs, rcond=None)[0], lo, hi)
     at_lo, at_hi = x <= lo, x >= hi
@@ -218,13 +218,20 @@ def loss(predicted: F64, observed: F64, kind: str = "mse",
     return float(np.sum(w * per) / np.sum(w))
 
 
+# A least-squares solver of the linear slots: (A, y, row weights or None, the slots'
+# current values) -> their fitted values. `fuzzydsl.tune.constrained_lstsq` gives one that
+# keeps tuning constraints.
+Solver = Callable[[F64, F64, F64 | None, F64], F64]
+
+
 def fit_linear_slots(evaluate: Callable[[F64], F64], slots: F64, free: Sequence[int],
                      lo: F64, hi: F64, observed: F64, *, ridge: float = 0.0,
-                     output_weights: F64 | None = None, known: LinearMap | None = None
-                     ) -> F64:
+                     output_weights: F64 | None = None, known: LinearMap | None = None,
+                     solver: Solver | None = None) -> F64:
     """The slot vector with `free` slots fitted to `observed` (N, O) by bounded least
     squares (mse, outputs weighted; ridge pulls toward the current values). `known` is
-    the map when the caller has it (`evaluate.sugeno_linear_map`); else it is probed."""
+    the map when the caller has it (`evaluate.sugeno_linear_map`); else it is probed.
+    `solver` replaces the bounded solve (it then owns the bounds and the ridge)."""
     s0 = np.array(slots, dtype=np.float64)
     m = known if known is not None else linear_map(evaluate, s0, free, lo=lo, hi=hi)
     obs = np.asarray(observed, dtype=np.float64)
@@ -234,8 +241,12 @@ def fit_linear_slots(evaluate: Callable[[F64], F64], slots: F64, free: Sequence[
         w = np.repeat(np.asarray(output_weights, dtype=np.float64), n)
     rows = obs.T.reshape(-1) - m.b
     keep = np.isfinite(rows)  # a missing observation drops its row, not the fit
-    x = bounded_lstsq(m.a[keep], rows[keep], lo, hi, ridge=ridge, prior=s0[m.free],
-                      weights=None if w is None else w[keep])
+    kept = None if w is None else w[keep]
+    if solver is None:
+        x = bounded_lstsq(m.a[keep], rows[keep], lo, hi, ridge=ridge, prior=s0[m.free],
+                          weights=kept)
+    else:
+        x = solver(m.a[keep], rows[keep], kept, s0[m.free])
     out = s0.copy()
     out[m.free] = x
     return out
