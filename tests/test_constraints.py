@@ -239,3 +239,72 @@ def test_diff_shows_the_constraints_a_model_adds() -> None:
     assert added == ["+ constraint: tie VL(d, phi) = VR(d, -phi)",
                      "+ constraint: monotone VR along d nondecreasing",
                      "+ constraint: monotone VL along d nondecreasing"]
+
+
+FEET = """
+input x [0, 10] {
+  L = trap(-1, 0, 2 tunable [1.5, 3], 5 tunable [4, 6])
+  M = tri(2 tunable [1, 2.5], 5 tunable [4, 6], 8 tunable [7, 9])
+  H = trap(5 tunable [4, 6], 8 tunable [7, 9], 10, 11)
+}
+ordered x
+"""
+
+
+def _trap(x: np.ndarray, a: float, b: float, c: float, d: float) -> np.ndarray:
+    """A trapezoid written out: rising a..b, 1 on [b, c], falling c..d."""
+    rise = np.where(x >= b, 1.0, (x - a) / (b - a) if b > a else 0.0)
+    fall = np.where(x <= c, 1.0, (d - x) / (d - c) if d > c else 0.0)
+    return np.clip(np.minimum(rise, fall), 0.0, 1.0)
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 2**32 - 1))
+def test_an_ordered_triangle_partition_keeps_its_points_in_order_and_covers(seed: int) -> None:
+    model = fuzzydsl.load("feet.fz", text=FEET)
+    slots = model.slots
+    space = search_space(slot_constraints(model.ir, slots), slots, list(range(len(slots))))
+    genes = np.random.default_rng(seed).uniform(space.lower - 1, space.upper + 1,
+                                                size=(8, len(space.lower)))
+    x = np.linspace(0, 10, 2001)
+    for row in space.values(genes):
+        v = {slots.slots[i].name: float(val) for i, val in zip(space.indices, row, strict=True)}
+        terms = [(-1.0, 0.0, v["x.L.c"], v["x.L.d"]),
+                 (v["x.M.a"], v["x.M.b"], v["x.M.b"], v["x.M.c"]),
+                 (v["x.H.a"], v["x.H.b"], 10.0, 11.0)]
+        for t in terms:
+            assert list(t) == sorted(t) and t[3] > t[0]  # own points in order, width > 0
+        for k in range(4):  # each point right of the same point of the term before
+            assert [t[k] for t in terms] == sorted(t[k] for t in terms)
+        mu = np.max([_trap(x, *t) for t in terms], axis=0)
+        assert mu.min() >= 0.5 - 1e-12  # neighbours cross at 0.5 or above
+
+
+CENTRED = """
+input x [0, 10] {
+  LOW = sigmoid(-2 tunable [-3, -1.5], 2 tunable [1, 3])
+  MID = bell(2 tunable [1.5, 2.5], 2 tunable [1, 3], 5 tunable [4, 6])
+  HIGH = sigmoid(2 tunable [1.5, 3], 8 tunable [7, 9])
+}
+ordered x
+"""
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 2**32 - 1))
+def test_an_ordered_bell_and_sigmoid_partition_stays_in_order_and_covering(seed: int) -> None:
+    model = fuzzydsl.load("centred.fz", text=CENTRED)
+    slots = model.slots
+    space = search_space(slot_constraints(model.ir, slots), slots, list(range(len(slots))))
+    genes = np.random.default_rng(seed).uniform(space.lower - 1, space.upper + 1,
+                                                size=(8, len(space.lower)))
+    x = np.linspace(0, 10, 2001)
+    for row in space.values(genes):
+        v = {slots.slots[i].name: float(val) for i, val in zip(space.indices, row, strict=True)}
+        centres = [v["x.LOW.c"], v["x.MID.c"], v["x.HIGH.c"]]
+        assert centres == sorted(centres)
+        assert v["x.LOW.a"] < 0 < v["x.HIGH.a"] and v["x.MID.a"] > 0 and v["x.MID.b"] > 0
+        mu = np.max([1 / (1 + np.exp(-v["x.LOW.a"] * (x - centres[0]))),
+                     1 / (1 + np.abs((x - centres[1]) / v["x.MID.a"]) ** (2 * v["x.MID.b"])),
+                     1 / (1 + np.exp(-v["x.HIGH.a"] * (x - centres[2])))], axis=0)
+        assert mu.min() >= 1e-3

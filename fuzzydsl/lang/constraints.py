@@ -9,10 +9,10 @@ the same shape; a monotone table's starting values already satisfy it. The tune 
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from itertools import pairwise, product
-from math import log, sqrt
+from math import inf, isfinite, log, sqrt
 
 from . import ir
 from .diagnostics import Diagnostic, DiagnosticSink, FuzzyDslError, Span, did_you_mean
@@ -316,6 +316,19 @@ THRESHOLD = 1e-3
 # How far from its centre, in widths, a term's membership stays at or above the coverage
 # check's level: exp(-(x/sigma)^2) >= T and exp(-x^2 / (2 sd^2)) >= T.
 GAUSSIAN_REACH = {"gauss": sqrt(-log(THRESHOLD)), "gauss_sd": sqrt(-2.0 * log(THRESHOLD))}
+# A bell 1 / (1 + |x/a|^(2b)) and a sigmoid 1 / (1 + exp(-a x)) stay at or above the level
+# within a * ODDS^(1/(2b)) of their centre, and from ln(ODDS) / a on its rising side.
+ODDS = 1.0 / THRESHOLD - 1.0
+
+# Partitions ordered by their centres, each term's reach checked against its bounds: which
+# parameter is the centre of each shape.
+CENTRED = {"gauss": 0, "gauss_sd": 0, "bell": 2, "sigmoid": 1}
+# Partitions ordered by construction, point by point: each shape's left foot, left shoulder,
+# right shoulder and right foot (membership 0, 1, 1, 0) as parameter positions; None where
+# the shape has none (it stays at 1 to the end of the universe).
+FEET: dict[str, tuple[int | None, int | None, int | None, int | None]] = {
+    "tri": (0, 1, 1, 2), "trap": (0, 1, 2, 3), "zshape": (None, None, 0, 1),
+    "sshape": (0, 1, None, None)}
 
 
 def _ordered(model: ir.Model, slots: SlotTable, c: ir.Ordered, sink: DiagnosticSink
@@ -325,54 +338,116 @@ def _ordered(model: ir.Model, slots: SlotTable, c: ir.Ordered, sink: DiagnosticS
         sink.error("undefined", f"undefined variable '{c.variable}'", c.span,
                    did_you_mean(c.variable, model.variables))
         return []
-    other = next((t for t in var.terms
-                  if t.shape not in GAUSSIAN_REACH or len(t.params) != 2), None)
-    if other is not None or not var.terms:
-        what = f"term '{other.name}' is {other.shape}" if other else "it has no terms"
-        sink.error("ordered", f"'ordered' keeps Gaussian partitions (gauss, gauss_sd) in "
-                   f"order; {what}", c.span)
+    if not var.terms:
+        sink.error("ordered", f"'ordered {var.name}' has nothing to order: it has no terms",
+                   c.span)
         return []
+    other = next((t for t in var.terms if t.shape not in CENTRED and t.shape not in FEET),
+                 None)
+    if other is not None:
+        sink.error("ordered", f"'ordered' has no meaning for term '{other.name}' "
+                   f"({other.shape}): it orders partitions of {_and(CENTRED)} terms, or of "
+                   f"{_and(FEET)} terms", c.span)
+        return []
+    mixed = next((t for t in var.terms if (t.shape in FEET) != (var.terms[0].shape in FEET)),
+                 None)
+    if mixed is not None:
+        first = var.terms[0]
+        sink.error("ordered", f"'ordered {var.name}' orders one family of shapes: term "
+                   f"'{first.name}' is {first.shape} but term '{mixed.name}' {mixed.shape}",
+                   c.span, f"order {_and(CENTRED)} terms together, or {_and(FEET)} terms "
+                   "together")
+        return []
+    if var.terms[0].shape in FEET:
+        return _ordered_feet(var, slots, c.span, sink)
+    return _ordered_centres(var, slots, c.span, sink)
 
-    def end(num: ir.Num) -> int | float:
-        i = slots.of(num)
-        return num.value if i is None else i
 
-    def reach(num: ir.Num) -> tuple[float, float]:
-        i = slots.of(num)
-        return (num.value, num.value) if i is None else (slots.slots[i].lo, slots.slots[i].hi)
+def _and(names: Iterable[str]) -> str:
+    *rest, last = names
+    return f"{', '.join(rest)} and {last}"
 
+
+def _end(slots: SlotTable, num: ir.Num) -> int | float:
+    """A relation's end for a number: its slot, or its value when it is fixed."""
+    i = slots.of(num)
+    return num.value if i is None else i
+
+
+def _range(slots: SlotTable, num: ir.Num) -> tuple[float, float]:
+    """The values a number can take: its slot's bounds, or its fixed value."""
+    i = slots.of(num)
+    return (num.value, num.value) if i is None else (slots.slots[i].lo, slots.slots[i].hi)
+
+
+def _ordered_centres(var: ir.Variable, slots: SlotTable, span: Span | None,
+                     sink: DiagnosticSink) -> list[Order]:
+    """Gaussian, bell and sigmoid terms: centres in order, widths positive, slopes keeping
+    their sign, and bounds that leave no gap in the universe (`_check_cover`)."""
+    reaches: list[tuple[float, float]] = []
     for t in var.terms:
-        lo, _ = reach(t.params[1])
-        if lo <= 0:
-            sink.error("ordered", f"the width of term '{t.name}' may reach {lo:g}: "
-                       f"'ordered {var.name}' keeps widths positive", c.span,
-                       "give the width bounds above 0")
+        reach = _reach(t, slots, var.name, span, sink)
+        if reach is None:
             return []
-    centres = [t.params[0] for t in var.terms]
+        reaches.append(reach)
+    centres = [t.params[CENTRED[t.shape]] for t in var.terms]
     out: list[Order] = []
     broken = []
     for (ta, a), (tb, b) in pairwise(zip(var.terms, centres, strict=True)):
         if a.value > b.value:
             broken.append(f"{ta.name} at {a.value:g} > {tb.name} at {b.value:g}")
         if slots.of(a) is not None or slots.of(b) is not None:
-            out.append(Order(end(a), end(b), c.span))
+            out.append(Order(_end(slots, a), _end(slots, b), span))
     if broken:
         sink.error("ordered", f"the terms of '{var.name}' are out of order as written: "
-                   f"{_listed(broken)}", c.span, "declare the terms left to right")
+                   f"{_listed(broken)}", span, "declare the terms left to right")
         return []
-    _check_cover(var, [reach(a) for a in centres],
-                 [GAUSSIAN_REACH[t.shape] * reach(t.params[1])[0] for t in var.terms],
-                 c.span, sink)
+    _check_cover(var, [_range(slots, a) for a in centres], reaches, span, sink)
     return out
 
 
-def _check_cover(var: ir.Variable, centres: list[tuple[float, float]], reaches: list[float],
-                 span: Span | None, sink: DiagnosticSink) -> None:
+def _reach(t: ir.Term, slots: SlotTable, variable: str, span: Span | None,
+           sink: DiagnosticSink) -> tuple[float, float] | None:
+    """How far left and right of its centre term `t` stays at or above the level, for every
+    value its bounds allow (None, with the error in `sink`, when a width may reach 0 or a
+    slope change sign)."""
+    def positive(k: int, what: str) -> float | None:
+        lo, _ = _range(slots, t.params[k])
+        if lo <= 0:
+            sink.error("ordered", f"the {what} of term '{t.name}' may reach {lo:g}: "
+                       f"'ordered {variable}' keeps {what}s positive", span,
+                       f"give the {what} bounds above 0")
+            return None
+        return lo
+
+    if t.shape in GAUSSIAN_REACH:
+        width = positive(1, "width")
+        return None if width is None else (GAUSSIAN_REACH[t.shape] * width,) * 2
+    if t.shape == "bell":
+        width, slope = positive(0, "width"), positive(1, "slope")
+        if width is None or slope is None:
+            return None
+        steepest = _range(slots, t.params[1])[1]
+        return (width * ODDS ** (1.0 / (2.0 * steepest)),) * 2
+    lo, hi = _range(slots, t.params[0])  # a sigmoid's slope: its sign is its side
+    if lo <= 0 <= hi:
+        sink.error("ordered", f"the slope of term '{t.name}' may reach 0 ({lo:g} to {hi:g}): "
+                   f"'ordered {variable}' keeps each sigmoid rising or falling", span,
+                   "give the slope bounds of one sign")
+        return None
+    rising = lo > 0
+    side = log(ODDS) / (hi if rising else -lo)
+    return (side, inf) if rising else (inf, side)
+
+
+def _check_cover(var: ir.Variable, centres: list[tuple[float, float]],
+                 reaches: list[tuple[float, float]], span: Span | None,
+                 sink: DiagnosticSink) -> None:
     """Refuse bounds that let a tuned partition leave part of the universe uncovered.
 
     In order, centre i can rise no higher than any centre after it, nor fall below any
     before it; the terms cover the universe for every such placement when each end and each
-    gap between neighbours is within the reach of their narrowest widths.
+    gap between neighbours is within the reach (left, right) of their narrowest widths.
     """
     n = len(centres)
     high = [min(h for _, h in centres[i:]) for i in range(n)]
@@ -380,18 +455,89 @@ def _check_cover(var: ir.Variable, centres: list[tuple[float, float]], reaches: 
     lo, hi = var.lo.value, var.hi.value
     names = var.term_names()
     problems = []
-    if high[0] - lo > reaches[0]:
+    if high[0] - lo > reaches[0][0]:
         problems.append(f"below term '{names[0]}' (its centre may reach {high[0]:g})")
     for i in range(n - 1):
-        if high[i + 1] - low[i] > reaches[i] + reaches[i + 1]:
+        if high[i + 1] - low[i] > reaches[i][1] + reaches[i + 1][0]:
             problems.append(f"between '{names[i]}' and '{names[i + 1]}' (centres up to "
                             f"{high[i + 1] - low[i]:g} apart)")
-    if hi - low[-1] > reaches[-1]:
+    if hi - low[-1] > reaches[-1][1]:
         problems.append(f"above term '{names[-1]}' (its centre may fall to {low[-1]:g})")
     if problems:
         sink.error("ordered", f"the bounds of '{var.name}' let a gap open that no term covers "
                    f"at membership {THRESHOLD:g}: {_listed(problems)}", span,
                    "narrow the centres' bounds or raise the widths' lower bounds")
+
+
+# The points of FEET, as messages name them.
+ROLE_NAMES = ("left foot", "left shoulder", "right shoulder", "right foot")
+
+
+def _ordered_feet(var: ir.Variable, slots: SlotTable, span: Span | None,
+                  sink: DiagnosticSink) -> list[Order]:
+    """Triangles, trapezoids and z/s-shapes, kept a partition by relations alone.
+
+    Each term keeps its own points in order (foot <= shoulder <= shoulder <= foot); each
+    point stays at or right of the same point of the term before; the next term starts
+    (left foot) by the time this one ends its top (right shoulder) and reaches its top (left
+    shoulder) by the time this one ends (right foot): then between their tops the two
+    memberships sum to 1 or more, so one is at least 0.5. The first term's top reaches the
+    universe's low end, the last one's its high end. Every relation holds for the values as
+    written, or the model is refused, naming the term. A foot or shoulder a shape lacks lies
+    beyond the universe (-inf or inf) and asks for nothing. Each term's width (foot to
+    foot) stays above 0 by its bounds, which the relations (<=) alone would not keep.
+    """
+    lo, hi = var.lo.value, var.hi.value
+    for t in var.terms:
+        left, right = FEET[t.shape][0], FEET[t.shape][3]
+        if left is not None and right is not None:
+            reach, fall = _range(slots, t.params[left])[1], _range(slots, t.params[right])[0]
+            if reach >= fall:
+                sink.error("ordered", f"the width of term '{t.name}' may reach 0: its left "
+                           f"foot may rise to {reach:g} and its right foot fall to {fall:g}",
+                           span, "give the feet bounds that do not overlap")
+                return []
+
+    def point(t: ir.Term, role: int) -> ir.Num | float:
+        k = FEET[t.shape][role]
+        return (-inf if role < 2 else inf) if k is None else t.params[k]
+
+    wanted: list[tuple[ir.Num | float, ir.Num | float, str]] = []
+    for t in var.terms:
+        for r in range(3):
+            wanted.append((point(t, r), point(t, r + 1),
+                           f"term '{t.name}': its {ROLE_NAMES[r]} > its {ROLE_NAMES[r + 1]}"))
+    for ta, tb in pairwise(var.terms):
+        for r in range(4):
+            wanted.append((point(ta, r), point(tb, r), f"the {ROLE_NAMES[r]} of '{ta.name}' > "
+                           f"that of '{tb.name}'"))
+        wanted.append((point(tb, 0), point(ta, 2), f"'{tb.name}' starts (left foot) after "
+                       f"'{ta.name}' leaves 1 (right shoulder)"))
+        wanted.append((point(tb, 1), point(ta, 3), f"'{tb.name}' reaches 1 (left shoulder) "
+                       f"after '{ta.name}' ends (right foot)"))
+    first, last = var.terms[0], var.terms[-1]
+    wanted.append((point(first, 1), lo, f"the first term '{first.name}' reaches 1 (left "
+                   f"shoulder) above the universe's low end {lo:g}"))
+    wanted.append((hi, point(last, 2), f"the last term '{last.name}' leaves 1 (right "
+                   f"shoulder) below the universe's high end {hi:g}"))
+    out: list[Order] = []
+    broken = []
+    for low, high, why in wanted:
+        vl = low if isinstance(low, float) else low.value
+        vh = high if isinstance(high, float) else high.value
+        if vl > vh:
+            broken.append(f"{why} ({vl:g} > {vh:g})")
+            continue
+        ends = [e if isinstance(e, float) else _end(slots, e) for e in (low, high)]
+        if low is not high and any(isinstance(e, int) for e in ends) and all(
+                isinstance(e, int) or isfinite(e) for e in ends):
+            out.append(Order(ends[0], ends[1], span))
+    if broken:
+        sink.error("ordered", f"the terms of '{var.name}' are not an ordered partition as "
+                   f"written: {_listed(broken)}", span,
+                   "declare the terms left to right, neighbours overlapping")
+        return []
+    return out
 
 
 def _check_acyclic(groups: tuple[tuple[int, ...], ...], order: list[Order], slots: SlotTable,
