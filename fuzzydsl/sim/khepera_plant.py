@@ -1,26 +1,28 @@
 """The paper's Khepera II robot as a `Plant`: the built-in simulator behind the plant protocol.
 
-`KheperaPlant` runs the same sensing and kinematics, in the same order, as
-`closed_loop.simulate`, so that `run_plant` with it gives the built-in simulator's J,
-outcomes, times, clearances, wheel-speed changes and paths to the bit (tests/test_plant.py).
-Each step's geometry is computed once after the move (for the stop checks and the next
-step's sensing), as `simulate` does; the state keeps what outlives a step.
+`closed_loop.simulate` runs the robot as this plant under `run_plant` (as `PolicyPlant`, for
+any policy); `KheperaPlant` fed to a model by its port names gives the same J, outcomes,
+times, clearances, wheel-speed changes and paths to the bit, and so does the numba
+simulator (tests/test_plant.py, tests/test_numba_backend.py). Each step's geometry is
+computed once after the move (for the stop checks and the next step's sensing); the state
+keeps what outlives a step.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from fuzzydsl.sim.closed_loop import Observation, SimResult, Trajectories, mean_change
 from fuzzydsl.sim.kinematics import arc_step_and_advance, saturate
 from fuzzydsl.sim.model_policy import RobotInterface, interface_of, model_inputs, robot_for
 from fuzzydsl.sim.plant import PlantRun, PlantScenarios, State
+from fuzzydsl.sim.results import Observation, SimResult, Trajectories, mean_change
 from fuzzydsl.sim.robot import KHEPERA_II, RobotSpec
 from fuzzydsl.sim.scenario_arrays import scenario_arrays
-from fuzzydsl.sim.scenarios import load_scenarios
+from fuzzydsl.sim.scenarios import Scenario, load_scenarios
 from fuzzydsl.sim.sensing import (
     FieldArrays,
     Geometry,
@@ -44,16 +46,20 @@ class KheperaPlant:
     failed: touching an obstacle; a robot still driving at t_max has missed.
     """
 
-    name = "khepera"
-    outputs = ("VR", "VL")
-    recorded = ("x", "y", "alpha")
-    must_finish = True
+    # Typed as the protocol declares them, so that the robot is a `Plant` to the type checker.
+    name: str = "khepera"
+    inputs: Sequence[str]
+    outputs: Sequence[str] = ("VR", "VL")
+    recorded: Sequence[str] = ("x", "y", "alpha")
+    must_finish: bool = True
 
-    def __init__(self, iface: RobotInterface, robot: RobotSpec = KHEPERA_II) -> None:
+    def __init__(self, iface: RobotInterface | None, robot: RobotSpec = KHEPERA_II,
+                 items: tuple[Scenario, ...] | None = None) -> None:
         self.iface = iface
         self.robot = robot
-        self.inputs = tuple(n for n in (iface.d_t, iface.phi_t, iface.d_o, iface.phi_o)
-                            if n is not None)
+        self.inputs = () if iface is None else tuple(
+            n for n in (iface.d_t, iface.phi_t, iface.d_o, iface.phi_o) if n is not None)
+        self._items = items  # the scenarios, when not read from the scenario file's path
         self._arrays: FieldArrays | None = None
         self._sensors = sensor_arrays(robot)
         self._geo: tuple[NDArray[Any], Geometry] | None = None  # (x it was computed at, geo)
@@ -74,7 +80,8 @@ class KheperaPlant:
     def initial_state(self, scenarios: PlantScenarios, n_variants: int
                       ) -> dict[str, NDArray[Any]]:
         """The robots at their scenarios' starts, the obstacles held for the batch."""
-        items = load_scenarios(scenarios.path).scenarios
+        items = self._items if self._items is not None else load_scenarios(
+            scenarios.path).scenarios
         lay = scenario_arrays(items, n_variants)
         # Row 0 of the geometry is the target: d_t and phi_t come out of the obstacle arrays.
         self._arrays = field_arrays(lay.field, lay.target)
@@ -89,13 +96,18 @@ class KheperaPlant:
 
     def observe(self, state: State) -> dict[str, Any]:
         """The target's distance and angle and the sensor readings, as the model's inputs."""
+        assert self.iface is not None, "a robot fed to a model knows its ports"
+        return model_inputs(self.iface, self.observation(state))
+
+    def observation(self, state: State) -> Observation:
+        """What the robots sense: the target's distance and angle, the sensor readings."""
         geo = self._geometry_at(state)
         bearing = bearings(geo.vx, geo.vy, state["alpha"])
         assert self._arrays is not None
         d_o, phi_o = readings(geo, bearing, self._arrays, self._sensors)
-        return model_inputs(self.iface, Observation(geo.dist[0], bearing[0], d_o, phi_o))
+        return Observation(geo.dist[0], bearing[0], d_o, phi_o)
 
-    def step(self, state: State, commands: dict[str, F64], dt: float
+    def step(self, state: State, commands: Mapping[str, F64], dt: float
              ) -> dict[str, NDArray[Any]]:
         """The robots after one arc of dt under the saturated wheel speeds."""
         vmax = self.robot.max_wheel_speed
@@ -122,6 +134,18 @@ class KheperaPlant:
     def cost_bound(self, t_max: float) -> float:
         """The farthest a robot can drive in t_max at full wheel speed, mm."""
         return self.robot.max_wheel_speed * t_max
+
+
+class PolicyPlant(KheperaPlant):
+    """The robot among given scenarios, observed whole: its one input, `observation`, is
+    the `Observation` a policy reads (`closed_loop.simulate` drives it so)."""
+
+    def __init__(self, items: tuple[Scenario, ...], robot: RobotSpec = KHEPERA_II) -> None:
+        super().__init__(None, robot, items)
+        self.inputs = ("observation",)
+
+    def observe(self, state: State) -> dict[str, Any]:
+        return {"observation": self.observation(state)}
 
 
 def khepera_plant(compiled: CompiledModel, robot: RobotSpec = KHEPERA_II) -> KheperaPlant:

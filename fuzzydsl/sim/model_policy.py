@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from ..backends.systems import GraphPlan
 from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
-from .closed_loop import Observation
+from .results import Observation
 from .robot import KHEPERA_II, RobotSpec
 
 if TYPE_CHECKING:  # the compiled objects sit above the simulator: types only

@@ -229,9 +229,10 @@ def _frozen(old: Mapping[str, NDArray[Any]], new: dict[str, NDArray[Any]],
     return out
 
 
-def record_stride(n_steps: int) -> int:
-    """Steps between recorded states: at most RECORD_POINTS + 2 over `n_steps` steps."""
-    return max(1, math.ceil(n_steps / RECORD_POINTS))
+def record_stride(n_steps: int, points: int | None = None) -> int:
+    """Steps between recorded states: at most `points` (default RECORD_POINTS) + 2 over
+    `n_steps` steps, the last step always among them."""
+    return max(1, math.ceil(n_steps / max(1, RECORD_POINTS if points is None else points)))
 
 
 def run_plant(
@@ -243,12 +244,15 @@ def run_plant(
     dt: float | None = None,
     t_max: float | None = None,
     record: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+    record_points: int | None = None,
 ) -> PlantRun:
     """Every (variant, scenario) episode until done, failed or t_max.
 
     `controller` maps the observed inputs of the whole batch to its outputs. Raises
     PlantError when the plant raises or returns arrays of the wrong shape, or the
-    controller's commands are not finite.
+    controller's commands are not finite. `progress(step, steps)` is called after every
+    step; at most `record_points` + 2 states are recorded (default RECORD_POINTS).
     """
     dt, t_max, n_steps = clock(scenarios, dt, t_max)
     n_scen = len(scenarios.rows)
@@ -270,7 +274,7 @@ def run_plant(
     active = ~(done | failed)
     n_active = int(np.count_nonzero(active))
     stop_step = np.zeros(batch, dtype=np.int64)
-    stride = record_stride(n_steps)
+    stride = record_stride(n_steps, record_points)
     kept: list[dict[str, NDArray[Any]]] = [_recorded(plant, state)] if record else []
     posed = [0]
     step = 0
@@ -295,6 +299,8 @@ def run_plant(
         if record and (step % stride == 0 or not n_active or step == n_steps):
             kept.append(_recorded(plant, state))
             posed.append(step)
+        if progress is not None:
+            progress(step, n_steps)
     timed_out = active.copy()
     if not plant.must_finish:
         done = done | timed_out
