@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +15,6 @@ from numpy.typing import NDArray
 from pydantic import ValidationError
 
 from .. import api
-from ..files.atomic import write_text_atomic
 from ..files.outputs import PathLike, Wanted, model_reads, plan_outputs
 from ..lang.constraints import slot_constraints
 from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
@@ -27,7 +25,7 @@ from ..sim.model_policy import interface_of, robot_for
 from ..sim.plant import read_plant_scenarios
 from ..sim.robot import KHEPERA_II
 from ..sim.scenarios import DEFAULT_DT, DEFAULT_T_MAX, ScenarioSet
-from ..tune.ga import GAResult, GenerationStats, run_ga
+from ..tune.ga import GAResult, run_ga
 from ..tune.genome import search_space
 from ..tune.objectives import (
     DEFAULT_OBJECTIVE,
@@ -41,16 +39,15 @@ from ..tune.objectives import (
 )
 from ..tune.plot import paths_plot_name, plot_convergence
 from ..tune.settings import GASettings, load_settings
-from ..tune.splice import output_paths, same_file, tuned_texts, write_tuned, written_value
+from ..tune.splice import output_paths, same_file
 from .args import count, fraction, seconds
 from .main import ExitCode, command, json_text, load_or_exit
-from .progress import Progress
 from .run import require_main, resolve_backend, scenarios_for
-from .test import refuse_tuned
 from .tune_data import add_options as add_data_options
 from .tune_data import misplaced_options, tune_on_data
 from .tune_plant import add_options as add_plant_options
 from .tune_plant import episodes_for, plant_for, tune_with_plant
+from .tune_search import run_search, say_written, write_back, write_report
 
 F64 = NDArray[np.float64]
 
@@ -535,39 +532,19 @@ def cmd_tune(args: argparse.Namespace) -> int:
     drawn = bool(args.plot)
     current = slots.values[indices]
     before = problem.simulate(problem.full(current[None, :]), record=drawn)
-    watch = Validation(check)
-    started = time.monotonic()
-    with Progress(settings.generations, "gen") as bar:
-        def on_generation(stats: GenerationStats) -> None:
-            fields: dict[str, object] = {"best": stats.best_cost, "mean": stats.mean_cost}
-            if check is not None:
-                fields["validate"] = watch.score(stats.generation,
-                                                 space.value(stats.best_individual))
-            bar.update(stats.generation, **fields)
 
-        def cost(genes: F64) -> F64:
-            return problem.cost(space.values(genes))
+    def validate(individual: F64) -> float:
+        assert check is not None
+        res = check.simulate(check.full(np.asarray(individual)[None, :]))
+        return float(check.cost_of(res)[0])
 
-        result = search(problem.cost if space.genome is None else cost, space.lower,
-                        space.upper, settings, current=space.genes(current),
-                        checkpoint=args.checkpoint, resume=args.resume,
-                        on_generation=on_generation)
-    seconds = time.monotonic() - started
-    if not result.evaluated:
-        print("fuzzydsl: interrupted before the first generation was scored; nothing written",
-              file=sys.stderr)
+    searched = run_search(search, space, settings, current, args, problem.cost,
+                          validate if check is not None else None)
+    if searched is None:
         return ExitCode.INTERRUPTED
-    best = space.value(result.best)
-    if args.select_on == "validate" and watch.best is not None:
-        best = watch.best
-    tuned = tuned_texts(slots, list(best), indices,
-                        {f: model.sources.text(f) or "" for f in model.ir.files})
-    refused = bool(targets) and refuse_tuned(model, tuned.texts, args.ignore_expectations)
-    written = write_tuned(tuned, targets, only_changed=args.in_place) \
-        if targets and not refused else []
+    result, watch, seconds = searched.result, searched.watch, searched.seconds
+    written, refused, rounded = write_back(args, model, indices, searched.best, targets)
     # J after: simulate the values as written (rounded to 6 digits), not the GA's floats.
-    rounded = np.array([written_value(float(v), slots.slots[i].lo, slots.slots[i].hi)
-                        for v, i in zip(best, indices, strict=True)])
     after = problem.simulate(problem.full(rounded[None, :]), record=drawn)
     rows = report_rows(scenarios, before, after)
     terms = term_rows(problem, before, after)
@@ -597,16 +574,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if args.select_on == "validate" and watch.best is not None:
         print(f"selected on validation: the best of generation {watch.best_generation} "
               f"(validation cost {watch.best_cost:.2f})")
-    for p in written:
-        print(f"wrote {display_path(p)}", file=sys.stderr)
-    if targets is None:
-        print("no model written: give -o FILE.fz or --in-place", file=sys.stderr)
+    say_written(written, targets)
     if args.report:
-        if args.report.endswith(".json"):
-            write_text_atomic(args.report, json_text({**meta, "scenarios": rows}))
-        else:
-            write_text_atomic(args.report, report_markdown(rows, meta))
-        print(f"wrote {args.report}", file=sys.stderr)
+        write_report(args.report, lambda: json_text({**meta, "scenarios": rows}),
+                     lambda: report_markdown(rows, meta))
     if args.plot:
         from ..sim.plot import plot_trajectories
 
@@ -618,37 +589,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if refused:
         return ExitCode.FAILED
     return ExitCode.INTERRUPTED if result.interrupted else ExitCode.OK
-
-
-class Validation:
-    """The validation cost of each generation's best individual, and the best of those.
-
-    The GA's best changes only when it improves, so a repeated individual is not simulated
-    again. `best` is the individual `--select-on validate` returns.
-    """
-
-    def __init__(self, problem: TuneProblem | None) -> None:
-        self.problem = problem
-        self.history: dict[int, float] = {}
-        self.best: F64 | None = None
-        self.best_cost = math.inf
-        self.best_generation = -1
-        self._last: tuple[bytes, float] | None = None
-
-    def score(self, generation: int, individual: F64) -> float:
-        assert self.problem is not None
-        key = np.asarray(individual, dtype=np.float64).tobytes()
-        if self._last is not None and self._last[0] == key:
-            cost = self._last[1]
-        else:
-            res = self.problem.simulate(self.problem.full(np.asarray(individual)[None, :]))
-            cost = float(self.problem.cost_of(res)[0])
-            self._last = (key, cost)
-        self.history[generation] = cost
-        if cost < self.best_cost:  # the earliest of equals: the least fitted to training
-            self.best, self.best_cost = np.array(individual, dtype=np.float64), cost
-            self.best_generation = generation
-        return cost
 
 
 def term_rows(problem: TuneProblem, before: SimResult, after: SimResult

@@ -14,9 +14,8 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,7 +23,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import api
-from ..files.atomic import write_text_atomic
 from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
 from ..lang.loader import display_path
 from ..lang.wording import plural
@@ -33,14 +31,12 @@ from ..sim.khepera_plant import KheperaPlant, sim_result
 from ..sim.plant import Plant, PlantRun, PlantScenarios, clock, read_plant_scenarios
 from ..sim.plant_loader import load_plant
 from ..sim.plant_runner import check_ports, run_on_plant
-from ..tune import GAResult, GASettings, GenerationStats
+from ..tune import GAResult, GASettings
 from ..tune.genome import SearchSpace
 from ..tune.objectives import Objective, cost_bound, match_targets, objective_cost, term_totals
 from ..tune.plot import paths_plot_name, plot_convergence
-from ..tune.splice import tuned_texts, write_tuned, written_value
 from .main import ExitCode, json_text
-from .progress import Progress
-from .test import refuse_tuned
+from .tune_search import run_search, say_written, write_back, write_report
 
 F64 = NDArray[np.float64]
 Search = Callable[..., GAResult]
@@ -156,33 +152,6 @@ def problem_for(compiled: api.CompiledModel, plant: Plant, episodes: PlantScenar
                         args.t_max, objective, targets, j_bound)
 
 
-@dataclass
-class Watch:
-    """The validation cost of each generation's best individual, and the best of those."""
-
-    problem: PlantProblem | None
-    history: dict[int, float] = field(default_factory=dict)
-    best: F64 | None = None
-    best_cost: float = math.inf
-    best_generation: int = -1
-    _last: tuple[bytes, float] | None = None
-
-    def score(self, generation: int, individual: F64) -> float:
-        assert self.problem is not None
-        key = np.asarray(individual, dtype=np.float64).tobytes()
-        # The best changes only when it improves: a repeated one is not simulated again.
-        if self._last is not None and self._last[0] == key:
-            cost = self._last[1]
-        else:
-            cost = self.problem.score(individual)
-            self._last = (key, cost)
-        self.history[generation] = cost
-        if cost < self.best_cost:  # the earliest of equals: the least fitted to training
-            self.best, self.best_cost = np.array(individual, dtype=np.float64), cost
-            self.best_generation = generation
-        return cost
-
-
 def _state_word(plant: Plant, run: PlantRun, k: int) -> str:
     if run.failed[0, k]:
         return "failed"
@@ -280,40 +249,13 @@ def tune_with_plant(args: argparse.Namespace, model: api.LoadedModel,
     drawn = bool(args.plot)
     current = slots.values[indices]
     before = problem.run(problem.full(current[None, :]), record=drawn)
-    watch = Watch(check)
-    started = time.monotonic()
-    with Progress(settings.generations, "gen") as bar:
-        def on_generation(stats: GenerationStats) -> None:
-            fields: dict[str, object] = {"best": stats.best_cost, "mean": stats.mean_cost}
-            if check is not None:
-                fields["validate"] = watch.score(stats.generation,
-                                                 space.value(stats.best_individual))
-            bar.update(stats.generation, **fields)
-
-        def cost(genes: F64) -> F64:
-            return problem.cost(space.values(genes))
-
-        result = search(problem.cost if space.genome is None else cost, space.lower,
-                        space.upper, settings, current=space.genes(current),
-                        checkpoint=args.checkpoint, resume=args.resume,
-                        on_generation=on_generation)
-    seconds = time.monotonic() - started
-    if not result.evaluated:
-        print("fuzzydsl: interrupted before the first generation was scored; nothing written",
-              file=sys.stderr)
+    searched = run_search(search, space, settings, current, args, problem.cost,
+                          check.score if check is not None else None)
+    if searched is None:
         return ExitCode.INTERRUPTED
-    best = space.value(result.best)
-    if args.select_on == "validate" and watch.best is not None:
-        best = watch.best
-    tuned = tuned_texts(slots, list(best), indices,
-                        {f: model.sources.text(f) or "" for f in model.ir.files})
+    result, watch, seconds = searched.result, searched.watch, searched.seconds
     # A tuned model that breaks its source's `expect` statements is not written (as `tune`).
-    refused = bool(targets) and refuse_tuned(model, tuned.texts, args.ignore_expectations)
-    written = (write_tuned(tuned, targets, only_changed=args.in_place)
-               if targets and not refused else [])
-    # The figures after: the values as written (rounded to 6 digits), not the search's floats.
-    rounded = np.array([written_value(float(v), slots.slots[i].lo, slots.slots[i].hi)
-                        for v, i in zip(best, indices, strict=True)])
+    written, refused, rounded = write_back(args, model, indices, searched.best, targets)
     after = problem.run(problem.full(rounded[None, :]), record=drawn)
     rows = scenario_rows(plant, before, after)
     terms = term_rows(problem, before, after)
@@ -344,15 +286,10 @@ def tune_with_plant(args: argparse.Namespace, model: api.LoadedModel,
     if args.select_on == "validate" and watch.best is not None:
         print(f"selected on validation: the best of generation {watch.best_generation} "
               f"(validation cost {watch.best_cost:.6g})")
-    for p in written:
-        print(f"wrote {display_path(p)}", file=sys.stderr)
-    if targets is None:
-        print("no model written: give -o FILE.fz or --in-place", file=sys.stderr)
+    say_written(written, targets)
     if args.report:
-        text = (json_text({**meta, "rows": rows}) if args.report.endswith(".json")
-                else report_markdown(rows, meta))
-        write_text_atomic(args.report, text)
-        print(f"wrote {args.report}", file=sys.stderr)
+        write_report(args.report, lambda: json_text({**meta, "rows": rows}),
+                     lambda: report_markdown(rows, meta))
     if args.plot:
         from ..sim.plant_plot import plot_traces
 
