@@ -98,49 +98,45 @@ def _cells(model: fuzzydsl.LoadedModel, table: str) -> np.ndarray:
     return np.array([s.values[s.index(f"{table}[{t}]")] for t in "ABCD"])
 
 
-def test_tied_monotone_cells_are_the_best_on_the_faces_of_the_constraints(
-        tmp_path: Path) -> None:
+def _fit(tmp_path: Path, text: str, seed: int, y_cells: list[float], z_cells: list[float]
+         ) -> tuple[fuzzydsl.LoadedModel, str, np.ndarray, np.ndarray]:
+    """`tune --data` of Y's cells on rows drawn from the given cells with noise 1: the tuned
+    model, tune's stderr, the stacked memberships of y and z, and the stacked observations."""
     model = tmp_path / "m.fz"
-    model.write_text(MODEL)
-    rng = np.random.default_rng(3)
+    model.write_text(text)
+    rng = np.random.default_rng(seed)
     x = rng.uniform(0, 10, 300)
     m = memberships(x)
-    # A truth that breaks the order (B above C) and a mirror that is off: both bind.
-    y = m @ np.array([15.0, 60.0, 35.0, 80.0]) + rng.normal(0, 1.0, x.size)
-    z = m @ np.array([70.0, 30.0, 50.0, 5.0]) + rng.normal(0, 1.0, x.size)
-    data = tmp_path / "fit.csv"
-    _write_csv(data, x, y, z)
+    y = m @ np.array(y_cells) + rng.normal(0, 1.0, x.size)
+    z = m @ np.array(z_cells) + rng.normal(0, 1.0, x.size)
+    _write_csv(tmp_path / "fit.csv", x, y, z)
     out = tmp_path / "tuned.fz"
-    run = run_cli(["tune", str(model), "--data", str(data), "--controller", "c",
-                   "--slots", "Y[*", "--backend", "numpy", "-o", str(out)])
+    run = run_cli(["tune", str(model), "--data", str(tmp_path / "fit.csv"), "--controller",
+                   "c", "--slots", "Y[*", "--backend", "numpy", "-o", str(out)])
     assert run.status == 0, run.stderr
-    assert "least squares solves 4 genes for 8 linear slots" in run.stderr
     # z = m @ Z = m @ reversed(Y): one problem in Y's four cells, stacked.
-    stacked = np.concatenate([m, m[:, ::-1]])
-    want = best_on_faces(stacked, np.concatenate([y, z]), 0.0, 100.0)
-    tuned = fuzzydsl.load(out)  # raises if the written cells broke a constraint
+    return fuzzydsl.load(out), run.stderr, np.concatenate([m, m[:, ::-1]]), np.concatenate(
+        [y, z])
+
+
+def test_tied_monotone_cells_are_the_best_on_the_faces_of_the_constraints(
+        tmp_path: Path) -> None:
+    # A truth that breaks the order (B above C) and a mirror that is off: both bind.
+    tuned, stderr, a, y = _fit(tmp_path, MODEL, 3, [15.0, 60.0, 35.0, 80.0],
+                               [70.0, 30.0, 50.0, 5.0])  # loading raises on a broken one
+    assert "least squares solves 4 genes for 8 linear slots" in stderr
     # Written in the cells' own style (two decimals), as tune writes every number.
-    np.testing.assert_allclose(_cells(tuned, "Y"), want, atol=0.005)
+    np.testing.assert_allclose(_cells(tuned, "Y"), best_on_faces(a, y, 0.0, 100.0),
+                               atol=0.005)
     np.testing.assert_array_equal(_cells(tuned, "Z"), _cells(tuned, "Y")[::-1])
 
 
 def test_a_tie_alone_is_one_summed_column_of_lstsq(tmp_path: Path) -> None:
     text = MODEL.replace("monotone Y along x nondecreasing\n", "")
-    model = tmp_path / "m.fz"
-    model.write_text(text)
-    rng = np.random.default_rng(4)
-    x = rng.uniform(0, 10, 200)
-    m = memberships(x)
-    y = m @ np.array([20.0, 40.0, 30.0, 50.0]) + rng.normal(0, 1.0, x.size)
-    z = m @ np.array([45.0, 35.0, 45.0, 25.0]) + rng.normal(0, 1.0, x.size)
-    data = tmp_path / "fit.csv"
-    _write_csv(data, x, y, z)
-    out = tmp_path / "tuned.fz"
-    assert run_cli(["tune", str(model), "--data", str(data), "--controller", "c",
-                    "--slots", "Y[*", "--backend", "numpy", "-o", str(out)]).status == 0
-    want = np.linalg.lstsq(np.concatenate([m, m[:, ::-1]]), np.concatenate([y, z]),
-                           rcond=None)[0]
-    np.testing.assert_allclose(_cells(fuzzydsl.load(out), "Y"), want, atol=0.005)
+    tuned, _, a, y = _fit(tmp_path, text, 4, [20.0, 40.0, 30.0, 50.0],
+                          [45.0, 35.0, 45.0, 25.0])
+    want = np.linalg.lstsq(a, y, rcond=None)[0]
+    np.testing.assert_allclose(_cells(tuned, "Y"), want, atol=0.005)
 
 
 @settings(max_examples=20, deadline=None)

@@ -130,6 +130,17 @@ def test_tuned_values_written_back_reload_under_the_constraints(
         assert again.slots.values[again.slots.index(s.name)] == written_value(v, s.lo, s.hi)
 
 
+def _decoded(model: fuzzydsl.LoadedModel, seed: int) -> list[dict[str, float]]:
+    """Eight individuals of genes drawn anywhere (even outside their bounds, as CMA-ES may
+    propose them), decoded to every slot's value by name."""
+    slots = model.slots
+    space = search_space(slot_constraints(model.ir, slots), slots, list(range(len(slots))))
+    genes = np.random.default_rng(seed).uniform(space.lower - 1, space.upper + 1,
+                                                size=(8, len(space.lower)))
+    return [{slots.slots[i].name: float(val) for i, val in zip(space.indices, row, strict=True)}
+            for row in space.values(genes)]
+
+
 ORDERED = """
 input x [0, 1] {
   A = gauss(0.1 tunable [0, 0.3], 0.25 tunable [0.2, 0.4])
@@ -143,14 +154,9 @@ ordered x
 @settings(max_examples=30)
 @given(st.integers(0, 2**32 - 1))
 def test_an_ordered_partition_stays_in_order_positive_and_covering(seed: int) -> None:
-    model = fuzzydsl.load("ordered.fz", text=ORDERED)
-    slots = model.slots
-    space = search_space(slot_constraints(model.ir, slots), slots, list(range(len(slots))))
-    genes = np.random.default_rng(seed).uniform(space.lower - 1, space.upper + 1,
-                                                size=(8, len(space.lower)))
+    decoded = _decoded(fuzzydsl.load("ordered.fz", text=ORDERED), seed)
     x = np.linspace(0, 1, 2001)
-    for row in space.values(genes):
-        v = {slots.slots[i].name: float(val) for i, val in zip(space.indices, row, strict=True)}
+    for v in decoded:
         centres = [v["x.A.a"], v["x.B.a"], v["x.C.mean"]]
         widths = [v["x.A.sigma"], v["x.B.sigma"], v["x.C.sd"]]
         assert centres == sorted(centres) and min(widths) > 0
@@ -261,14 +267,9 @@ def _trap(x: np.ndarray, a: float, b: float, c: float, d: float) -> np.ndarray:
 @settings(max_examples=30)
 @given(st.integers(0, 2**32 - 1))
 def test_an_ordered_triangle_partition_keeps_its_points_in_order_and_covers(seed: int) -> None:
-    model = fuzzydsl.load("feet.fz", text=FEET)
-    slots = model.slots
-    space = search_space(slot_constraints(model.ir, slots), slots, list(range(len(slots))))
-    genes = np.random.default_rng(seed).uniform(space.lower - 1, space.upper + 1,
-                                                size=(8, len(space.lower)))
+    decoded = _decoded(fuzzydsl.load("feet.fz", text=FEET), seed)
     x = np.linspace(0, 10, 2001)
-    for row in space.values(genes):
-        v = {slots.slots[i].name: float(val) for i, val in zip(space.indices, row, strict=True)}
+    for v in decoded:
         terms = [(-1.0, 0.0, v["x.L.c"], v["x.L.d"]),
                  (v["x.M.a"], v["x.M.b"], v["x.M.b"], v["x.M.c"]),
                  (v["x.H.a"], v["x.H.b"], 10.0, 11.0)]
@@ -293,14 +294,9 @@ ordered x
 @settings(max_examples=30)
 @given(st.integers(0, 2**32 - 1))
 def test_an_ordered_bell_and_sigmoid_partition_stays_in_order_and_covering(seed: int) -> None:
-    model = fuzzydsl.load("centred.fz", text=CENTRED)
-    slots = model.slots
-    space = search_space(slot_constraints(model.ir, slots), slots, list(range(len(slots))))
-    genes = np.random.default_rng(seed).uniform(space.lower - 1, space.upper + 1,
-                                                size=(8, len(space.lower)))
+    decoded = _decoded(fuzzydsl.load("centred.fz", text=CENTRED), seed)
     x = np.linspace(0, 10, 2001)
-    for row in space.values(genes):
-        v = {slots.slots[i].name: float(val) for i, val in zip(space.indices, row, strict=True)}
+    for v in decoded:
         centres = [v["x.LOW.c"], v["x.MID.c"], v["x.HIGH.c"]]
         assert centres == sorted(centres)
         assert v["x.LOW.a"] < 0 < v["x.HIGH.a"] and v["x.MID.a"] > 0 and v["x.MID.b"] > 0
