@@ -12,6 +12,7 @@ from .coverage import check_coverage
 from .expectations import check_expectations
 from .graph import check_systems
 from .tables import check_tables
+from .tunables import check_tunables
 
 
 def check_model(model: Model, sink: DiagnosticSink) -> dict[str, ResolvedSystem]:
@@ -24,6 +25,7 @@ def check_model(model: Model, sink: DiagnosticSink) -> dict[str, ResolvedSystem]
     check_consequents(model, sink)
     check_expectations(model, sink)
     check_constraints(model, sink)
+    check_tunables(model, sink)
     return resolved
 
 
