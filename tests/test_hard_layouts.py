@@ -7,11 +7,13 @@ from collections import deque
 from pathlib import Path
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fuzzydsl.sim.layouts import HARD_RULES, generate_layouts, main
 from fuzzydsl.sim.robot import KHEPERA_II
 from fuzzydsl.sim.scenarios import Scenario, load_scenarios
-from fuzzydsl.sim.shortest_path import scenario_shortest_path
+from fuzzydsl.sim.shortest_path import scenario_shortest_path, shortest_path
 
 ROOT_MODELS = Path(__file__).resolve().parents[1] / "models"
 
@@ -91,6 +93,91 @@ def test_the_grid_check_sees_a_closed_ring() -> None:
     sc = Scenario(name="ring", target=(200, 0), obstacles=ring)
     assert not grid_passable(sc)
     assert not scenario_shortest_path(sc).feasible
+
+
+def grid_connected(discs: list[tuple[float, float, float]], start: tuple[float, float],
+                   target: tuple[float, float], clearance: float, step: float) -> bool:
+    """Independent check: the free cells (centres at least `clearance` from every disc) of a
+    grid with a free border, flooded 8-connected from the start's cell by array dilation."""
+    pts = np.array([start, target, *[(x, y) for x, y, _ in discs]])
+    border = max((r for *_, r in discs), default=0.0) + clearance + 3 * step
+    lo, hi = pts.min(axis=0) - border, pts.max(axis=0) + border
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0], step), np.arange(lo[1], hi[1], step),
+                         indexing="ij")
+    free = np.ones(gx.shape, dtype=bool)
+    for x, y, r in discs:
+        free &= np.hypot(gx - x, gy - y) >= r + clearance
+    a, b = (tuple(int(round(float(v))) for v in (np.asarray(p) - lo) / step)
+            for p in (start, target))
+    if not (free[a] and free[b]):
+        return False
+    reach = np.zeros_like(free)
+    reach[a] = True
+    while True:
+        grown = reach.copy()
+        grown[1:] |= grown[:-1].copy()
+        grown[:-1] |= grown[1:].copy()
+        grown[:, 1:] |= grown[:, :-1].copy()
+        grown[:, :-1] |= grown[:, 1:].copy()
+        grown &= free
+        if grown[b]:
+            return True
+        if np.array_equal(grown, reach):
+            return False
+        reach = grown
+
+
+def test_random_81_of_the_test_set_is_passable_with_the_margin_around_its_closed_gaps() -> None:
+    """The layout the robust model collided on (docs/reproduction.md, section 8), drawn again
+    from its seed: two closed gaps in a wall of three obstacles, with a way round its end."""
+    drawn = generate_layouts(81, 303, rules=HARD_RULES)[80]
+    kept = load_scenarios(ROOT_MODELS / "scenarios" / "hard_test.yaml").scenarios[80]
+    assert drawn == kept and drawn.name == "random-81"
+    c = [np.array([o.x, o.y]) for o in drawn.obstacles]
+    # Surfaces 39.7 and 68.3 mm apart: neither gap lets the 70 mm body through.
+    assert float(np.hypot(*(c[0] - c[2]))) - 30 < 2 * BODY
+    assert float(np.hypot(*(c[1] - c[2]))) - 30 < 2 * BODY
+    margin = HARD_RULES.feasible_margin or 0.0
+    path = scenario_shortest_path(drawn, margin=margin)
+    assert path.feasible
+    # The path itself keeps body + margin from every obstacle (arcs drawn as chords cut in
+    # by at most 0.01 mm) and goes round the wall's far end, past (58.7, 163.9).
+    for o in drawn.obstacles:
+        assert np.hypot(*(path.points - [o.x, o.y]).T).min() >= 15 + BODY + margin - 0.02
+    assert path.points[:, 1].max() > 163.9 + 15 + BODY
+    assert grid_connected([(o.x, o.y, 15.0) for o in drawn.obstacles], drawn.start,
+                          drawn.target, BODY + margin + 2.0, 2.0)
+
+
+@st.composite
+def ring_layouts(draw: st.DrawFn) -> tuple[list[tuple[float, float, float]], float]:
+    """Discs on a ring round the target (closed or not, by their sizes and jitter), a few
+    more between start and target, and a clearance: passable and closed cases both."""
+    k = draw(st.integers(3, 9))
+    ring = draw(st.floats(60.0, 130.0))
+    discs = []
+    for i in range(k):
+        angle = 2 * math.pi * (i + draw(st.floats(-0.3, 0.3))) / k
+        discs.append((300 + ring * math.cos(angle), ring * math.sin(angle),
+                      draw(st.floats(8.0, 30.0))))
+    for _ in range(draw(st.integers(0, 2))):
+        discs.append((draw(st.floats(60.0, 160.0)), draw(st.floats(-80.0, 80.0)),
+                      draw(st.floats(8.0, 30.0))))
+    return discs, BODY + draw(st.floats(0.0, 15.0))
+
+
+@settings(max_examples=15)
+@given(ring_layouts())
+def test_the_feasibility_check_agrees_with_a_grid_flood_fill(
+        case: tuple[list[tuple[float, float, float]], float]) -> None:
+    discs, clearance = case
+    step = 4.0
+    feasible = shortest_path((0.0, 0.0), (300.0, 0.0), discs, clearance).feasible
+    # A grid path a step clear of the wider discs is a path; none a step within them, none.
+    if grid_connected(discs, (0.0, 0.0), (300.0, 0.0), clearance + step, step):
+        assert feasible
+    if not grid_connected(discs, (0.0, 0.0), (300.0, 0.0), clearance - step, step):
+        assert not feasible
 
 
 def test_prepend_puts_another_files_scenarios_first(tmp_path: Path) -> None:
