@@ -107,7 +107,7 @@ def grid_connected(discs: list[tuple[float, float, float]], start: tuple[float, 
     free = np.ones(gx.shape, dtype=bool)
     for x, y, r in discs:
         free &= np.hypot(gx - x, gy - y) >= r + clearance
-    a, b = (tuple(int(round(float(v))) for v in (np.asarray(p) - lo) / step)
+    a, b = (tuple(round(float(v)) for v in (np.asarray(p) - lo) / step)
             for p in (start, target))
     if not (free[a] and free[b]):
         return False
