@@ -11,13 +11,21 @@ Hypothesis profiles (pick one with `--hypothesis-profile NAME`):
   each test's own example count (at least 2000 examples).
 No profile has a deadline or the too-slow health check: the machines are shared, and a
 timing in a test is a matter of luck (speed goes in bench/).
+
+Where the environment asks for no bytecode files (PYTHONDONTWRITEBYTECODE), the Pythons the
+tests start (the docs' commands, the peer) keep theirs in one private temporary folder
+(PYTHONPYCACHEPREFIX) instead of recompiling every module at each start, about a second
+each; the source folders stay free of `__pycache__` as asked.
 """
 
 from __future__ import annotations
 
+import atexit
 import importlib.util
 import io
 import os
+import shutil
+import tempfile
 from collections.abc import Mapping, Sequence
 from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass
@@ -42,6 +50,12 @@ settings.register_profile("dev", derandomize=False, **_UNTIMED)
 settings.register_profile("campaign", max_examples=CAMPAIGN_EXAMPLES, derandomize=False,
                           print_blob=True, **_UNTIMED)
 settings.load_profile("ci" if os.environ.get("CI", "").lower() in ("true", "1") else "dev")
+
+if os.environ.get("PYTHONDONTWRITEBYTECODE") and not os.environ.get("PYTHONPYCACHEPREFIX"):
+    _PYCACHE = tempfile.mkdtemp(prefix="fuzzydsl-tests-pycache-")
+    atexit.register(shutil.rmtree, _PYCACHE, ignore_errors=True)
+    del os.environ["PYTHONDONTWRITEBYTECODE"]
+    os.environ["PYTHONPYCACHEPREFIX"] = _PYCACHE
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

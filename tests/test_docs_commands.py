@@ -9,6 +9,23 @@ Convention in docs/*.md and README.md:
   to NAME in the working folder before the commands of that document run.
 Commands run in a temporary copy of the repository's models/ and docs/ folders, with
 `fuzzydsl` meaning this checkout's CLI.
+
+Small budgets in the test, the documented budgets in the docs: a long tune is shown as the
+docs mean it (``--generations 40``) with the output that budget printed, and run by the
+test with a small one, named on the fence:
+
+    ```console test-args="tune: --generations 1 --population 4"
+
+Each `SUB: --option value ...` entry (entries separated by `;`) applies to every `fuzzydsl
+SUB` command of the block: the option's value replaces the one the command gives, or the
+option is added after the command's last argument (before a pipe or a redirection). Every
+entry must change some command of the block. In such a block the output is compared line
+by line with its numbers masked (a number matches any number, and runs of spaces match
+any run), since the budget moves the numbers and the width of the columns: the layout,
+the scenario names, the `yes`/`no` columns and the messages are checked, the figures are
+the documented budget's. The document says in its prose which budget its test uses (the
+test checks the options appear there). Commands whose numbers do not depend on a budget
+belong in a block without `test-args`, which is compared exactly.
 """
 
 from __future__ import annotations
@@ -29,15 +46,72 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 FENCE = re.compile(r"^```(\w+)([^\n]*)\n(.*?)^```", re.MULTILINE | re.DOTALL)
 
 
+TEST_ARGS = re.compile(r'test-args="([^"]*)"')
+# The end of a command's own arguments: a pipe, a redirection, a list operator.
+ARGS_END = re.compile(r"\s(?:\||\d?>|<|&&|;)")
+# A number in an output line, with its sign, decimals and exponent; not the digits of a
+# name (`ix-1`, `r1/`, `I0`).
+NUMBER = re.compile(r"(?<![\w.-])[-+]?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?(?!\w)")
+
+
 @dataclass
 class Step:
     command: str
     expected: list[str]
 
 
-def _blocks(text: str) -> tuple[dict[str, str], list[list[Step]]]:
+@dataclass
+class Session:
+    """One console block: its steps, and the small-budget options of its fence (if any)."""
+
+    steps: list[Step]
+    test_args: dict[str, list[tuple[str, str]]]
+
+
+def _test_args(info: str) -> dict[str, list[tuple[str, str]]]:
+    """A fence's `test-args="SUB: --opt value ...; SUB2: ..."`, as (option, value) pairs."""
+    m = TEST_ARGS.search(info)
+    if m is None:
+        return {}
+    out: dict[str, list[tuple[str, str]]] = {}
+    for entry in m.group(1).split(";"):
+        sub, sep, options = entry.partition(":")
+        words = options.split()
+        assert sep and sub.strip() and words and len(words) % 2 == 0, (
+            f"test-args entry {entry!r}: write 'SUB: --option value ...'")
+        pairs = list(zip(words[::2], words[1::2], strict=True))
+        assert all(o.startswith("--") for o, _v in pairs), f"test-args entry {entry!r}"
+        out[sub.strip()] = pairs
+    return out
+
+
+def _with_test_args(command: str, test_args: dict[str, list[tuple[str, str]]]) -> str:
+    """`command` with each `fuzzydsl SUB` call's options set to the fence's test-args."""
+    for sub, pairs in test_args.items():
+        call = re.search(rf"(?:^|\s)fuzzydsl\s+{re.escape(sub)}(?=\s|$)", command)
+        if call is None:
+            continue
+        end = ARGS_END.search(command, call.end())
+        stop = end.start() if end else len(command)
+        own = command[call.start():stop]
+        for option, value in pairs:
+            given = re.compile(rf"(?<=\s){re.escape(option)}\s+\S+")
+            if given.search(own):
+                own = given.sub(f"{option} {value}", own)
+            else:
+                own += f" {option} {value}"
+        command = command[:call.start()] + own + command[stop:]
+    return command
+
+
+def _masked(line: str) -> str:
+    """A line with each number as `#` and each run of spaces as one space."""
+    return " ".join(NUMBER.sub("#", line).split())
+
+
+def _blocks(text: str) -> tuple[dict[str, str], list[Session]]:
     files: dict[str, str] = {}
-    sessions: list[list[Step]] = []
+    sessions: list[Session] = []
     for lang, info, body in FENCE.findall(text):
         m = re.search(r"file=(\S+)", info)
         if lang in ("fz", "yaml", "csv", "c") and m:
@@ -54,21 +128,25 @@ def _blocks(text: str) -> tuple[dict[str, str], list[list[Step]]]:
                     steps[-1].expected.append(line)
                 continued = bool(steps) and not steps[-1].expected and \
                     steps[-1].command.endswith("\\")
-            sessions.append(steps)
+            sessions.append(Session(steps, _test_args(info)))
     return files, sessions
 
 
-def _matches(expected: list[str], got: list[str]) -> bool:
-    """Line-by-line equality, where a `...` line matches any run of lines."""
+def _matches(expected: list[str], got: list[str], masked: bool = False) -> bool:
+    """Line-by-line equality, where a `...` line matches any run of lines; `masked`
+    compares the lines with their numbers masked (see `_masked`)."""
     if not expected:
         return not got
     if expected[0] == "...":
-        return any(_matches(expected[1:], got[k:]) for k in range(len(got) + 1))
-    return bool(got) and _line_matches(expected[0], got[0]) and _matches(expected[1:], got[1:])
+        return any(_matches(expected[1:], got[k:], masked) for k in range(len(got) + 1))
+    return (bool(got) and _line_matches(expected[0], got[0], masked)
+            and _matches(expected[1:], got[1:], masked))
 
 
-def _line_matches(expected: str, got: str) -> bool:
+def _line_matches(expected: str, got: str, masked: bool = False) -> bool:
     """Equal lines; an expected line ending in ` ...` matches any line with that start."""
+    if masked:
+        expected, got = _masked(expected), _masked(got)
     if expected.endswith(" ...") and expected.strip() != "...":
         return got.startswith(expected[:-3])
     return got.rstrip() == expected.rstrip()
@@ -93,20 +171,63 @@ def test_doc_commands(doc: Path, tmp_path: Path) -> None:
     shim.chmod(0o755)
     env = {**os.environ, "PATH": f"{bindir}{os.pathsep}{os.environ['PATH']}",
            "COLUMNS": "100", "NO_COLOR": "1"}
-    for steps in sessions:
+    prose = FENCE.sub("", doc.read_text())
+    for session in sessions:
+        masked = bool(session.test_args)
+        for sub, pairs in session.test_args.items():
+            budget = " ".join(f"{o} {v}" for o, v in pairs)
+            assert budget in prose, f"{doc.name}: the prose does not say the test runs " \
+                f"`{sub}` with `{budget}`"
+            assert any(_with_test_args(s.command, {sub: pairs}) != s.command
+                       for s in session.steps), f"{doc.name}: test-args for {sub} change nothing"
         status = 0
-        for step in steps:
-            if step.command.strip() == "echo $?":
+        for step in session.steps:
+            command = _with_test_args(step.command, session.test_args)
+            if command.strip() == "echo $?":
                 got = [str(status)]
             else:
-                proc = subprocess.run(["bash", "-c", step.command], cwd=work, env=env,
+                proc = subprocess.run(["bash", "-c", command], cwd=work, env=env,
                                       capture_output=True, text=True, timeout=900,
                                       check=False)
                 status = proc.returncode
                 got = (proc.stdout + proc.stderr).splitlines()
-            assert _matches(step.expected, got), (
-                f"{doc.name}: `{step.command}` printed:\n" + "\n".join(got)
-                + "\n--- the docs expect:\n" + "\n".join(step.expected))
+            assert _matches(step.expected, got, masked), (
+                f"{doc.name}: `{command}` printed:\n" + "\n".join(got)
+                + "\n--- the docs expect" + (" (numbers masked)" if masked else "") + ":\n"
+                + "\n".join(step.expected))
+
+
+def test_test_args_set_or_add_options_before_pipes_and_redirections() -> None:
+    args = _test_args('test-args="tune: --generations 1 --population 4; run: --dt 0.02"')
+    assert args == {"tune": [("--generations", "1"), ("--population", "4")],
+                    "run": [("--dt", "0.02")]}
+    assert _with_test_args("fuzzydsl tune m.fz --generations 40 --seed 1 > /dev/null 2>&1",
+                           args) == ("fuzzydsl tune m.fz --generations 1 --seed 1"
+                                     " --population 4 > /dev/null 2>&1")
+    assert _with_test_args("fuzzydsl run m.fz --dt 0.005 | tail -1", args) == \
+        "fuzzydsl run m.fz --dt 0.02 | tail -1"
+    # Another subcommand, and an option's name inside a value, are left alone.
+    assert _with_test_args("fuzzydsl diff a.fz b.fz", args) == "fuzzydsl diff a.fz b.fz"
+    assert _with_test_args("fuzzydsl tune x--generations.fz", {"tune": [("--seed", "2")]}) \
+        == "fuzzydsl tune x--generations.fz --seed 2"
+    assert _test_args("") == {}
+    with pytest.raises(AssertionError):
+        _test_args('test-args="tune --generations 1"')
+
+
+def test_masked_output_checks_all_but_the_numbers() -> None:
+    expected = ["ix-1   519.61    424.85  yes", "best cost 3142.36 after 40 generations ...",
+                "..."]
+    got = ["ix-1   519.61   1424.8   yes", "best cost 31.5 after 1 generations (2.0 s)",
+           "objective"]
+    assert _matches(expected, got, masked=True)
+    assert not _matches(expected, got)
+    assert not _matches(expected, ["ix-1 519.61 424.85 no", *got[1:]], masked=True)
+    assert not _matches(expected, ["ix-2 519.61 424.85 yes", *got[1:]], masked=True)
+    assert not _matches(["25/30 reached"], ["25/30 arrived"], masked=True)
+    assert _matches(["25/30 reached"], ["30/30 reached"], masked=True)
+    assert _masked("x-4  -0.2 (85.0%) 385.27->374.65 r1/a.fz I0 1e-12") == \
+        "x-4 # (#%) #-># r1/a.fz I0 #"
 
 
 def test_cli_reference_is_current() -> None:
