@@ -3,7 +3,7 @@
 Every case of tests/test_backend_matrix.py (every bundled model, every valid fixture and
 every Mamdani operator combination; each controller and system) is written as C in double
 and in float, all compiled warnings-as-errors (`-std=c99 -Wall -Wextra -Werror -pedantic`)
-by one compiler run into one shared library, loaded through ctypes. A small driver, written
+into one shared library, loaded through ctypes. A small driver, written
 here, loops the entry point over a batch. Each case evaluates 2000 seeded points (85 %
 inside each universe, the rest beyond, rows with a NaN input) with the model's slots, a
 random slot vector and a random slot row per sample: double agrees to 1e-12 relative,
@@ -20,6 +20,7 @@ import ctypes
 import os
 import shutil
 import subprocess
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -120,18 +121,33 @@ def _c_files(folder: Path, models: dict[str, fuzzydsl.CompiledModel]) -> list[Pa
     return [*files, driver]
 
 
+def _compile(source: Path) -> subprocess.CompletedProcess[str]:
+    """`source` to its object file beside it, warnings as errors."""
+    assert CC is not None
+    return subprocess.run([CC, *FLAGS, "-O1", "-fPIC", "-c", "-o", str(source.with_suffix(".o")),
+                           str(source)], capture_output=True, text=True, check=False,
+                          cwd=source.parent)
+
+
 @pytest.fixture(scope="session")
 def library(tmp_path_factory: pytest.TempPathFactory) -> Library:
-    """Every case in double and float, in one shared library (one compiler run)."""
+    """Every case in double and float, in one shared library (one link).
+
+    The sources compile one compiler run each, as many at once as there are cores (as
+    `make -j` would), so the wall time is the CPU time over the cores."""
     assert CC is not None
     folder = tmp_path_factory.mktemp("emit_c")
     models: dict[str, fuzzydsl.CompiledModel] = {}
     files = _c_files(folder, models)
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        runs = list(pool.map(_compile, files))
+    failed = [run.stderr for run in runs if run.returncode != 0]
+    assert not failed, "".join(failed)[:4000]
     so = folder / "cases.so"
-    run = subprocess.run([CC, *FLAGS, "-O1", "-shared", "-fPIC", "-o", str(so),
-                          *map(str, files), "-lm"], capture_output=True, text=True,
-                         check=False, cwd=folder)
-    assert run.returncode == 0, run.stderr[:4000]
+    link = subprocess.run([CC, "-shared", "-o", str(so),
+                           *(str(f.with_suffix(".o")) for f in files), "-lm"],
+                          capture_output=True, text=True, check=False, cwd=folder)
+    assert link.returncode == 0, link.stderr[:4000]
     return Library(ctypes.CDLL(str(so)), models)
 
 
