@@ -24,7 +24,12 @@ scenarios:
 """
 
 
-def test_same_seed_same_best_on_numpy_and_numba(tmp_path: Path) -> None:
+def test_same_seed_same_best_on_numpy_and_numba(tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    # Run from inside the copy: the numba kernels' comments name each rule's file as seen
+    # from the working folder, so the same relative name keeps one cached kernel for
+    # every test (and session) instead of compiling anew for each temporary folder.
+    monkeypatch.chdir(tmp_path)
     shutil.copy(ROOT / "models" / "khepera_hierarchy.fz", tmp_path)
     shutil.copy(ROOT / "models" / "target_flc.fz", tmp_path)
     shutil.copytree(ROOT / "models" / "rules", tmp_path / "rules")

@@ -211,7 +211,11 @@ scenarios:
 
 
 @pytest.fixture()
-def model_dir(tmp_path: Path) -> Path:
+def model_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    # Run from inside the copy: the numba kernels' comments name each rule's file as seen
+    # from the working folder, so the same relative name keeps one cached kernel for
+    # every test (and session) instead of compiling anew for each temporary folder.
+    monkeypatch.chdir(tmp_path)
     shutil.copy(ROOT / "models" / "target_flc.fz", tmp_path / "target_flc.fz")
     shutil.copytree(ROOT / "models" / "rules", tmp_path / "rules")
     (tmp_path / "scen.yaml").write_text(SCENARIOS)

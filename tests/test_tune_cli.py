@@ -23,13 +23,33 @@ scenarios:
 """
 
 
+def _copy_model(folder: Path) -> Path:
+    shutil.copy(ROOT / "models" / "target_flc.fz", folder / "target_flc.fz")
+    shutil.copytree(ROOT / "models" / "rules", folder / "rules")
+    (folder / "scen.yaml").write_text(SCENARIOS)
+    return folder
+
+
 @pytest.fixture()
-def model_dir(tmp_path: Path) -> Path:
-    """A private copy of the target model and its imported tables."""
-    shutil.copy(ROOT / "models" / "target_flc.fz", tmp_path / "target_flc.fz")
-    shutil.copytree(ROOT / "models" / "rules", tmp_path / "rules")
-    (tmp_path / "scen.yaml").write_text(SCENARIOS)
-    return tmp_path
+def model_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A private copy of the target model and its imported tables, the working folder."""
+    # Run from inside the copy: the numba kernels' comments name each rule's file as seen
+    # from the working folder, so the same relative name keeps one cached kernel for
+    # every test (and session) instead of compiling anew for each temporary folder.
+    monkeypatch.chdir(tmp_path)
+    return _copy_model(tmp_path)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A copy of the model tuned once with `_tune`'s options, written to `a/t.fz` with its
+    report `r.json` (several tests read it; none writes there)."""
+    folder = _copy_model(tmp_path_factory.mktemp("reference"))
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(folder)  # as in `model_dir`
+        assert _tune(folder, "-o", str(folder / "a" / "t.fz"), "--report",
+                     str(folder / "r.json")) == 0
+    return folder
 
 
 def _tune(model_dir: Path, *extra: str) -> int:
@@ -38,9 +58,8 @@ def _tune(model_dir: Path, *extra: str) -> int:
                  "--seed", "5", "--slots", "VR[S,*", "VL[S,*", *extra])
 
 
-def test_write_back_changes_only_tuned_slots(model_dir: Path) -> None:
-    out = model_dir / "out" / "tuned.fz"
-    assert _tune(model_dir, "-o", str(out)) == 0
+def test_write_back_changes_only_tuned_slots(reference: Path) -> None:
+    model_dir, out = reference, reference / "a" / "t.fz"
     original = (model_dir / "rules" / "velocity.fz").read_text()
     tuned = (out.parent / "rules" / "velocity.fz").read_text()
     assert (out.read_text() == (model_dir / "target_flc.fz").read_text())  # no slot there
@@ -61,9 +80,9 @@ def test_write_back_changes_only_tuned_slots(model_dir: Path) -> None:
     assert (model_dir / "rules" / "velocity.fz").read_text() == original
 
 
-def test_same_seed_same_result_and_resume_equals_uninterrupted(model_dir: Path) -> None:
-    a, b, c = (model_dir / n for n in ("a", "b", "c"))
-    assert _tune(model_dir, "-o", str(a / "t.fz")) == 0
+def test_same_seed_same_result_and_resume_equals_uninterrupted(model_dir: Path,
+                                                               reference: Path) -> None:
+    a, b, c = reference / "a", model_dir / "b", model_dir / "c"
     assert _tune(model_dir, "-o", str(b / "t.fz")) == 0
     velocity = Path("rules") / "velocity.fz"
     assert (a / velocity).read_text() == (b / velocity).read_text()
@@ -76,9 +95,8 @@ def test_same_seed_same_result_and_resume_equals_uninterrupted(model_dir: Path) 
     assert (c / velocity).read_text() == (a / velocity).read_text()
 
 
-def test_report_json_fields_and_improvement(model_dir: Path) -> None:
-    report = model_dir / "r.json"
-    assert _tune(model_dir, "--report", str(report)) == 0
+def test_report_json_fields_and_improvement(reference: Path) -> None:
+    report = reference / "r.json"
     data = json.loads(report.read_text())
     assert {"scenarios", "seed", "generations", "best_fitness"} <= set(data)
     for row in data["scenarios"]:
