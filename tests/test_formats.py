@@ -108,8 +108,8 @@ def test_fcl_refuses_gaussians_with_the_term_position() -> None:
 BROKEN = [
     ("fll", "Engine: e\nInputVariable: a\n  range: 0 10\n  term: low Triangle 0 2 4\n"
      "OutputVariable: y\n  range: 0 1\n  defuzzifier: Centroid 100\n"
-     "  term: s Triangle 0 0.5 1\nRuleBlock: rb\n  rule: if a is very low then y is s\n",
-     10, 17, "hedge 'very'"),
+     "  term: s Triangle 0 0.5 1\nRuleBlock: rb\n  rule: if a is low then y is very s\n",
+     10, 31, "hedge 'very' on a conclusion"),
     ("fll", "Engine: e\nInputVariable: a\n  range: 0 10\n  term: low SemiEllipse 0 2\n", 4, 13,
      "'SemiEllipse'"),
     ("fll", "Engine: e\nInputVariable: a\n  ranger: 0 10\n", 3, 3, "unknown key"),
@@ -163,7 +163,7 @@ def test_cli_import_error_names_the_file_line_and_column(
     bad.write_text(BROKEN[0][1])
     assert main(["import", str(bad), "-o", str(tmp_path / "bad.fz")]) == 2
     err = capsys.readouterr().err
-    assert f"{bad}:10:17: error:" in err and "^" in err
+    assert f"{bad}:10:31: error:" in err and "^" in err
     assert not (tmp_path / "bad.fz").exists()
 
 

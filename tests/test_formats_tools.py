@@ -120,8 +120,8 @@ JFUZZYLOGIC = (FORMATS / "jfuzzylogic.fcl").read_text(encoding="utf-8")
 
 
 @pytest.mark.parametrize(("fmt", "text", "marker", "message"), [
-    ("fis", MATLAB_FIS.replace("2 -1, 2 (0.5) : 1", "2.2 -1, 2 (0.5) : 1"), "2.2 -1",
-     "'2.2': the fraction of a term index is the hedge 'very'"),
+    ("fis", MATLAB_FIS.replace("2 -1, 2 (0.5) : 1", "2.5 -1, 2 (0.5) : 1"), "2.5 -1",
+     "'2.5': the fraction of a term index is no hedge of fuzzylite's"),
     ("fis", MATLAB_FIS.replace("Name='y'", "Name='y'\nEnabled=0"), "Enabled=0", "is disabled"),
     ("fis", MATLAB_FIS.replace("[3 2 0]", "[3 2 0 0.5]"), "[3 2 0 0.5]", "has height 0.5"),
     ("fcl", JFUZZYLOGIC.replace("gbell 2 4 5", "cosine 2 4"), "cosine 2 4",

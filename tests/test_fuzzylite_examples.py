@@ -36,6 +36,7 @@ MATCH = frozenset({
     "mamdani/matlab/tank.fll", "mamdani/matlab/tank2.fll", "mamdani/matlab/tipper.fll",
     "mamdani/matlab/tipper1.fll", "mamdani/obstacle_avoidance.fll",
     "mamdani/octave/mamdani_tip_calculator.fll", "takagi_sugeno/matlab/fpeaks.fll",
+    "mamdani/octave/investment_portfolio.fll",  # hedges
     "takagi_sugeno/matlab/invkine1.fll", "takagi_sugeno/matlab/invkine2.fll",
     "takagi_sugeno/matlab/membrn1.fll", "takagi_sugeno/matlab/membrn2.fll",
     "takagi_sugeno/matlab/slbb.fll", "takagi_sugeno/matlab/slcp.fll",
@@ -63,7 +64,6 @@ REFUSED = {  # engine: what the import's reason says
     "takagi_sugeno/matlab/slcp1.fll": "input variable 'in1' has no terms",
     "takagi_sugeno/matlab/slcpp1.fll": "input variable 'in1' has no terms",
     "takagi_sugeno/matlab/sltbu_fl.fll": "input variable 'control1' has no terms",
-    "mamdani/octave/investment_portfolio.fll": "hedge 'extremely'",
     "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely'",
     "takagi_sugeno/approximation.fll": "lock-previous",
     "terms/arc.fll": "FLL term kind 'Arc'",
@@ -137,7 +137,8 @@ NOT_CARRIED = {
     "fis": {"terms/binary.fll": "shape 'binary'", "terms/concave.fll": "shape 'concave'",
             "terms/cosine.fll": "shape 'cosine'", "terms/ramp.fll": "shape 'ramp'",
             "terms/spike.fll": "shape 'spike'", "mamdani/obstacle_avoidance.fll": "shape 'ramp'",
-            "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'"},
+            "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'",
+            "mamdani/octave/investment_portfolio.fll": "no OrMethod for or einstein_sum"},
     # standard FCL writes terms as point lists (and no linear consequents)
     "fcl": {"mamdani/matlab/mam21.fll": "shape 'bell'",
             "mamdani/matlab/mam22.fll": "shape 'bell'",
@@ -171,7 +172,8 @@ NOT_CARRIED = {
             "terms/sigmoid_difference.fll": "shape 'dsigmoid'",
             "terms/sigmoid_product.fll": "shape 'psigmoid'",
             "terms/spike.fll": "shape 'spike'",
-            "terms/zs_shape.fll": "shape 'zshape'"},
+            "terms/zs_shape.fll": "shape 'zshape'",
+            "mamdani/octave/investment_portfolio.fll": "no ACCU for aggregation einstein_sum"},
     "fll": {},
 }
 RESOLUTION = 100  # FIS and FCL store none: fuzzylite and we read a Mamdani output so

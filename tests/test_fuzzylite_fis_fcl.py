@@ -49,8 +49,9 @@ REFUSED = {
             "mamdani/all_terms.fll": "'discretemf'",
             "mamdani/laundry.fll": "'discretemf'",
             "terms/discrete.fll": "'discretemf'",
-            "mamdani/octave/investment_portfolio.fll": "the hedge 'extremely'",
-            "takagi_sugeno/octave/sugeno_tip_calculator.fll": "the hedge 'extremely'",
+            # its hedges are read; the FIS reader has no Einstein norms
+            "mamdani/octave/investment_portfolio.fll": "AggMethod 'einstein_sum'",
+            "takagi_sugeno/octave/sugeno_tip_calculator.fll": "a hedge on a conclusion",
             # the FIS rule's index on the output `Power` is 0 on the input side
             "mamdani/simple_dimmer_chained.fll": "a rule needs at least one input",
             "mamdani/simple_dimmer_inverse.fll": "a rule needs at least one input",
@@ -67,8 +68,8 @@ REFUSED = {
             "mamdani/all_terms.fll": "only point lists with heights 0 and 1",
             "mamdani/laundry.fll": "only point lists with heights 0 and 1",
             "terms/discrete.fll": "only point lists with heights 0 and 1",
-            "mamdani/octave/investment_portfolio.fll": "hedge 'extremely'",
-            "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely'",
+            "mamdani/octave/investment_portfolio.fll": "ACCU : ESUM",
+            "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely' on a conclusion",
             "mamdani/simple_dimmer_chained.fll": "'Power' is not an input variable",
             "mamdani/simple_dimmer_inverse.fll": "'Power' is not an input variable",
             "takagi_sugeno/approximation.fll": "DEFAULT ... | NC",

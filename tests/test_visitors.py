@@ -20,6 +20,7 @@ N1, N2 = ir.NumExpr(num=ir.Num(value=1.0)), ir.RefExpr(name="x")
 LEAF = ir.IsCond(port="x", term="LOW")
 SAMPLES: dict[type[ir.Node], ir.Node] = {
     ir.IsCond: LEAF,
+    ir.AnyCond: ir.AnyCond(port="x"),
     ir.NotCond: ir.NotCond(args=(LEAF,)),
     ir.AndCond: ir.AndCond(args=[LEAF, LEAF]),
     ir.OrCond: ir.OrCond(args=[LEAF, LEAF]),
@@ -129,6 +130,9 @@ def test_dumps_keep_one_shape_per_family() -> None:
     assert SAMPLES[ir.NotCond].model_dump(mode="json") == {
         "op": "not", "port": None, "term": None,
         "args": [{"op": "is", "port": "x", "term": "LOW", "args": []}]}
+    # hedges are dumped only where a leaf has some, so dumps without read as they did
+    assert ir.IsCond(port="x", term="LOW", hedges=("very",)).model_dump() == {
+        "op": "is", "port": "x", "term": "LOW", "args": [], "hedges": ["very"]}
 
 
 def test_walk_is_depth_first_left_to_right() -> None:

@@ -17,7 +17,10 @@ class _Canonical(NodeVisitor[Any]):
     visits = ir.CONDITIONS
 
     def visit_IsCond(self, c: ir.IsCond) -> Any:
-        return ["is", c.port, c.term]
+        return ["is", c.port, c.term, *c.hedges]
+
+    def visit_AnyCond(self, c: ir.AnyCond) -> Any:
+        return ["any", c.port, *c.hedges]
 
     def visit_NotCond(self, c: ir.NotCond) -> Any:
         return ["not", self.visit(c.args[0])]

@@ -25,6 +25,7 @@ import numpy as np
 from ..compiler.plan import ControllerPlan
 from ..lang import ir
 from ..lang.diagnostics import Span
+from ..lang.hedges import hedge, split_any
 from ..lang.membership import SHAPES, Shape, ShapeCode
 from ..lang.operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 from . import mamdani, nan_policy
@@ -199,6 +200,9 @@ class Writer:
     def power(self, a: str, b: str) -> str:
         raise NotImplementedError
 
+    def sqrt(self, v: str) -> str:
+        raise NotImplementedError
+
     def norm(self, member: Norm, a: str, b: str) -> str:
         """fuzzylite's binary norm `member` (norms.py) applied to a and b."""
         raise NotImplementedError
@@ -248,6 +252,28 @@ class Writer:
             self.assign("agg", "agg - both")
         else:
             self.assign("agg", self.norm(code, "agg", "act"))
+
+
+@dataclass(frozen=True)
+class _WriterOps:
+    """lang/hedges.py's operations spelled by a target: each hedge's formula as source."""
+
+    w: Writer
+
+    def const(self, v: float) -> str:
+        return self.w.lit(v)
+
+    def sub(self, a: str, b: str) -> str:
+        return f"({a} - {b})"
+
+    def mul(self, a: str, b: str) -> str:
+        return f"({a} * {b})"
+
+    def sqrt(self, a: str) -> str:
+        return self.w.sqrt(a)
+
+    def where_le_half(self, m: str, a: str, b: str) -> str:
+        return self.w.select(f"{m} <= {self.w.lit(0.5)}", a, b)
 
 
 class ControllerWriter(Writer):
@@ -316,6 +342,7 @@ class ControllerWriter(Writer):
             self.assign(f"x_{j}", self.clamp(f"x_{j}", self.lit(p.input_lo[j]),
                                              self.lit(p.input_hi[j])))
         self.memberships()
+        self.hedged_literals()
         if p.kind == "mamdani":
             self.firing([r for r in range(p.n_rules) if (p.cons_term[r] >= 0).any()])
             for o in range(len(p.outputs)):
@@ -462,10 +489,21 @@ class ControllerWriter(Writer):
             self.assign(f"y_{o}", self.select(f"{den} > {self.lit(0.0)}", num,
                                               self.default(o)))
 
+    def hedged_literals(self) -> None:
+        """h_k: hedged literal k (plan.py), its chain written by lang/hedges.py's formulas."""
+        p = self.plan
+        for k, (t, chain) in enumerate(zip(p.hedge_term.tolist(), p.hedge_chain, strict=True)):
+            rest, is_any = split_any(chain)
+            self.assign(f"h_{k}", self.one() if is_any or t < 0 else f"mu_{t}")
+            for name in reversed(rest):  # each step a variable: a formula reads it twice
+                self.assign(f"h_{k}", hedge(_WriterOps(self), name, f"h_{k}"))
+
     def literal(self, lit_index: int) -> str | None:
         n_t = self.plan.n_terms
         if lit_index == 2 * n_t:
             return None
+        if lit_index > 2 * n_t:
+            return f"h_{lit_index - 2 * n_t - 1}"
         if lit_index >= n_t:
             return f"({self.lit(1.0)} - mu_{lit_index - n_t})"
         return f"mu_{lit_index}"

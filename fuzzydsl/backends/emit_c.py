@@ -277,6 +277,9 @@ class CSpelling(Writer):
     def power(self, a: str, b: str) -> str:
         return f"{self.prec.fn('pow')}({a}, {b})"
 
+    def sqrt(self, v: str) -> str:
+        return f"{self.prec.fn('sqrt')}({v})"
+
     def norm(self, member: Norm, a: str, b: str) -> str:
         return f"fz_n_{member.spelling}({a}, {b})"
 

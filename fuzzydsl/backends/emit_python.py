@@ -178,6 +178,9 @@ class NumpySpelling(PythonStatements):
     def power(self, a: str, b: str) -> str:
         return f"np.power({a}, {b})"
 
+    def sqrt(self, v: str) -> str:
+        return f"np.sqrt({v})"
+
     def norm(self, member: Norm, a: str, b: str) -> str:
         return f"{_helper(NORM_FORMS[type(member)][member])}({a}, {b})"
 

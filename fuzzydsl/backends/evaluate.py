@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..compiler.plan import ControllerPlan, ProductGrid
+from ..lang.hedges import hedged
 from ..lang.norms import SNORM_FORMS, TNORM_FORMS, fold_clauses, fold_literals
 from ..lang.operators import SUGENO_METHODS, Defuzzifier, SNorm, TNorm
 from ..lang.wording import plural
@@ -138,17 +139,28 @@ def min_conjunction(ext: F64, lits: I64, budget: int | None = None) -> F64:
     return conj
 
 
+def literal_degrees(plan: ControllerPlan, mu: F64) -> F64:
+    """The extended matrix [MU, 1 - MU, 1, H] (plan.py): the degree of every literal."""
+    n = mu.shape[0]
+    cols = [mu, 1.0 - mu, np.ones((n, 1))]
+    if plan.hedge_chain:
+        ones = np.ones(n)
+        cols.append(np.stack([hedged(chain, mu[:, t] if t >= 0 else ones)
+                              for t, chain in zip(plan.hedge_term.tolist(), plan.hedge_chain,
+                                                  strict=True)], axis=1))
+    return np.concatenate(cols, axis=1)
+
+
 def firing(plan: ControllerPlan, mu: F64, weight: F64) -> F64:
     """Firing strength of every rule: (N, R)."""
-    n = mu.shape[0]
-    ext = np.concatenate([mu, 1.0 - mu, np.ones((n, 1))], axis=1)
+    ext = literal_degrees(plan, mu)
     if plan.and_code == TNorm.MIN:
         conj = min_conjunction(ext, plan.clause_lits)
     elif plan.and_code in TNORM_UFUNC:
         conj = TNORM_UFUNC[plan.and_code].reduce(ext[:, plan.clause_lits], axis=2)
     else:  # fuzzylite's other t-norms: a left fold over the literals
         conj = fold_literals(TNORM_FORMS[plan.and_code], ext, plan.clause_lits,
-                             ext.shape[1] - 1)
+                             2 * plan.n_terms)
     if plan.single_clause:
         fire = conj
     else:

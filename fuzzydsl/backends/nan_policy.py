@@ -75,8 +75,12 @@ def rule_reads(plan: ControllerPlan) -> B:
     """(R, n_in): whether rule r reads input j, in its condition or its linear consequent."""
     n_t, n_in = plan.n_terms, len(plan.inputs)
     lit = plan.clause_lits
-    term = np.where(lit < n_t, lit, lit - n_t)  # "is not" reads the same term
-    real = lit < 2 * n_t  # the padding literal reads nothing
+    # "is not" reads the same term, a hedged literal its term; `any` and the padding none
+    hedge_term = np.append(plan.hedge_term, -1)
+    term = np.where(lit < n_t, lit, np.where(lit < 2 * n_t, lit - n_t,
+                                             hedge_term[np.clip(lit - 2 * n_t - 1, -1, None)]))
+    real = term >= 0
+    term = np.maximum(term, 0)
     clause_reads = np.zeros((lit.shape[0], n_in), dtype=bool)
     rows = np.broadcast_to(np.arange(lit.shape[0])[:, None], lit.shape)
     clause_reads[rows[real], plan.term_input[term[real]]] = True

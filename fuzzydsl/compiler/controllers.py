@@ -11,6 +11,7 @@ import numpy as np
 from ..lang import ir
 from ..lang.checks.controllers import resolve_bindings
 from ..lang.diagnostics import DiagnosticSink, Span
+from ..lang.hedges import ANY
 from ..lang.membership import SHAPES, evaluate
 from ..lang.operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 from ..lang.slots import SlotTable, cell_value
@@ -19,7 +20,8 @@ from .plan import MAX_PARAMS, ControllerPlan, GridBlock, SlotTarget, frozen
 
 MAX_CLAUSES_PER_RULE = 4096
 
-Literal = tuple[int, int, bool]  # (input index, term index within the input, negated)
+# (input index, term index within the input (-1: `any`), negated, hedges as written)
+Literal = tuple[int, int, bool, tuple[str, ...]]
 Clause = tuple[Literal, ...]
 
 
@@ -54,11 +56,15 @@ class _Dnf(NodeVisitor[list[Clause]]):
 
     def visit_IsCond(self, cond: ir.IsCond, negate: bool) -> list[Clause]:
         j, terms = self.ports[cond.port]
-        return [((j, terms.index(cond.term), negate),)]
+        return [((j, terms.index(cond.term), negate, cond.hedges),)]
+
+    def visit_AnyCond(self, cond: ir.AnyCond, negate: bool) -> list[Clause]:
+        j, _ = self.ports[cond.port]
+        return [((j, -1, negate, (*cond.hedges, ANY)),)]
 
     def visit_NotCond(self, cond: ir.NotCond, negate: bool) -> list[Clause]:
         inner = cond.args[0]
-        if not isinstance(inner, ir.IsCond | ir.NotCond) and (
+        if not isinstance(inner, ir.IsCond | ir.AnyCond | ir.NotCond) and (
             self.ctrl.and_op, self.ctrl.or_op) not in (("min", "max"), ("product", "probor")):
             raise CompileError("`not` over a compound condition needs dual operators "
                                "(and min with or max, or and product with or probor)",
@@ -132,7 +138,8 @@ class _ControllerCompiler:
             if cell is None or cell.empty:
                 full = False
                 continue
-            clause = tuple(sorted((axes_inputs[a], i, False) for a, i in enumerate(idx)))
+            clause: Clause = tuple(sorted((axes_inputs[a], i, False, ())
+                                          for a, i in enumerate(idx)))
             cells.append((clause, cell, key))
         # Tables over the same inputs (VR and VL, or I0, VR and VL) are one rule base with
         # several outputs, as the paper counts them: merge into the rules already there
@@ -261,9 +268,13 @@ class _ControllerCompiler:
         width = max([1, *(len(c) for r in self.rules for c in r.clauses)])
         lits: list[list[int]] = []
         rule_start = [0]
+        # (input, term or -1, chain) -> hedged column
+        hedged: dict[tuple[int, int, tuple[str, ...]], int] = {}
         for r in self.rules:
             for clause in r.clauses:
-                lit_row = [starts[j] + t + (n_terms if neg else 0) for j, t, neg in clause]
+                lit_row = [_literal_column(j, starts[j] + t if t >= 0 else -1, neg, hedges,
+                                           n_terms, hedged)
+                           for j, t, neg, hedges in clause]
                 lits.append(lit_row + [2 * n_terms] * (width - len(lit_row)))
             rule_start.append(len(lits))
         cons = np.zeros((n_rules, n_out))
@@ -341,7 +352,20 @@ class _ControllerCompiler:
             rule_spans=tuple(r.span for r in self.rules),
             rule_text=tuple(r.text for r in self.rules),
             nan_policy=ctrl.nan,
+            hedge_input=ints([j for j, _, _ in hedged]),
+            hedge_term=ints([t for _, t, _ in hedged]),
+            hedge_chain=tuple(h for _, _, h in hedged),
         )
+
+
+def _literal_column(j: int, t: int, negated: bool, hedges: tuple[str, ...], n_terms: int,
+                    hedged: dict[tuple[int, int, tuple[str, ...]], int]) -> int:
+    """The column of the extended degree matrix a literal reads (plan.py): term t, its
+    negation, or a hedged column (numbered in order of first use, after the padding)."""
+    if not hedges:
+        return t + (n_terms if negated else 0)
+    chain = ("not", *hedges) if negated else hedges
+    return 2 * n_terms + 1 + hedged.setdefault((j, t, chain), len(hedged))
 
 
 def compile_controller(model: ir.Model, name: str, slots: SlotTable,

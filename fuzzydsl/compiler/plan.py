@@ -6,7 +6,9 @@ A plan is backend-neutral. The NumPy evaluator (`evaluate`) and the generated ke
 Conventions:
 - Term `t` of the controller is global across its inputs: `term_input[t]` says whose.
   Membership degrees form a matrix MU (N, T). Literals index the extended matrix
-  [MU, 1 - MU, 1] (N, 2T + 1): `t` is "is", `T + t` is "is not", `2T` pads a clause.
+  [MU, 1 - MU, 1, H] (N, 2T + 1 + K): `t` is "is", `T + t` is "is not", `2T` pads a
+  clause, and `2T + 1 + k` is hedged literal k: `hedge_chain[k]` (lang/hedges.py) applied to
+  term `hedge_term[k]`'s degree, or to 1 where the chain ends in `any` (`hedge_term` -1).
 - Clauses are conjunctions of literals; rule `r` is the disjunction of clauses
   `rule_clause_start[r] : rule_clause_start[r + 1]` (most rules have one clause).
 - Zero-order Sugeno consequents: `cons[r, o]`, valid where `cons_mask[r, o]`.
@@ -166,6 +168,9 @@ class ControllerPlan:
     rule_spans: tuple[Span | None, ...] = field(default=(), repr=False)
     rule_text: tuple[str, ...] = field(default=(), repr=False)
     nan_policy: str = "error"  # what a NaN input does: error, default or ignore
+    hedge_input: I64 = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # (K,)
+    hedge_term: I64 = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # (K,)
+    hedge_chain: tuple[tuple[str, ...], ...] = ()  # (K,): hedges as written, `any` last
 
     @property
     def n_rules(self) -> int:

@@ -26,10 +26,10 @@ from pygments.token import (
 from ..lang.membership import PARTITIONS, SHAPES
 
 DECLARATIONS = ("consts", "input", "output", "table", "controller", "system", "expect")
-KEYWORDS = ("aggregation", "along", "and", "bounds", "const", "copy", "default", "defuzzify",
-            "for", "if", "implication", "import", "in", "is", "kind", "monotone", "nan", "not",
-            "or", "ordered", "resolution", "rules", "run", "then", "tie", "tunable", "weight",
-            "within")
+KEYWORDS = ("aggregation", "along", "and", "any", "bounds", "const", "copy", "default",
+            "defuzzify", "extremely", "for", "if", "implication", "import", "in", "is", "kind",
+            "monotone", "nan", "not", "or", "ordered", "resolution", "rules", "run", "seldom",
+            "somewhat", "then", "tie", "tunable", "very", "weight", "within")
 NAME = r"[A-Za-z_][A-Za-z_0-9]*"
 
 

@@ -217,6 +217,7 @@ FZ_KEYWORDS = frozenset({
     "import", "consts", "input", "output", "resolution", "tunable", "table", "bounds", "copy",
     "controller", "kind", "and", "or", "implication", "aggregation", "defuzzify", "default",
     "rules", "if", "then", "weight", "is", "not", "system", "for", "in", "const", "pi", "e",
+    "very", "somewhat", "seldom", "extremely", "any",  # hedges (lang/hedges.py)
 })
 
 

@@ -15,6 +15,7 @@ from ..api import CompiledController, LoadedModel
 from ..compiler.plan import ControllerPlan
 from ..lang import ir
 from ..lang.diagnostics import Span
+from ..lang.hedges import split_any
 from .engine import Conclusion, Engine, FormatError, Rule, Term, Variable
 
 
@@ -66,6 +67,9 @@ def _condition(plan: ControllerPlan, r: int) -> ir.Condition:
         for lit in plan.clause_lits[c]:
             if lit == 2 * n_terms:  # padding: true
                 continue
+            if lit > 2 * n_terms:
+                props.append(_hedged(plan, int(lit) - 2 * n_terms - 1))
+                continue
             t = int(lit % n_terms)
             j = int(plan.term_input[t])
             term = plan.term_names[t].split(".", 1)[1]
@@ -73,6 +77,22 @@ def _condition(plan: ControllerPlan, r: int) -> ir.Condition:
             props.append(ir.NotCond(args=(leaf,)) if lit >= n_terms else leaf)
         clauses.append(props[0] if len(props) == 1 else ir.AndCond(args=props))
     return clauses[0] if len(clauses) == 1 else ir.OrCond(args=clauses)
+
+
+def _hedged(plan: ControllerPlan, k: int) -> ir.Condition:
+    """Hedged literal k of the plan as the proposition it came from."""
+    t, chain = int(plan.hedge_term[k]), plan.hedge_chain[k]
+    rest, is_any = split_any(chain)
+    negated = bool(rest) and rest[0] == "not"
+    rest = rest[1:] if negated else rest
+    leaf: ir.Condition
+    if is_any:
+        leaf = ir.AnyCond(port=plan.inputs[int(plan.hedge_input[k])], hedges=rest)
+    else:
+        j = int(plan.term_input[t])
+        leaf = ir.IsCond(port=plan.inputs[j], term=plan.term_names[t].split(".", 1)[1],
+                         hedges=rest)
+    return ir.NotCond(args=(leaf,)) if negated else leaf
 
 
 def _value_names(model: ir.Model) -> dict[float, str]:

@@ -13,6 +13,7 @@ import re
 from dataclasses import dataclass, field
 
 from ..lang.diagnostics import Span
+from ..lang.hedges import HEDGE_WORDS
 from .engine import (
     SUGENO_TERM_KINDS,
     Engine,
@@ -41,7 +42,9 @@ ACCUS = {"max": "MAX", "probor": "ASUM", "bounded_sum": "BSUM"}
 ANDS = {"min": "MIN", "product": "PROD"}
 ORS = {"max": "MAX", "probor": "ASUM", "sum": "BSUM"}
 IMPORT_RESOLUTION = 100  # what fuzzylite 6 uses for an FCL Mamdani output
-KEYWORDS = {w: w.upper() for w in ("if", "is", "not", "and", "or", "then", "with")}
+# fuzzylite's FCL writes its hedges in the rules (IEC 61131-7 has only NOT); so do we.
+KEYWORDS = {**{w: w.upper() for w in ("if", "is", "not", "and", "or", "then", "with")},
+            **{h: h.upper() for h in HEDGE_WORDS}}
 RESERVED = frozenset({*KEYWORDS, "very", "somewhat", "extremely", "seldom", "any", "real",
                       "term", "range", "method", "default", "accu", "act", "rule", "nc"})
 

@@ -13,7 +13,8 @@ import re
 from collections.abc import Sequence
 
 from ..lang.diagnostics import Span
-from ..lang.ir import AndCond, Condition, IsCond, NotCond, OrCond
+from ..lang.hedges import ANY
+from ..lang.ir import AndCond, AnyCond, Condition, IsCond, NotCond, OrCond
 from .engine import (
     Conclusion,
     Engine,
@@ -71,8 +72,9 @@ FIS_KINDS = {"tri": "trimf", "trap": "trapmf", "bell": "gbellmf", "sigmoid": "si
              "dsigmoid": "dsigmf", "constant": "constant", "linear": "linear"}
 
 
-def _literals(rule: Rule, engine: Engine) -> tuple[list[int], int]:
-    """Antecedent index per input (negative: not) and the connector (1 and, 2 or)."""
+def _literals(rule: Rule, engine: Engine) -> tuple[list[str], int]:
+    """Antecedent index per input (negative: not; a fraction: the hedges, FIS_HEDGES) and
+    the connector (1 and, 2 or)."""
     cond = rule.condition
     parts: Sequence[Condition]
     if isinstance(cond, OrCond):
@@ -81,20 +83,36 @@ def _literals(rule: Rule, engine: Engine) -> tuple[list[int], int]:
         parts, connector = cond.args, 1
     else:
         parts, connector = [cond], 1
-    index = [0] * len(engine.inputs)
+    index = ["0"] * len(engine.inputs)
     for part in parts:
         negated = isinstance(part, NotCond)
         leaf = part.args[0] if isinstance(part, NotCond) else part
-        if not isinstance(leaf, IsCond):
+        if not isinstance(leaf, IsCond | AnyCond):
             raise FormatError("a FIS rule is one 'and' or one 'or' of propositions; this rule "
                               "mixes them", rule.span, "split it into several rules")
         j = next(i for i, v in enumerate(engine.inputs) if v.name == leaf.port)
-        if index[j] != 0:
+        if index[j] != "0":
             raise FormatError(f"a FIS rule names each input once; this one names "
                               f"'{leaf.port}' twice", rule.span)
-        t = [term.name for term in engine.inputs[j].terms].index(leaf.term) + 1
-        index[j] = -t if negated else t
+        hedges = (*leaf.hedges, ANY) if isinstance(leaf, AnyCond) else leaf.hedges
+        fraction = FIS_HEDGE_TEXT.get(hedges)
+        if fraction is None:
+            raise FormatError(f"FIS writes no hedges '{' '.join(hedges)}' (fuzzylite's index "
+                              f"fractions: {', '.join(' '.join(h) for h in FIS_HEDGE_TEXT if h)}"
+                              ", after one leading not)", leaf.span or rule.span)
+        t = (0 if isinstance(leaf, AnyCond)
+             else [term.name for term in engine.inputs[j].terms].index(leaf.term) + 1)
+        index[j] = f"{'-' if negated else ''}{t}{fraction}"
     return index, connector
+
+
+# fuzzylite writes hedges as a fraction added to the term index, and the sign for one
+# leading `not` (its FisExporter; its FisImporter reads these back): 1.2 is `very` term 1,
+# -1.05 `not somewhat` term 1, 1.4 `very very` term 1, 0.99 `any`.
+FIS_HEDGES: dict[float, tuple[str, ...]] = {
+    0.0: (), 0.01: ("seldom",), 0.05: ("somewhat",), 0.2: ("very",), 0.3: ("extremely",),
+    0.4: ("very", "very"), 0.99: (ANY,)}
+FIS_HEDGE_TEXT = {h: f"{f}"[1:] if f else "" for f, h in FIS_HEDGES.items()}
 
 
 def write_fis(engine: Engine) -> str:
@@ -293,14 +311,23 @@ def _rule(entry: _Entry, inputs: list[Variable], outputs: list[Variable], src: S
                           f"({len(outputs)}), got {len(ants)} and {len(cons)}", entry.span)
     props: list[Condition] = []
     for var, text in zip(inputs, ants, strict=True):
-        k = _index(text, entry, len(var.terms))
-        if k == 0:
+        k, hedges = _index(text, entry, len(var.terms))
+        negated = text.strip().startswith("-")
+        leaf: Condition
+        if hedges == (ANY,):
+            leaf = AnyCond(port=var.name, span=entry.span)
+        elif k == 0:
             continue
-        leaf = IsCond(port=var.name, term=var.terms[abs(k) - 1].name, span=entry.span)
-        props.append(NotCond(args=(leaf,), span=entry.span) if k < 0 else leaf)
+        else:
+            leaf = IsCond(port=var.name, term=var.terms[abs(k) - 1].name, hedges=hedges,
+                          span=entry.span)
+        props.append(NotCond(args=(leaf,), span=entry.span) if negated else leaf)
     conclusions = []
     for var, text in zip(outputs, cons, strict=True):
-        k = _index(text, entry, len(var.terms))
+        k, hedges = _index(text, entry, len(var.terms))
+        if hedges:
+            raise FormatError(f"'{text}': a hedge on a conclusion has no fuzzydsl counterpart",
+                              entry.span)
         if k < 0:
             raise FormatError("a negated conclusion has no fuzzydsl counterpart", entry.span)
         if k:
@@ -318,29 +345,28 @@ def _rule(entry: _Entry, inputs: list[Variable], outputs: list[Variable], src: S
     return Rule(cond, tuple(conclusions), weight[0], entry.span)
 
 
-# fuzzylite writes a hedge as a fraction added to the term index (its FisExporter):
-# 1.2 is `very` term 1, -1.05 `not somewhat` term 1.
-FIS_HEDGES = {0.3: "extremely", 0.2: "very", 0.05: "somewhat", 0.01: "seldom", 0.99: "any"}
-
-
-def _index(text: str, entry: _Entry, n_terms: int) -> int:
-    """A rule's term index: an integer, also when written `1.000` (fuzzylite writes so)."""
+def _index(text: str, entry: _Entry, n_terms: int) -> tuple[int, tuple[str, ...]]:
+    """A rule's term index and its hedges: an integer, also when written `1.000` (fuzzylite
+    writes so), plus fuzzylite's hedge fraction (FIS_HEDGES; the index 0 with `any`)."""
     try:
         value = float(text)
     except ValueError:
         raise FormatError(f"'{text}': a term index is a number", entry.span) from None
     if not math.isfinite(value):
         raise FormatError(f"'{text}': a term index is a finite number", entry.span)
-    if value != int(value):
-        fraction = round(abs(value) - int(abs(value)), 6)
-        hedge = FIS_HEDGES.get(fraction)
-        what = f"the hedge '{hedge}'" if hedge else "a hedge"
-        raise FormatError(f"'{text}': the fraction of a term index is {what} (fuzzylite's "
-                          "notation); fuzzydsl reads no hedges", entry.span)
+    fraction = abs(value) - int(abs(value))
+    # fuzzylite's FisImporter compares the fraction within 1e-6 (its Op::isEq)
+    hedges = next((h for f, h in FIS_HEDGES.items() if abs(fraction - f) < 1e-6), None)
+    if hedges is None:
+        raise FormatError(f"'{text}': the fraction of a term index is no hedge of fuzzylite's "
+                          f"({', '.join(f'{f}' for f in FIS_HEDGES if f)})", entry.span)
     k = int(value)
     if abs(k) > n_terms:
         raise FormatError(f"term index {k} is out of range (1..{n_terms})", entry.span)
-    return k
+    if (k == 0) != (hedges == (ANY,)) and value != 0:
+        raise FormatError(f"'{text}': only 'any' (0.99) has the term index 0, and it takes "
+                          "no term", entry.span)
+    return (-1 if value < 0 else 1) * abs(k), hedges
 
 
 def _shared_term(rules: list[Rule]) -> bool:

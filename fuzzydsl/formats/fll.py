@@ -15,7 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from ..lang.diagnostics import Span
-from ..lang.ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond
+from ..lang.hedges import ANY, HEDGE_WORDS
+from ..lang.ir import CONDITIONS, AndCond, AnyCond, Condition, IsCond, NotCond, OrCond
 from ..lang.visitor import NodeVisitor
 from .engine import (
     MAX_NESTING,
@@ -172,14 +173,24 @@ class _ConditionText(NodeVisitor[str]):
     kw: dict[str, str]
     visits = CONDITIONS
 
+    def leaf(self, cond: IsCond | AnyCond, negated: bool) -> str:
+        """`port is [not] [hedge ...] term` (or `... any`), fuzzylite's order."""
+        words = [*(["not"] if negated else []), *cond.hedges,
+                 cond.term if isinstance(cond, IsCond) else ANY]
+        return " ".join([cond.port, self.kw.get("is", "is"),
+                         *(self.kw.get(w, w) if w in HEDGE_WORDS else w for w in words)])
+
     def visit_IsCond(self, cond: IsCond, nested: bool) -> str:
-        return f"{cond.port} {self.kw.get('is', 'is')} {cond.term}"
+        return self.leaf(cond, False)
+
+    def visit_AnyCond(self, cond: AnyCond, nested: bool) -> str:
+        return self.leaf(cond, False)
 
     def visit_NotCond(self, cond: NotCond, nested: bool) -> str:
         inner = cond.args[0]
-        if not isinstance(inner, IsCond):
+        if not isinstance(inner, IsCond | AnyCond):
             raise FormatError("negation of a compound condition", cond.span)
-        return f"{inner.port} {self.kw.get('is', 'is')} {self.kw.get('not', 'not')} {inner.term}"
+        return self.leaf(inner, True)
 
     def _chain(self, cond: AndCond | OrCond, nested: bool) -> str:
         text = f" {self.kw.get(cond.op, cond.op)} ".join(self.visit(a, True) for a in cond.args)
@@ -198,7 +209,7 @@ def rule_text(rule: Rule, keywords: dict[str, str] | None = None) -> str:
     kw = keywords or {}
     then = f" {kw.get('and', 'and')} ".join(
         f"{c.output} {kw.get('is', 'is')} {c.term}" for c in rule.conclusions)
-    cond = condition_text(rule.condition, kw)
+    cond = condition_text(rule.condition, keywords)
     text = f"{kw.get('if', 'if')} {cond} {kw.get('then', 'then')} {then}"
     if rule.weight != 1.0:
         text += f" {kw.get('with', 'with')} {number(rule.weight)}"
@@ -318,7 +329,8 @@ HEDGES = frozenset({"very", "somewhat", "extremely", "seldom", "any"})
 
 
 def parse_condition(tok: Tokens, norm: Callable[[str], str], stop: str) -> Condition:
-    """`p (and|or p)*` with and binding tighter, parentheses, `VAR is [not] TERM`."""
+    """`p (and|or p)*` with and binding tighter, parentheses, `VAR is [hedge ...] TERM` and
+    `VAR is [hedge ...] any` (fuzzylite's hedges, lang/hedges.py)."""
 
     depth = 0
 
@@ -339,15 +351,20 @@ def parse_condition(tok: Tokens, norm: Callable[[str], str], stop: str) -> Condi
         is_, is_span = tok.take("'is'")
         if norm(is_) != "is":
             raise FormatError(f"expected 'is' after '{var}', found '{is_}'", is_span)
-        negated = False
+        words: list[str] = []
         term, term_span = tok.take("a term")
         while norm(term) in {"not", *HEDGES}:
-            if norm(term) != "not" or negated:
-                raise FormatError(f"hedge '{term}' has no fuzzydsl counterpart (only a single "
-                                  "'not' is read)", term_span)
-            negated = True
+            words.append(norm(term))
+            if words[-1] == ANY:
+                break
             term, term_span = tok.take("a term")
-        leaf = IsCond(port=var, term=term, span=span.to(term_span))
+        negated = bool(words) and words[0] == "not"
+        rest = tuple(words[1:] if negated else words)
+        leaf: Condition
+        if rest and rest[-1] == ANY:
+            leaf = AnyCond(port=var, hedges=rest[:-1], span=span.to(term_span))
+        else:
+            leaf = IsCond(port=var, term=term, hedges=rest, span=span.to(term_span))
         return NotCond(args=(leaf,), span=leaf.span) if negated else leaf
 
     def chain(op: str) -> Condition:

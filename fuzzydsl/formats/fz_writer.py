@@ -15,7 +15,7 @@ from functools import partial
 from typing import Literal
 
 from ..lang import ir
-from ..lang.ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond, leaves
+from ..lang.ir import CONDITIONS, AndCond, AnyCond, Condition, IsCond, NotCond, OrCond, leaves
 from ..lang.visitor import NodeVisitor
 from ..review.fz_print import EXACT
 from .engine import Engine, FormatError, Rule, Term, Variable, fz_name, number
@@ -65,7 +65,10 @@ class _Renamed(NodeVisitor[Condition]):
     visits = CONDITIONS
 
     def visit_IsCond(self, cond: IsCond) -> Condition:
-        return IsCond(port=fz_name(cond.port), term=fz_name(cond.term))
+        return IsCond(port=fz_name(cond.port), term=fz_name(cond.term), hedges=cond.hedges)
+
+    def visit_AnyCond(self, cond: AnyCond) -> Condition:
+        return AnyCond(port=fz_name(cond.port), hedges=cond.hedges)
 
     def visit_NotCond(self, cond: NotCond) -> Condition:
         return NotCond(args=(self.visit(cond.args[0]),))
@@ -102,6 +105,9 @@ def _and_over_or(cond: Condition) -> bool:
 def check_references(engine: Engine) -> None:
     """Every rule names real variables and terms (with the rule's position)."""
     for rule in engine.rules:
+        for node in rule.condition.walk():
+            if isinstance(node, AnyCond) and engine.input(node.port) is None:
+                raise FormatError(f"'{node.port}' is not an input variable", node.span)
         for leaf in leaves(rule.condition):
             var = engine.input(leaf.port)
             if var is None:

@@ -161,13 +161,31 @@ class CondNode(_DumpedAsOne):
 
     dump_fields = ("op", "port", "term", "args")
 
+    @model_serializer(mode="wrap")
+    def _dump(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        data: dict[str, Any] = handler(self)
+        out = {k: data.get(k, [] if k == "args" else None) for k in self.dump_fields}
+        if data.get("hedges"):  # left out when there are none: dumps read as before hedges
+            out["hedges"] = list(data["hedges"])
+        return out
+
 
 class IsCond(CondNode):
-    """`port is term`, the leaf of an antecedent."""
+    """`port is [hedge ...] term`, the leaf of an antecedent. `hedges` as written, outermost
+    first (`x is very not LOW`: very, not); a leading `not` is lowered as a `NotCond`."""
 
     op: Literal["is"] = "is"
     port: str
     term: str
+    hedges: tuple[str, ...] = ()
+
+
+class AnyCond(CondNode):
+    """`port is [hedge ...] any`: degree 1 whatever the input is, then `hedges` (hedges.py)."""
+
+    op: Literal["any"] = "any"
+    port: str
+    hedges: tuple[str, ...] = ()
 
 
 class NotCond(CondNode):
@@ -192,7 +210,7 @@ class OrCond(CondNode):
 
 
 # An antecedent tree: `is` leaves joined by and/or/not.
-Condition = Annotated[IsCond | NotCond | AndCond | OrCond, Field(discriminator="op")]
+Condition = Annotated[IsCond | AnyCond | NotCond | AndCond | OrCond, Field(discriminator="op")]
 CONDITIONS: tuple[type[Node], ...] = get_args(get_args(Condition)[0])
 
 

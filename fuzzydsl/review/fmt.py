@@ -200,9 +200,8 @@ def condition_text(node: Node | Token) -> str:
 def _cond(node: Node | Token) -> tuple[str, int]:
     assert isinstance(node, Tree)
     kind = node.data
-    if kind == "cond_is":
-        port, negated, term = node.children
-        return f"{port} is {'not ' if negated is not None else ''}{term}", COND_ATOM
+    if kind in ("cond_is", "cond_any"):  # `port is [hedge ...] term` (or `any`)
+        return " ".join([str(node.children[0]), "is", *map(str, node.children[1:])]), COND_ATOM
     if kind == "cond_not":
         inner, ip = _cond(_trees(node)[0])
         return f"not {_wrap(inner, ip, COND_ATOM)}", COND_ATOM

@@ -293,12 +293,15 @@ class _ConditionText(NodeVisitor[tuple[str, int]]):
     visits = ir.CONDITIONS
 
     def visit_IsCond(self, c: ir.IsCond) -> tuple[str, int]:
-        return f"{c.port} is {c.term}", COND_ATOM
+        return leaf_text(c), COND_ATOM
+
+    def visit_AnyCond(self, c: ir.AnyCond) -> tuple[str, int]:
+        return leaf_text(c), COND_ATOM
 
     def visit_NotCond(self, c: ir.NotCond) -> tuple[str, int]:
         inner = c.args[0]
-        if isinstance(inner, ir.IsCond):
-            return f"{inner.port} is not {inner.term}", COND_ATOM
+        if isinstance(inner, ir.IsCond | ir.AnyCond):
+            return leaf_text(inner, negated=True), COND_ATOM
         return f"not ({self.visit(inner)[0]})", COND_ATOM
 
     def _chain(self, c: ir.AndCond | ir.OrCond, prec: int) -> tuple[str, int]:
@@ -310,6 +313,12 @@ class _ConditionText(NodeVisitor[tuple[str, int]]):
 
     def visit_OrCond(self, c: ir.OrCond) -> tuple[str, int]:
         return self._chain(c, COND_OR)
+
+
+def leaf_text(c: ir.IsCond | ir.AnyCond, negated: bool = False) -> str:
+    """`port is [not] [hedge ...] term` (or `... any`), the words as the parser reads them."""
+    last = c.term if isinstance(c, ir.IsCond) else "any"
+    return " ".join([c.port, "is", *(["not"] if negated else []), *c.hedges, last])
 
 
 def condition_text(cond: ir.Condition) -> str:

@@ -77,6 +77,8 @@ def check_anfis(plan: ControllerPlan | None, problem: FitProblem) -> str | None:
         return f"controller '{plan.name}' needs 'and product' and rules without 'or'"
     if np.any((plan.clause_lits >= plan.n_terms) & (plan.clause_lits < 2 * plan.n_terms)):
         return f"controller '{plan.name}' has a negated term in a rule"
+    if plan.hedge_chain:
+        return f"controller '{plan.name}' has a hedge in a rule"
     if problem.loss != "mse":
         return "it minimises the squared error: use --loss mse"
     tgt = plan.slot_target

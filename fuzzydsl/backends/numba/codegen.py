@@ -123,6 +123,9 @@ class NumbaSpelling(PythonStatements):
     def power(self, a: str, b: str) -> str:
         return f"({a} ** {b})"
 
+    def sqrt(self, v: str) -> str:
+        return f"math.sqrt({v})"
+
     def norm(self, member: Norm, a: str, b: str) -> str:
         return f"_n_{member.spelling}({a}, {b})"
 

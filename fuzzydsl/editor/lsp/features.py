@@ -41,7 +41,8 @@ KEYWORDS = ("import", "consts", "input", "output", "resolution", "table", "tunab
             "controller", "kind", "and", "or", "not", "implication", "aggregation",
             "defuzzify", "nan", "default", "copy", "rules", "if", "is", "then", "weight",
             "system", "const", "for", "in", "sugeno", "mamdani", "tie", "monotone", "along",
-            "nondecreasing", "nonincreasing", "ordered")
+            "nondecreasing", "nonincreasing", "ordered",
+            "very", "somewhat", "seldom", "extremely", "any")  # hedges (lang/hedges.py)
 
 
 @dataclass

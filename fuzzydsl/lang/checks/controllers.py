@@ -7,6 +7,7 @@ from ..ir import (
     MAMDANI_DEFUZZIFIERS,
     SUGENO_DEFUZZIFIERS,
     AndCond,
+    AnyCond,
     Condition,
     Controller,
     IsCond,
@@ -233,6 +234,11 @@ def _check_condition(model: Model, ctrl: Controller, cond: Condition,
                      sink: DiagnosticSink) -> None:
     for leaf in leaves(cond):
         _check_leaf(model, ctrl, leaf, sink)
+    for node in cond.walk():
+        if isinstance(node, AnyCond) and ctrl.input_port(node.port) is None:
+            sink.error("undefined", f"'{node.port}' is not an input of controller "
+                       f"'{ctrl.name}'", node.span,
+                       did_you_mean(node.port, [p.name for p in ctrl.inputs]))
 
 
 def _check_leaf(model: Model, ctrl: Controller, cond: IsCond, sink: DiagnosticSink) -> None:

@@ -78,11 +78,17 @@ class RuleBlockSyntax:
 @v_args(inline=True, meta=True)
 class ControllerLowering(ExprLowering):
     # ---- conditions: built bottom-up, they report nothing -------------------------------
-    def cond_is(self, meta: Meta, port: Token, negated: Token | None, term: Token
-                ) -> ir.Condition:
+    def cond_is(self, meta: Meta, port: Token, *words: Token) -> ir.Condition:
         span = self.span(meta)
-        leaf = ir.IsCond(port=str(port), term=str(term), span=span)
-        return ir.NotCond(args=(leaf,), span=span) if negated is not None else leaf
+        negated, hedges = _leading_not(words[:-1])
+        leaf = ir.IsCond(port=str(port), term=str(words[-1]), hedges=hedges, span=span)
+        return ir.NotCond(args=(leaf,), span=span) if negated else leaf
+
+    def cond_any(self, meta: Meta, port: Token, *words: Token) -> ir.Condition:
+        span = self.span(meta)
+        negated, hedges = _leading_not(words[:-1])
+        leaf = ir.AnyCond(port=str(port), hedges=hedges, span=span)
+        return ir.NotCond(args=(leaf,), span=span) if negated else leaf
 
     def cond_not(self, meta: Meta, _not: Token, inner: ir.Condition) -> ir.Condition:
         return ir.NotCond(args=(inner,), span=self.span(meta))
@@ -237,3 +243,12 @@ def _flat(cls: type[ir.AndCond | ir.OrCond], args: tuple[ir.Condition, ...]
           ) -> list[ir.Condition]:
     """`a and b and c` as one n-ary node (the grammar nests it two by two)."""
     return [b for a in args for b in (a.args if isinstance(a, cls) else [a])]
+
+
+def _leading_not(words: tuple[Token, ...]) -> tuple[bool, tuple[str, ...]]:
+    """(whether the hedges start with `not`, the hedges after it): `x is not LOW` lowers as
+    `not (x is LOW)`, so its IR is what it was before hedges; `x is very not LOW` keeps both."""
+    hedges = tuple(str(w) for w in words)
+    if hedges and hedges[0] == "not":
+        return True, hedges[1:]
+    return False, hedges
