@@ -37,6 +37,8 @@ MATCH = frozenset({
     "mamdani/matlab/tipper1.fll", "mamdani/obstacle_avoidance.fll",
     "mamdani/octave/mamdani_tip_calculator.fll", "takagi_sugeno/matlab/fpeaks.fll",
     "mamdani/octave/investment_portfolio.fll",  # hedges
+    # rules reading the output Power, rewritten over the input (formats/chained.py)
+    "mamdani/simple_dimmer_chained.fll", "mamdani/simple_dimmer_inverse.fll",
     "takagi_sugeno/matlab/invkine1.fll", "takagi_sugeno/matlab/invkine2.fll",
     "takagi_sugeno/matlab/membrn1.fll", "takagi_sugeno/matlab/membrn2.fll",
     "takagi_sugeno/matlab/slbb.fll", "takagi_sugeno/matlab/slcp.fll",
@@ -58,8 +60,6 @@ REFUSED = {  # engine: what the import's reason says
     "hybrid/tipper.fll": "is sugeno while another is mamdani",
     "mamdani/all_terms.fll": "FLL term kind 'Discrete'",
     "mamdani/laundry.fll": "FLL term kind 'Discrete'",
-    "mamdani/simple_dimmer_chained.fll": "'Power' is not an input variable",
-    "mamdani/simple_dimmer_inverse.fll": "'Power' is not an input variable",
     "takagi_sugeno/matlab/juggler.fll": "finite range with lower < upper",
     "takagi_sugeno/matlab/slcp1.fll": "input variable 'in1' has no terms",
     "takagi_sugeno/matlab/slcpp1.fll": "input variable 'in1' has no terms",
@@ -138,7 +138,9 @@ NOT_CARRIED = {
             "terms/cosine.fll": "shape 'cosine'", "terms/ramp.fll": "shape 'ramp'",
             "terms/spike.fll": "shape 'spike'", "mamdani/obstacle_avoidance.fll": "shape 'ramp'",
             "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'",
-            "mamdani/octave/investment_portfolio.fll": "no OrMethod for or einstein_sum"},
+            "mamdani/octave/investment_portfolio.fll": "no OrMethod for or einstein_sum",
+            "mamdani/simple_dimmer_chained.fll": "shape 'cosine'",
+            "mamdani/simple_dimmer_inverse.fll": "shape 'cosine'"},
     # standard FCL writes terms as point lists (and no linear consequents)
     "fcl": {"mamdani/matlab/mam21.fll": "shape 'bell'",
             "mamdani/matlab/mam22.fll": "shape 'bell'",
@@ -173,7 +175,9 @@ NOT_CARRIED = {
             "terms/sigmoid_product.fll": "shape 'psigmoid'",
             "terms/spike.fll": "shape 'spike'",
             "terms/zs_shape.fll": "shape 'zshape'",
-            "mamdani/octave/investment_portfolio.fll": "no ACCU for aggregation einstein_sum"},
+            "mamdani/octave/investment_portfolio.fll": "no ACCU for aggregation einstein_sum",
+            "mamdani/simple_dimmer_chained.fll": "shape 'cosine'",
+            "mamdani/simple_dimmer_inverse.fll": "shape 'cosine'"},
     "fll": {},
 }
 RESOLUTION = 100  # FIS and FCL store none: fuzzylite and we read a Mamdani output so

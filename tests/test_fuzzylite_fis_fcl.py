@@ -70,8 +70,6 @@ REFUSED = {
             "terms/discrete.fll": "only point lists with heights 0 and 1",
             "mamdani/octave/investment_portfolio.fll": "ACCU : ESUM",
             "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely' on a conclusion",
-            "mamdani/simple_dimmer_chained.fll": "'Power' is not an input variable",
-            "mamdani/simple_dimmer_inverse.fll": "'Power' is not an input variable",
             "takagi_sugeno/approximation.fll": "DEFAULT ... | NC",
             "terms/function.fll": "FCL term kind 'Function'",
             "takagi_sugeno/matlab/juggler.fll": "finite lower < upper",

@@ -60,8 +60,11 @@ def export_model(loaded: LoadedModel, fmt: str, controller: str | None = None) -
 
 
 def read_engine(text: str, file: str, fmt: str) -> Engine:
-    """The engine a file in `fmt` describes (FormatError with a span in `file`)."""
-    return _reader(fmt)(text, file)
+    """The engine a file in `fmt` describes (FormatError with a span in `file`); rules
+    reading an output rewritten as fuzzylite evaluates them (chained.py)."""
+    from .chained import unchain
+
+    return unchain(_reader(fmt)(text, file))
 
 
 def _with_defaults(engine: Engine, fmt: str) -> Engine:
