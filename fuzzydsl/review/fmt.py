@@ -117,8 +117,10 @@ class Phrases(Interpreter[Token, str]):
     def generator(self, body: Node, var: Token, lo: Token, hi: Token) -> str:
         return f"{expr_text(body)} for {var} in {lo}..{hi}"
 
-    def cond_is(self, port: Token, negated: Token | None, term: Token) -> str:
-        return f"{port} is {'not ' if negated is not None else ''}{term}"
+    def cond_is(self, port: Token, *hedged: Token) -> str:  # hedges, then the term
+        return " ".join([str(port), "is", *map(str, hedged)])
+
+    cond_any = cond_is
 
     def port(self, name: Token, var: Token | None) -> str:
         return str(name) if var is None else f"{name}: {var}"
@@ -247,7 +249,7 @@ def condition_text(node: Node | Token) -> str:
 def _cond(node: Node | Token) -> tuple[str, int]:
     assert isinstance(node, Tree)
     kind = node.data
-    if kind == "cond_is":
+    if kind in ("cond_is", "cond_any"):  # `port is [hedge ...] term` (or `any`)
         return PHRASES.visit(node), COND_ATOM
     if kind == "cond_not":
         inner, ip = _cond(_trees(node)[0])
