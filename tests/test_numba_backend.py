@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -424,6 +425,25 @@ def test_mamdani_system_and_closed_loop() -> None:
 
 
 # ---- source, cache, selection -------------------------------------------------------------
+
+
+def test_source_does_not_depend_on_where_the_model_lies(tmp_path: Path,
+                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    # The kernel cache is keyed on the source: a copy of the model tree elsewhere, loaded
+    # from another working folder, must give the same source (and so reuse the kernel).
+    from fuzzydsl.backends.numba.codegen import controller_module, graph_module
+
+    def sources(folder: Path) -> tuple[str, str]:
+        monkeypatch.chdir(folder)
+        compiled = fuzzydsl.compile(fuzzydsl.load(folder / "khepera_hierarchy.fz"))
+        return (controller_module(compiled.controllers["sensor"].plan),
+                graph_module(compiled.systems["khepera"]))
+
+    copy = tmp_path / "elsewhere" / "models"
+    shutil.copytree(ROOT / "models", copy)
+    here, there = sources(ROOT / "models"), sources(copy)
+    assert "collision.fz:" in here[0] and "velocity.fz:" in here[1]  # each rule's .fz line
+    assert here == there
 
 
 def test_source_is_structure_only_and_cached(tmp_path: Path, monkeypatch: pytest.MonkeyPatch

@@ -135,8 +135,12 @@ class Writer:
 
     def writeline(self, code: str, span: Span | None = None, note: str = "") -> None:
         """One statement, with the `.fz` place (and a note) it came from as a comment."""
-        said = " ".join(" ".join(s.split()) for s in (where(span), note) if s)
+        said = " ".join(" ".join(s.split()) for s in (self.place(span), note) if s)
         self.lines.append("    " * self.depth + (self.comment(code, said) if said else code))
+
+    def place(self, span: Span | None) -> str:
+        """The `.fz` place of a statement, as its comment names it."""
+        return where(span)
 
     # ---- statements: every target spells these ------------------------------------------
     def comment(self, code: str, text: str) -> str:

@@ -23,10 +23,12 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import PurePath
 
 import numpy as np
 
 from ...compiler.plan import ControllerPlan
+from ...lang.diagnostics import Span
 from ...lang.membership import Shape
 from ..codewriter import (
     ControllerWriter,
@@ -87,6 +89,12 @@ def func_name(plan: ControllerPlan) -> str:
 
 class NumbaSpelling(PythonStatements):
     """Scalar Python for one sample: helpers that act as np.minimum and friends."""
+
+    def place(self, span: Span | None) -> str:
+        # The file's name, not its path: the kernel cache is keyed on the source, and a path
+        # (relative to the working folder) would make the same model compile cold again
+        # from every other folder or copy of its tree.
+        return f"{PurePath(span.file).name}:{span.line}" if span is not None else ""
 
     def lit(self, v: float) -> str:
         return lit(v)
