@@ -433,8 +433,9 @@ def test_source_does_not_depend_on_where_the_model_lies(tmp_path: Path,
     # from another working folder, must give the same source (and so reuse the kernel).
     from fuzzydsl.backends.numba.codegen import controller_module, graph_module
 
+    monkeypatch.chdir(tmp_path)  # messages name files relative to it: ../.. and elsewhere/
+
     def sources(folder: Path) -> tuple[str, str]:
-        monkeypatch.chdir(folder)
         compiled = fuzzydsl.compile(fuzzydsl.load(folder / "khepera_hierarchy.fz"))
         return (controller_module(compiled.controllers["sensor"].plan),
                 graph_module(compiled.systems["khepera"]))
