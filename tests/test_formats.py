@@ -110,18 +110,18 @@ BROKEN = [
      "OutputVariable: y\n  range: 0 1\n  defuzzifier: Centroid 100\n"
      "  term: s Triangle 0 0.5 1\nRuleBlock: rb\n  rule: if a is very low then y is s\n",
      10, 17, "hedge 'very'"),
-    ("fll", "Engine: e\nInputVariable: a\n  range: 0 10\n  term: low SemiEllipse 0 2\n", 4, 13,
-     "'SemiEllipse'"),
+    ("fll", "Engine: e\nInputVariable: a\n  range: 0 10\n  term: low Spline 0 2\n", 4, 13,
+     "'Spline'"),
     ("fll", "Engine: e\nInputVariable: a\n  ranger: 0 10\n", 3, 3, "unknown key"),
     ("fll", "Engine: e\nInputVariable: a\n  range: 0 10\n  term: low Triangle 0 2 4\n"
      "OutputVariable: y\n  range: 0 1\n  aggregation: Maximum\n  defuzzifier: Centroid 100\n"
      "  term: s Triangle 0 0.5 1\nRuleBlock: rb\n  rule: if a is lo then y is s\n",
      11, 12, "'lo' is not a term of 'a'"),
     ("fis", "[System]\nName='s'\nType='sugeno'\nNumInputs=1\nNumOutputs=1\n\n[Input1]\n"
-     "Name='a'\nRange=[0 1]\nNumMFs=1\nMF1='lo':'discretemf',[0 1]\n", 11, 5, "'discretemf'"),
+     "Name='a'\nRange=[0 1]\nNumMFs=1\nMF1='lo':'discretemf',[0 1 1 0 2]\n", 11, 5, "height 2"),
     ("fcl", "FUNCTION_BLOCK f\nVAR_INPUT\n  a : REAL;\nEND_VAR\nFUZZIFY a\n"
-     "  TERM lo := (0, 0) (5, 0.5) (10, 0);\n  RANGE := (0 .. 10);\nEND_FUZZIFY\n", 6, 8,
-     "point list"),
+     "  TERM lo := (0, 0) (5 0.5) (10, 0);\n  RANGE := (0 .. 10);\nEND_FUZZIFY\n", 6, 24,
+     "expected ','"),
 ]
 
 

@@ -23,7 +23,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from peer_support import PEER_ABSENT_REASON, peer_python, requires_peer, run_peer_batch
+from peer_support import (
+    PEER_ABSENT_REASON,
+    peer_python,
+    requires_peer,
+    run_peer,
+    run_peer_batch,
+)
 
 import fuzzydsl
 from fuzzydsl.formats import FormatError, export_model, import_model, read_engine
@@ -51,25 +57,29 @@ MATCH = frozenset({
     "terms/pi_shape.fll", "terms/ramp.fll", "terms/rectangle.fll", "terms/sigmoid.fll",
     "terms/sigmoid_difference.fll", "terms/sigmoid_product.fll", "terms/spike.fll",
     "terms/trapezoid.fll", "terms/triangle.fll", "terms/zs_shape.fll",
+    # fuzzylite 8's Discrete (our `points`), Arc and SemiEllipse
+    "mamdani/all_terms.fll", "terms/arc.fll", "terms/semi_ellipse.fll",
+    # inputs without terms, read by the linear consequents only
+    "takagi_sugeno/matlab/slcp1.fll", "takagi_sugeno/matlab/slcpp1.fll",
+    "takagi_sugeno/matlab/sltbu_fl.fll",
 })
+# Engines that import and give pyfuzzylite's outputs on the same FLL, where the FLD beside
+# it was computed from another engine (docs/formats.md, 6.5): checked against pyfuzzylite.
+DIFFERS = {  # engine: why its FLD is not the FLL's
+    # the FLL rounds the points to 3 decimals (0.007 for examples/terms/discrete.py's 0.00666)
+    "terms/discrete.fll": "points rounded",
+}
 REFUSED = {  # engine: what the import's reason says
     "hybrid/obstacle_avoidance.fll": "is sugeno while another is mamdani",
     "hybrid/tipper.fll": "is sugeno while another is mamdani",
-    "mamdani/all_terms.fll": "FLL term kind 'Discrete'",
-    "mamdani/laundry.fll": "FLL term kind 'Discrete'",
+    "mamdani/laundry.fll": "'Detergent' is not an input variable",
     "mamdani/simple_dimmer_chained.fll": "'Power' is not an input variable",
     "mamdani/simple_dimmer_inverse.fll": "'Power' is not an input variable",
     "takagi_sugeno/matlab/juggler.fll": "finite range with lower < upper",
-    "takagi_sugeno/matlab/slcp1.fll": "input variable 'in1' has no terms",
-    "takagi_sugeno/matlab/slcpp1.fll": "input variable 'in1' has no terms",
-    "takagi_sugeno/matlab/sltbu_fl.fll": "input variable 'control1' has no terms",
     "mamdani/octave/investment_portfolio.fll": "hedge 'extremely'",
     "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely'",
     "takagi_sugeno/approximation.fll": "lock-previous",
-    "terms/arc.fll": "FLL term kind 'Arc'",
-    "terms/discrete.fll": "FLL term kind 'Discrete'",
     "terms/function.fll": "FLL term kind 'Function'",
-    "terms/semi_ellipse.fll": "FLL term kind 'SemiEllipse'",
     "tsukamoto/tsukamoto.fll": "(Tsukamoto is not read)",
 }
 
@@ -92,8 +102,8 @@ def test_every_engine_is_recorded() -> None:
     if EXAMPLES is None:
         pytest.skip(PEER_ABSENT_REASON)
     assert len(ENGINES) == 61
-    assert set(ENGINES) == MATCH | set(REFUSED)
-    assert not MATCH & set(REFUSED)
+    assert set(ENGINES) == MATCH | set(REFUSED) | set(DIFFERS)
+    assert not MATCH & set(REFUSED) and not (MATCH | set(REFUSED)) & set(DIFFERS)
 
 
 def _rows(path: Path) -> tuple[list[str], np.ndarray]:
@@ -124,20 +134,31 @@ def test_engine(name: str, tmp_path: Path) -> None:
     assert len(header) == n_in + len(ctrl.outputs)
     got, want = ctrl.evaluate_array(data[:, :n_in]), data[:, n_in:]
     span = np.array([v.hi - v.lo for v in engine.outputs])
-    same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= TOLERANCE * span)
-    bad = np.flatnonzero(~same.all(axis=1))
+    if name in DIFFERS:  # the FLD is not this FLL's: pyfuzzylite on the FLL is the oracle
+        assert not _same(got, want, span).all(), f"{name} matches its FLD now: record it"
+        peer = run_peer(fll, {v.name: data[:, j] for j, v in enumerate(engine.inputs)})
+        want = np.column_stack([peer[v.name] for v in engine.outputs])
+    bad = np.flatnonzero(~_same(got, want, span).all(axis=1))
     assert bad.size == 0, f"{name}: rows {bad[:5].tolist()} differ, e.g. {got[bad[0]]} " \
                           f"for fuzzylite's {want[bad[0]]}"
 
 
+def _same(got: np.ndarray, want: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """Where two output tables agree: both NaN, or within TOLERANCE of each output's range."""
+    return (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= TOLERANCE * span)
+
+
 # Round trips (issue 19): every engine we import, exported by us and read back by us.
-IMPORTED = sorted(MATCH)
+IMPORTED = sorted(MATCH | set(DIFFERS))
 # What a format cannot carry, refused by our exporter with the construct's name.
 NOT_CARRIED = {
     "fis": {"terms/binary.fll": "shape 'binary'", "terms/concave.fll": "shape 'concave'",
             "terms/cosine.fll": "shape 'cosine'", "terms/ramp.fll": "shape 'ramp'",
             "terms/spike.fll": "shape 'spike'", "mamdani/obstacle_avoidance.fll": "shape 'ramp'",
-            "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'"},
+            "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'",
+            "mamdani/all_terms.fll": "shape 'ramp'", "terms/arc.fll": "shape 'arc'",
+            "terms/discrete.fll": "shape 'points'",
+            "terms/semi_ellipse.fll": "shape 'semi_ellipse'"},
     # standard FCL writes terms as point lists (and no linear consequents)
     "fcl": {"mamdani/matlab/mam21.fll": "shape 'bell'",
             "mamdani/matlab/mam22.fll": "shape 'bell'",
@@ -171,7 +192,12 @@ NOT_CARRIED = {
             "terms/sigmoid_difference.fll": "shape 'dsigmoid'",
             "terms/sigmoid_product.fll": "shape 'psigmoid'",
             "terms/spike.fll": "shape 'spike'",
-            "terms/zs_shape.fll": "shape 'zshape'"},
+            "terms/zs_shape.fll": "shape 'zshape'",
+            "mamdani/all_terms.fll": "shape 'sigmoid'", "terms/arc.fll": "shape 'arc'",
+            "takagi_sugeno/matlab/slcp1.fll": "shape 'gauss_sd'",
+            "takagi_sugeno/matlab/slcpp1.fll": "shape 'zshape'",
+            "takagi_sugeno/matlab/sltbu_fl.fll": "shape 'zshape'",
+            "terms/semi_ellipse.fll": "shape 'semi_ellipse'"},
     "fll": {},
 }
 RESOLUTION = 100  # FIS and FCL store none: fuzzylite and we read a Mamdani output so
@@ -244,13 +270,16 @@ def peer_on_our_fll(tmp_path_factory: pytest.TempPathFactory
 @requires_peer
 @pytest.mark.parametrize("name", IMPORTED)
 def test_our_fll_export_gives_fuzzylites_outputs(
-        name: str, peer_on_our_fll: dict[str, dict[str, np.ndarray] | str]) -> None:
+        name: str, peer_on_our_fll: dict[str, dict[str, np.ndarray] | str],
+        tmp_path: Path) -> None:
     got = peer_on_our_fll[name]
     assert not isinstance(got, str), got
     _, data = _rows(fll_of(name).with_suffix(".fld"))
     engine = read_engine(fll_of(name).read_text(encoding="utf-8"), name, "fll")
     n_in = len(engine.inputs)
     want = data[:, n_in:]
+    if name in DIFFERS:  # ours, which test_engine finds equal to pyfuzzylite's on the FLL
+        want = _outputs(_imported(name, tmp_path)[0], tmp_path / "engine.fz", data[:, :n_in])
     span = np.array([v.hi - v.lo for v in engine.outputs])
     columns = list(got.values())  # in output order (an export may rename: `output_`)
     assert len(columns) == len(engine.outputs)

@@ -37,18 +37,12 @@ RESOLUTION = 100  # fuzzylite's and our reading of a FIS or FCL Mamdani output
 # The fuzzylite 6 tool itself fails on these (its factory has no Arc nor SemiEllipse).
 CLI_FAILS = frozenset({"terms/arc.fll", "terms/semi_ellipse.fll"})
 
-_BOTH = {  # refused in both formats, for the same reason as the FLL
-    "takagi_sugeno/matlab/slcp1.fll": "input variable 'in1' has no terms",
-    "takagi_sugeno/matlab/slcpp1.fll": "input variable 'in1' has no terms",
-    "takagi_sugeno/matlab/sltbu_fl.fll": "input variable 'control1' has no terms",
-}
 REFUSED = {
-    "fis": {**_BOTH,
+    "fis": {
             "hybrid/obstacle_avoidance.fll": "Type 'hybrid'",
             "hybrid/tipper.fll": "Type 'hybrid'",
-            "mamdani/all_terms.fll": "'discretemf'",
-            "mamdani/laundry.fll": "'discretemf'",
-            "terms/discrete.fll": "'discretemf'",
+            # the FIS rule's index on the output `Detergent` is 0 on the input side
+            "mamdani/laundry.fll": "a rule needs at least one input",
             "mamdani/octave/investment_portfolio.fll": "the hedge 'extremely'",
             "takagi_sugeno/octave/sugeno_tip_calculator.fll": "the hedge 'extremely'",
             # the FIS rule's index on the output `Power` is 0 on the input side
@@ -61,12 +55,10 @@ REFUSED = {
             "takagi_sugeno/octave/heart_disease_risk.fll": "AggMethod 'max'",
             "takagi_sugeno/octave/linear_tip_calculator.fll": "AggMethod 'max'",
             "tsukamoto/tsukamoto.fll": "Type 'tsukamoto'"},
-    "fcl": {**_BOTH,
+    "fcl": {
             "hybrid/obstacle_avoidance.fll": "outputs with different METHODs",
             "hybrid/tipper.fll": "outputs with different METHODs",
-            "mamdani/all_terms.fll": "only point lists with heights 0 and 1",
-            "mamdani/laundry.fll": "only point lists with heights 0 and 1",
-            "terms/discrete.fll": "only point lists with heights 0 and 1",
+            "mamdani/laundry.fll": "'Detergent' is not an input variable",
             "mamdani/octave/investment_portfolio.fll": "hedge 'extremely'",
             "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely'",
             "mamdani/simple_dimmer_chained.fll": "'Power' is not an input variable",

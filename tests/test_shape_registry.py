@@ -44,7 +44,24 @@ TERMS = {  # term name: (shape, parameters)
     "P": ("singleton", (5.0,)),
     "R": ("rect", (3.0, 7.0)),
     "RA": ("scratch_ramp", (2.0, 8.0)),
+    # a point list (variadic: its row is padded to the longest), and fuzzylite 8's arcs
+    "PL": ("points", (1.0, 0.0, 3.0, 1.0, 3.0, 0.5, 6.0, 0.25, 8.0, 0.0)),
+    "PS": ("points", (2.0, 1.0, 7.0, 0.0)),
+    "AR": ("arc", (6.0, 2.0)),
+    "SE": ("semi_ellipse", (3.0, 9.0)),
 }
+
+
+def _points_by_hand(p: tuple[float, ...], v: float) -> float:
+    """Linear between neighbouring points (the later point's side at a step), flat outside."""
+    pts = list(zip(p[0::2], p[1::2], strict=True))
+    if v < pts[0][0]:
+        return pts[0][1]
+    k = max(i for i, (px, _) in enumerate(pts) if px <= v)
+    if k == len(pts) - 1:
+        return pts[k][1]
+    (xa, ya), (xb, yb) = pts[k], pts[k + 1]
+    return ya + (yb - ya) * (v - xa) / (xb - xa)
 
 
 def _by_hand(name: str, x: Array) -> Array:
@@ -66,6 +83,17 @@ def _by_hand(name: str, x: Array) -> Array:
         return (x == p[0]).astype(float)
     if shape == "rect":
         return ((x >= p[0]) & (x <= p[1])).astype(float)
+    if shape == "points":
+        return np.array([_points_by_hand(p, v) for v in x])
+    if shape == "arc":  # a circle of radius |e - s| about (e, 0); 1 past e
+        s, e = p
+        return np.array([1.0 if (v - e) * (e - s) > 0 else 0.0 if (v - s) * (e - s) < 0
+                         else math.sqrt((e - s) ** 2 - (v - e) ** 2) / abs(e - s) for v in x])
+    if shape == "semi_ellipse":
+        s, e = p
+        c, r = (s + e) / 2, (e - s) / 2
+        return np.array([math.sqrt(r * r - (v - c) ** 2) / r if s <= v <= e else 0.0
+                         for v in x])
     return np.clip((x - p[0]) / (p[1] - p[0]), 0.0, 1.0)
 
 
@@ -83,7 +111,8 @@ def ramp_first() -> Iterator[fuzzydsl.CompiledController]:
         yield fuzzydsl.compile(fuzzydsl.load("shapes.fz", text=_model_text())).controller()
 
 
-XS = np.concatenate([np.linspace(-1.0, 11.0, 241), [2.0, 3.0, 4.0, 5.0, 7.0, 8.0, 9.0]])
+XS = np.concatenate([np.linspace(-1.0, 11.0, 241), [2.0, 3.0, 4.0, 5.0, 7.0, 8.0, 9.0],
+                     np.nextafter(3.0, [-np.inf, np.inf])])
 
 
 def _expected() -> Array:

@@ -369,7 +369,8 @@ class ControllerWriter(Writer):
             if t in fast:
                 continue
             shape = SHAPES.by_code(int(p.term_shape[t]))
-            params = [self.param(t, k) for k in range(len(shape.params))]
+            own = shape.arity_of(p.term_params[t].tolist())
+            params = [self.param(t, k) for k in range(own)]
             self.membership(shape, f"x_{int(p.term_input[t])}", params, f"mu_{t}")
 
     def even_gaussians(self, j: int, terms: list[int]) -> bool:

@@ -108,13 +108,13 @@ def memberships(plan: ControllerPlan, x: F64, params: F64) -> F64:
     if len(plan.shape_groups) == 1:
         shape = plan.shape_groups[0][0]
         xs = x[:, plan.term_input]
-        cols = [params[..., k] for k in range(len(shape.params))]
+        cols = [params[..., k] for k in range(shape.columns(params.shape[-1]))]
         return np.asarray(shape.formula(xs, *cols), dtype=np.float64)
     mu = np.empty((n, plan.n_terms))
     for shape, idx in plan.shape_groups:
         xs = x[:, plan.term_input[idx]]
         p = params[..., idx, :]
-        cols = [p[..., k] for k in range(len(shape.params))]
+        cols = [p[..., k] for k in range(shape.columns(p.shape[-1]))]
         mu[:, idx] = shape.formula(xs, *cols)
     return mu
 

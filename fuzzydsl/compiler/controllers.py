@@ -241,15 +241,17 @@ class _ControllerCompiler:
         term_names: list[str] = []
         starts = [0]
         param_slot, param_term, param_k = [], [], []
+        # Every row as wide as the longest term's list (a point list may be longer).
+        n_params = max([MAX_PARAMS, *(len(t.params) for v in self.in_vars for t in v.terms)])
         for j, var in enumerate(self.in_vars):
             for term in var.terms:
                 t = len(term_input)
                 term_input.append(j)
-                term_shape.append(int(SHAPES[term.shape].code))
-                row = [p.value for p in term.params] + [0.0] * (MAX_PARAMS - len(term.params))
-                term_params.append(row)
+                shape = SHAPES[term.shape]
+                term_shape.append(int(shape.code))
+                term_params.append(shape.padded([p.value for p in term.params], n_params))
                 term_names.append(f"{var.name}.{term.name}")
-                for pk, num in enumerate(term.params[:len(SHAPES[term.shape].params)]):
+                for pk, num in enumerate(term.params):
                     s = self.slots.of(num)
                     if s is not None:
                         param_slot.append(s)
@@ -326,7 +328,7 @@ class _ControllerCompiler:
             input_hi=frozen(np.array([v.hi.value for v in self.in_vars])),
             term_input=ints(term_input), term_shape=ints(term_shape),
             term_params=frozen(np.asarray(term_params, dtype=np.float64).reshape(n_terms,
-                                                                                  MAX_PARAMS)),
+                                                                                  n_params)),
             term_names=tuple(term_names), input_term_start=ints(starts),
             clause_lits=ints(lits).reshape(len(lits), width), rule_clause_start=ints(rule_start),
             rule_weight=frozen(np.array([r.weight for r in self.rules], dtype=np.float64)),

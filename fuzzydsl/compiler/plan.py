@@ -139,7 +139,7 @@ class ControllerPlan:
     # terms
     term_input: I64
     term_shape: I64
-    term_params: F64  # (T, MAX_PARAMS)
+    term_params: F64  # (T, MAX_PARAMS or the longest point list's count)
     term_names: tuple[str, ...]
     input_term_start: I64  # (n_in + 1,)
     # rules

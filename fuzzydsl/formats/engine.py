@@ -190,14 +190,18 @@ def checked(engine: Engine) -> Engine:
             terms.add(term.name)
             for value in term.params:
                 finite(value, term.span or var.span, f"a parameter of term '{term.name}'")
-            problems = SHAPES[term.shape].validate(term.params) if term.shape in SHAPES else []
+            shape = SHAPES.get(term.shape)
+            arity = shape.arity_problem(len(term.params)) if shape is not None else None
+            if arity is not None:
+                raise FormatError(f"term '{term.name}': {arity}", term.span or var.span)
+            problems = shape.validate(term.params) if shape is not None else []
             if problems:
                 raise FormatError(f"term '{term.name}': invalid {term.shape} parameters: "
                                   f"{problems[0]}", term.span or var.span)
     for var in engine.inputs:
-        if not var.terms:  # fuzzylite keeps such an input (MATLAB's slcp1); .fz cannot
+        if not var.terms and engine.kind == "mamdani":  # Sugeno: read by linear terms
             raise FormatError(f"input variable '{var.name}' has no terms", var.span,
-                              "a fuzzydsl input needs terms")
+                              "a Mamdani controller reads its inputs only through terms")
     concluded = {c.output for rule in engine.rules for c in rule.conclusions}
     for var in engine.outputs:
         if var.name not in concluded:

@@ -26,7 +26,7 @@ from .engine import (
     number,
 )
 from .fll import (
-    FLL_ARITY,
+    FLL_KINDS,
     Tokens,
     condition_text,
     linear_with_constant,
@@ -55,6 +55,8 @@ def points(term: Term, var: Variable) -> list[tuple[float, float]]:
     elif term.shape == "trap":
         a, b, c, d = p
         corners = [(a, 0.0), (b, 1.0), (c, 1.0), (d, 0.0)]
+    elif term.shape == "points":  # FCL's own term: the same points, the same reading
+        return list(zip(p[0::2], p[1::2], strict=True))
     else:
         raise FormatError(f"standard FCL terms are point lists: shape '{term.shape}' of term "
                           f"'{term.name}' cannot be written exactly", term.span,
@@ -277,9 +279,9 @@ def _term(r: _Reader) -> Term:
         return _jfuzzylogic_term(r, name, ahead.lower(), span)
     if _KIND.fullmatch(ahead) and ahead.upper() not in ("INF", "NAN", "INFINITY"):
         kspan = r.take("a term kind")[1]
-        if ahead not in (*FLL_ARITY, "Linear"):
+        if ahead not in FLL_KINDS:
             raise FormatError(f"FCL term kind '{ahead}' has no fuzzydsl counterpart", kspan,
-                              f"fuzzydsl reads: {', '.join([*FLL_ARITY, 'Linear'])}")
+                              f"fuzzydsl reads: {', '.join(FLL_KINDS)}")
         params = []
         while r.peek() not in (";", None):
             params.append(r.number(allow_nan=True, allow_inf=True))  # term_from_fll checks
@@ -322,12 +324,13 @@ def _jfuzzylogic_term(r: _Reader, name: str, kind: str, span: Span) -> Term:
 
 
 def _shape_of_points(name: str, pts: list[tuple[float, float]], span: Span) -> Term:
-    """A triangle or trapezoid equal to a point list (clamped outside, as fuzzylite reads it)."""
+    """A triangle or trapezoid equal to a point list (clamped outside, as fuzzylite reads
+    it), else the point list itself (`points`, whose parameters `checked` validates)."""
+    listed = Term(name, "points", tuple(v for pt in pts for v in pt), span)
     xs = [x for x, _ in pts]
     ys = [y for _, y in pts]
     if xs != sorted(xs) or any(y not in (0.0, 1.0) for y in ys) or len(set(xs)) != len(xs):
-        raise FormatError(f"term '{name}': only point lists with heights 0 and 1 at "
-                          "increasing x (triangles and trapezoids) are read", span)
+        return listed
     # Points clamp to the first and last heights outside; an edge at height 1 therefore
     # extends to the universe, which `_fit` later widens to the variable's range.
     inf = float("inf")
@@ -348,7 +351,7 @@ def _shape_of_points(name: str, pts: list[tuple[float, float]], span: Span) -> T
     if ys == [1.0, 1.0, 0.0] or ys == [0.0, 1.0, 1.0]:
         a, b, c = xs
         return Term(name, "trap", (a, a, b, c) if ys[0] == 1.0 else (a, b, c, c), span)
-    raise FormatError(f"term '{name}': the point list is not a triangle or a trapezoid", span)
+    return listed
 
 
 def _fit(term: Term, lo: float, hi: float) -> Term:

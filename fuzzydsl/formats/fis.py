@@ -65,7 +65,8 @@ def _mf(term: Term) -> str:
 # Membership functions fuzzylite's FisExporter writes beyond MATLAB's, by their FLL kind
 # (parameters in the FLL order; read, never written: MATLAB would refuse them).
 FUZZYLITE_MFS = {"rampmf": "Ramp", "cosinemf": "Cosine", "concavemf": "Concave",
-                 "spikemf": "Spike", "rectmf": "Rectangle", "binarymf": "Binary"}
+                 "spikemf": "Spike", "rectmf": "Rectangle", "binarymf": "Binary",
+                 "discretemf": "Discrete"}
 FIS_KINDS = {"tri": "trimf", "trap": "trapmf", "bell": "gbellmf", "sigmoid": "sigmf",
              "zshape": "zmf", "sshape": "smf", "pishape": "pimf", "psigmoid": "psigmf",
              "dsigmoid": "dsigmf", "constant": "constant", "linear": "linear"}

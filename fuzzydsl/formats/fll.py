@@ -80,6 +80,8 @@ def term_text(term: Term) -> str:
         params = (p[1], p[0], p[2], p[3])  # falling right: sigmoid(a2, c2) is (c2 a2)
     elif term.shape == "binary":  # FLL's direction is a point: its infinity says the side
         kind, params = "Binary", (p[0], math.copysign(math.inf, p[1]))
+    elif term.shape == "points":
+        kind, params = "Discrete", p  # x1 y1 x2 y2 ...: the same flat list
     elif term.shape == "constant":
         kind, params = "Constant", p
     elif term.shape == "linear":
@@ -92,22 +94,27 @@ def term_text(term: Term) -> str:
 # Our shapes whose parameters FLL writes in the same order, by their FLL kind.
 FLL_SAME_ORDER = {"zshape": "ZShape", "sshape": "SShape", "pishape": "PiShape",
                   "ramp": "Ramp", "cosine": "Cosine", "concave": "Concave", "spike": "Spike",
-                  "gauss2": "GaussianProduct"}
+                  "gauss2": "GaussianProduct", "arc": "Arc", "semi_ellipse": "SemiEllipse"}
 FLL_SAME_ORDER_IN = {v: k for k, v in FLL_SAME_ORDER.items()}
 FLL_ARITY = {"Triangle": 3, "Trapezoid": 4, "Gaussian": 2, "Bell": 3, "Sigmoid": 2,
              "Rectangle": 2, "Constant": 1, "ZShape": 2, "SShape": 2, "PiShape": 4, "Ramp": 2,
              "Cosine": 2, "Concave": 2, "Spike": 2, "Binary": 2, "SigmoidProduct": 4,
-             "SigmoidDifference": 4, "GaussianProduct": 4}
+             "SigmoidDifference": 4, "GaussianProduct": 4, "Arc": 2, "SemiEllipse": 2}
+# Term kinds whose parameter lists have no fixed length (and what they are).
+FLL_LISTS = {"Linear": "coefficients", "Discrete": "x y pairs"}
+FLL_KINDS = (*FLL_ARITY, *FLL_LISTS)
 
 
 def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) -> Term:
     """Our term for an FLL term kind and its parameters (heights other than 1 refused)."""
     if kind == "Linear":
         return Term(name, "linear", tuple(params), span)
+    if kind == "Discrete":
+        return _discrete_from_fll(name, params, span)
     arity = FLL_ARITY.get(kind)
     if arity is None:
         raise FormatError(f"FLL term kind '{kind}' has no fuzzydsl counterpart", span,
-                          f"fuzzydsl reads: {', '.join([*FLL_ARITY, 'Linear'])}")
+                          f"fuzzydsl reads: {', '.join(FLL_KINDS)}")
     if len(params) not in (arity, arity + 1):
         raise FormatError(f"a {kind} takes {arity} parameters (and an optional height), "
                           f"got {len(params)}", span)
@@ -119,6 +126,8 @@ def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) 
         return _binary_from_fll(name, p, span)
     for value in p:  # only Binary's direction may be infinite
         finite(value, span, f"a parameter of term '{name}'")
+    if kind == "SemiEllipse":  # fuzzylite orders its ends itself; ours are start < end
+        return Term(name, "semi_ellipse", (min(p), max(p)), span)
     if kind in FLL_SAME_ORDER_IN:
         return Term(name, FLL_SAME_ORDER_IN[kind], tuple(p), span)
     if kind in ("SigmoidProduct", "SigmoidDifference"):  # left rising falling right
@@ -138,6 +147,21 @@ def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) 
         return Term(name, "singleton" if p[0] == p[1] else "rect",
                     (p[0],) if p[0] == p[1] else tuple(p), span)
     return Term(name, "constant", tuple(p), span)
+
+
+def _discrete_from_fll(name: str, params: list[float], span: Span | None) -> Term:
+    """FLL `Discrete x1 y1 ... xn yn [height]`: our point list (heights other than 1
+    refused, as for every term)."""
+    if len(params) % 2:
+        if params[-1] != 1.0:
+            raise FormatError(f"term '{name}' has height {number(params[-1])}; fuzzydsl "
+                              "terms have height 1", span)
+        params = params[:-1]
+    for value in params:
+        finite(value, span, f"a parameter of term '{name}'")
+    if not params:
+        raise FormatError(f"term '{name}': a Discrete term needs x y pairs", span)
+    return Term(name, "points", tuple(params), span)
 
 
 def linear_with_constant(term: Term, n_inputs: int) -> Term:
@@ -498,9 +522,9 @@ def _terms(src: SourceText, section: _Section) -> tuple[Term, ...]:
         tok = Tokens.of_line(src, line, value, col)
         name, _ = tok.take("a term name")
         kind, kind_span = tok.take("a term kind")
-        if kind not in FLL_ARITY and kind != "Linear":
+        if kind not in FLL_KINDS:
             raise FormatError(f"FLL term kind '{kind}' has no fuzzydsl counterpart", kind_span,
-                              f"fuzzydsl reads: {', '.join([*FLL_ARITY, 'Linear'])}")
+                              f"fuzzydsl reads: {', '.join(FLL_KINDS)}")
         params = []
         while tok.peek() is not None:
             text, p_span = tok.take("a parameter")

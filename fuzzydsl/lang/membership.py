@@ -19,6 +19,8 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import NDArray
 
+from .wording import plural
+
 Array = NDArray[np.float64]
 
 
@@ -166,7 +168,54 @@ def gauss2(x: Array, mean1: Array, sd1: Array, mean2: Array, sd2: Array) -> Arra
     return left * np.where(x <= mean2, 1.0, gauss_sd(x, mean2, sd2))
 
 
+def points(x: Array, *xy: Array) -> Array:
+    """Piecewise linear through the points (x1, y1), (x2, y2), ...: y1 before x1, the last
+    y after the last x (fuzzylite Discrete, numpy.interp; an FCL point list).
+
+    The plan pads a term's list to its controller's width with NaN points, which no
+    comparison selects, so every term of a group is evaluated by the same loop.
+    """
+    # Arrays even where a writer passes numbers: a vertical step divides by zero.
+    xs = [np.asarray(v, dtype=np.float64) for v in xy[0::2]]
+    ys = [np.asarray(v, dtype=np.float64) for v in xy[1::2]]
+    mu = np.where(x < xs[0], ys[0], 0.0)  # NaN reads 0
+    with np.errstate(divide="ignore", invalid="ignore"):  # a vertical step: never selected
+        for k in range(len(xs)):
+            # From x_k on, the segment to the next point; past it (or at a padding NaN),
+            # flat at y_k until a later point takes over. numpy.interp's slope form.
+            seg = ys[k] if k + 1 == len(xs) else np.where(
+                x < xs[k + 1], (ys[k + 1] - ys[k]) / (xs[k + 1] - xs[k]) * (x - xs[k]) + ys[k],
+                ys[k])
+            mu = np.where(x >= xs[k], seg, mu)
+    return np.asarray(mu, dtype=np.float64)
+
+
+def arc(x: Array, start: Array, end: Array) -> Array:
+    """A quarter circle from 0 at start to 1 at end, 1 beyond end (fuzzylite 8 Arc):
+    sqrt(r^2 - (x - end)^2) / |r| with r = end - start."""
+    r = end - start
+    rising, falling = start < end, start > end
+    on = (rising & (x >= start) & (x <= end)) | (falling & (x >= end) & (x <= start))
+    past = (rising & (x > end)) | (falling & (x < end))
+    with np.errstate(invalid="ignore"):  # the square root off the arc: not selected
+        return np.where(on, np.sqrt(r * r - np.square(x - end)) / np.abs(r),
+                        np.where(past, 1.0, 0.0))
+
+
+def semi_ellipse(x: Array, start: Array, end: Array) -> Array:
+    """Half an ellipse of height 1 over [start, end] (fuzzylite 8 SemiEllipse):
+    sqrt(r^2 - (x - c)^2) / r with c the middle and r the half width."""
+    r = 0.5 * (end - start)
+    c = start + r
+    with np.errstate(invalid="ignore"):
+        return np.where((x >= start) & (x <= end), np.sqrt(r * r - np.square(x - c)) / r, 0.0)
+
+
 Check = Callable[[Sequence[float]], str | None]
+
+# The most points a point list may have: a term's list is a plan row, and every term of
+# its controller is padded to the longest row.
+MAX_POINTS = 1000
 
 
 def _positive(index: int, name: str) -> Check:
@@ -200,6 +249,20 @@ def _differ(i: int, j: int, names: Sequence[str]) -> Check:
                       f"{names[0]} must differ from {names[1]} (both {p[i]:g})")
 
 
+def _points_check(p: Sequence[float]) -> str | None:
+    xs, ys = p[0::2], p[1::2]
+    for k in range(len(xs) - 1):
+        if xs[k] > xs[k + 1]:
+            return (f"the points' x must not decrease (x{k + 1} = {xs[k]:g} > "
+                    f"x{k + 2} = {xs[k + 1]:g})")
+    if xs[0] == xs[-1]:
+        return f"the first x must be < the last (both {xs[0]:g}: the shape has no width)"
+    for k, y in enumerate(ys):
+        if not 0.0 <= y <= 1.0:
+            return f"y{k + 1} must lie in [0, 1] (got {y:g})"
+    return None
+
+
 def _nonzero(index: int, name: str) -> Check:
     return lambda p: None if p[index] != 0 else f"{name} must be > 0 or < 0 (got 0)"
 
@@ -226,6 +289,9 @@ class ShapeCode(IntEnum):
     PSIGMOID = 16
     DSIGMOID = 17
     GAUSS2 = 18
+    POINTS = 19
+    ARC = 20
+    SEMI_ELLIPSE = 21
 
 
 # Scalar forms are statement templates for the per-sample code writers (the numba backend):
@@ -286,9 +352,44 @@ _CONCAVE_SCALAR = ("_concave", """def _concave(x, i, e):
 _SIGMOID_SCALAR = ("_sigmoid", """def _sigmoid(x, a, c):
     return 1.0 / (1.0 + math.exp(-a * (x - c)))
 """)
+_POINTS_SCALAR = ("_points_segment", """def _points_segment(x, xa, ya, xb, yb):
+    if x < xb:
+        return (yb - ya) / (xb - xa) * (x - xa) + ya
+    return ya
+""")
+
+
+def _points_scalar(x: str, params: Sequence[str], mu: str) -> list[str]:
+    """`points` on scalars for one term's own points: membership.points unrolled."""
+    xs, ys = params[0::2], params[1::2]
+    lines = [f"{mu} = {ys[0]} if {x} < {xs[0]} else 0.0"]
+    for k in range(len(xs)):
+        seg = (ys[k] if k + 1 == len(xs) else
+               f"_points_segment({x}, {xs[k]}, {ys[k]}, {xs[k + 1]}, {ys[k + 1]})")
+        lines += [f"if {x} >= {xs[k]}:", f"    {mu} = {seg}"]
+    return lines
+
+
 _GAUSS_SD_SCALAR = ("_gauss_sd", """def _gauss_sd(x, mean, sd):
     z = (x - mean) / sd
     return math.exp(-0.5 * (z * z))
+""")
+
+
+_ARC_SCALAR = ("_arc", """def _arc(x, start, end):
+    r = end - start
+    if (start < end and x >= start and x <= end) or (start > end and x >= end and x <= start):
+        return math.sqrt(r * r - (x - end) * (x - end)) / abs(r)
+    if (start < end and x > end) or (start > end and x < end):
+        return 1.0
+    return 0.0
+""")
+_SEMI_ELLIPSE_SCALAR = ("_semi_ellipse", """def _semi_ellipse(x, start, end):
+    if x >= start and x <= end:
+        r = 0.5 * (end - start)
+        c = start + r
+        return math.sqrt(r * r - (x - c) * (x - c)) / r
+    return 0.0
 """)
 
 
@@ -318,6 +419,47 @@ class Shape:
     scalar_support: tuple[tuple[str, str], ...] = ()
     formula_support: tuple[Callable[..., Array], ...] = ()
     exp_scale: float | None = None
+    # > 0: `params` names one group, written `repeated` times or more up to MAX_POINTS
+    # (a point list's (x, y) pairs); `scalar_writer` then spells the scalar form for the
+    # term's own count, and the plan pads a shorter list with NaN groups (`padded`).
+    repeated: int = 0
+    scalar_writer: Callable[[str, Sequence[str], str], list[str]] | None = None
+
+    def arity_problem(self, n: int) -> str | None:
+        """Why `n` parameters cannot be this shape's (None when they can)."""
+        if not self.repeated:
+            if n == len(self.params):
+                return None
+            return (f"'{self.name}' takes {len(self.params)} parameters "
+                    f"({', '.join(self.params)}), got {n}")
+        group = len(self.params)
+        if n % group or not self.repeated <= n // group <= MAX_POINTS:
+            return (f"'{self.name}' takes {self.repeated} to {MAX_POINTS} groups of "
+                    f"({', '.join(self.params)}), got {plural(n, 'number')}")
+        return None
+
+    def param_names(self, n: int) -> tuple[str, ...]:
+        """The names of a term's `n` parameters (a repeated group numbered: x1, y1, x2, ...)."""
+        if not self.repeated:
+            return self.params
+        return tuple(f"{p}{k // len(self.params) + 1}" for k, p in
+                     zip(range(n), self.params * (n // len(self.params) + 1), strict=False))
+
+    def padded(self, values: Sequence[float], width: int) -> list[float]:
+        """A term's parameters as a plan row of `width` (0 after a fixed list, NaN groups
+        after a repeated one, which its formula never selects)."""
+        fill = math.nan if self.repeated else 0.0
+        return [*values, *[fill] * (width - len(values))]
+
+    def arity_of(self, row: Sequence[float]) -> int:
+        """How many of a plan row's values are the term's own (`padded` undone)."""
+        if not self.repeated:
+            return len(self.params)
+        return next((k for k, v in enumerate(row) if math.isnan(v)), len(row))
+
+    def columns(self, width: int) -> int:
+        """How many columns of a plan row of `width` the formula reads."""
+        return width - width % len(self.params) if self.repeated else len(self.params)
 
     def validate(self, values: Sequence[float]) -> list[str]:
         """Messages for every violated parameter rule (empty when valid)."""
@@ -327,6 +469,8 @@ class Shape:
 
     def scalar_lines(self, x: str, params: Sequence[str], mu: str) -> list[str]:
         """The scalar form for input expression `x` and parameter expressions, setting `mu`."""
+        if self.scalar_writer is not None:
+            return self.scalar_writer(x, params, mu)
         names = dict(zip(self.params, params, strict=False))
         return self.scalar.format(x=x, mu=mu, **names).split("\n")
 
@@ -447,6 +591,17 @@ SHAPES = ShapeRegistry((
           "{mu} = (1.0 if {x} >= {mean1} else _gauss_sd({x}, {mean1}, {sd1})) * "
           "(1.0 if {x} <= {mean2} else _gauss_sd({x}, {mean2}, {sd2}))",
           (_GAUSS_SD_SCALAR,), (gauss_sd, gaussian)),
+    Shape("points", ShapeCode.POINTS, ("x", "y"), points, (_points_check,),
+          "piecewise linear through (x1, y1), (x2, y2), ..., flat before the first and after "
+          "the last (fuzzylite Discrete, an FCL point list)",
+          "", (_POINTS_SCALAR,), repeated=2, scalar_writer=_points_scalar),
+    Shape("arc", ShapeCode.ARC, ("start", "end"), arc, (_differ(0, 1, ("start", "end")),),
+          "a quarter circle from 0 at start to 1 at end, 1 beyond end (fuzzylite Arc)",
+          "{mu} = _arc({x}, {start}, {end})", (_ARC_SCALAR,)),
+    Shape("semi_ellipse", ShapeCode.SEMI_ELLIPSE, ("start", "end"), semi_ellipse,
+          (_less(0, 1, ("start", "end")),),
+          "half an ellipse of height 1 over [start, end] (fuzzylite SemiEllipse)",
+          "{mu} = _semi_ellipse({x}, {start}, {end})", (_SEMI_ELLIPSE_SCALAR,)),
 ))
 
 # Partition shorthands: `A B C = gauss_partition()` lays evenly spaced terms over the
@@ -478,5 +633,5 @@ def partition_params(kind: str, lo: float, hi: float, n: int,
 def evaluate(shape: str, x: Array, params: Array) -> Array:
     """Membership degrees of `shape`: x (N, 1) and params (..., P) broadcast to (N, T)."""
     s = SHAPES[shape]
-    cols = [params[..., i] for i in range(len(s.params))]
+    cols = [params[..., i] for i in range(s.columns(params.shape[-1]))]
     return np.asarray(s.formula(x, *cols), dtype=np.float64)

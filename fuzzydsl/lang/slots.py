@@ -166,7 +166,8 @@ def collect_slots(model: Model) -> SlotTable:
             add(f"{cs.name}.{c.name}", "constant", c.value)
     for var in model.variables.values():
         for term in var.terms:
-            names = SHAPES[term.shape].params if term.shape in SHAPES else ()
+            names = (SHAPES[term.shape].param_names(len(term.params))
+                     if term.shape in SHAPES else ())
             for pname, p in zip(names, term.params, strict=False):
                 add(f"{var.name}.{term.name}.{pname}", "membership", p)
     for table in model.tables.values():

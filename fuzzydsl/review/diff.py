@@ -194,7 +194,7 @@ def _term(path: tuple[str, ...], x: ir.Term, y: ir.Term) -> list[Change]:
 
     if x.shape != y.shape or len(x.params) != len(y.params):
         return [_value(path, SHORT.term(x), SHORT.term(y), x, y)]
-    names = SHAPES[x.shape].params if x.shape in SHAPES else ()
+    names = SHAPES[x.shape].param_names(len(x.params)) if x.shape in SHAPES else ()
     out = []
     for k, (p, q) in enumerate(zip(x.params, y.params, strict=True)):
         if p != q:

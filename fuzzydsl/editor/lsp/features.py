@@ -105,7 +105,7 @@ def variable_hover(v: Variable) -> str:
 
 
 def term_hover(var: Variable, term: Term) -> str:
-    params = SHAPES[term.shape].params if term.shape in SHAPES else ()
+    params = SHAPES[term.shape].param_names(len(term.params)) if term.shape in SHAPES else ()
     shown = ", ".join(f"{p}={fmt_number(n.value)}" for p, n in
                       zip(params, term.params, strict=False))
     where = f" (from {term.partition})" if term.partition else ""

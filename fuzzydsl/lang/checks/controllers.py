@@ -66,8 +66,12 @@ def _check_ports(model: Model, ctrl: Controller, sink: DiagnosticSink) -> None:
             if var.role != role:
                 sink.error("port-role", f"'{p.var}' is an {var.role} variable, used as an "
                            f"{role} of controller '{ctrl.name}'", p.span)
-            if role == "input" and not var.terms:
-                sink.error("no-terms", f"input variable '{var.name}' has no terms", p.span)
+            if role == "input" and ctrl.kind == "mamdani" and not var.terms \
+                    and not var.broken_terms:
+                # A Sugeno controller may read a term-less input in first-order
+                # consequents (MATLAB's slcp1); a Mamdani one reads inputs only by terms.
+                sink.error("no-terms", f"input variable '{var.name}' has no terms: a "
+                           "Mamdani controller reads its inputs only through terms", p.span)
             if role == "output" and ctrl.kind == "mamdani" and not var.terms:
                 sink.error("no-terms", f"output '{var.name}' of a Mamdani controller needs "
                            "terms", p.span)
@@ -139,6 +143,11 @@ def _check_table_use(model: Model, ctrl: Controller, use: TableUse,
                        f"not an input of controller '{ctrl.name}'", use.span, hint)
             continue
         var = model.variables.get(port.var)
+        if var is not None and not var.terms and not var.broken_terms:
+            sink.error("no-terms", f"table axis '{axis}' is input '{var.name}', which has no "
+                       "terms", use.span, "a term-less input is read only by first-order "
+                       "consequents")
+            continue
         if var is None or not var.terms or var.broken_terms:
             continue  # a term that failed to lower is reported where it is declared
         printed = table.labels.get(axis, [])
@@ -242,6 +251,11 @@ def _check_leaf(model: Model, ctrl: Controller, cond: IsCond, sink: DiagnosticSi
                    cond.span, did_you_mean(cond.port, [p.name for p in ctrl.inputs]))
         return
     var = model.variables.get(port.var)
+    if var is not None and not var.terms and not var.broken_terms:
+        sink.error("no-terms", f"input '{var.name}' has no terms, so no condition can read "
+                   "it", cond.span, "a term-less input is read only by first-order "
+                   f"consequents, as in `then OUT = 2 * {cond.port} + 1`")
+        return
     if (var is not None and var.terms and cond.term not in var.term_names()
             and cond.term not in var.broken_terms):
         sink.error("undefined", f"'{cond.term}' is not a term of '{var.name}'", cond.span,

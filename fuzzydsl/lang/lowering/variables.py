@@ -131,9 +131,9 @@ class VariableLowering(Lowering):
                 continue
             params = [self.value(a) for a in decl.args]
             shape = SHAPES[fn]
-            if len(params) != len(shape.params):
-                self.sink.error("arity", f"'{fn}' takes {len(shape.params)} parameters "
-                                f"({', '.join(shape.params)}), got {len(params)}", fn_span)
+            problem = shape.arity_problem(len(params))
+            if problem is not None:
+                self.sink.error("arity", problem, fn_span)
                 continue
             if any(math.isnan(p.value) for p in params):
                 continue  # a parameter that failed to evaluate is reported already
