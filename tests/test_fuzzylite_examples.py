@@ -33,6 +33,7 @@ from peer_support import (
 
 import fuzzydsl
 from fuzzydsl.formats import FormatError, export_model, import_model, read_engine
+from fuzzydsl.formats.engine import Engine
 from fuzzydsl.lang.diagnostics import FuzzyDslError
 
 TOLERANCE = 1e-6  # of the output's range
@@ -62,6 +63,8 @@ MATCH = frozenset({
     # inputs without terms, read by the linear consequents only
     "takagi_sugeno/matlab/slcp1.fll", "takagi_sugeno/matlab/slcpp1.fll",
     "takagi_sugeno/matlab/sltbu_fl.fll",
+    # an output range `0 0` (MATLAB's unset range), nine terms named `out1mf`
+    "takagi_sugeno/matlab/juggler.fll",
 })
 # Engines that import and give pyfuzzylite's outputs on the same FLL, where the FLD beside
 # it was computed from another engine (docs/formats.md, 6.5): checked against pyfuzzylite.
@@ -75,7 +78,6 @@ REFUSED = {  # engine: what the import's reason says
     "mamdani/laundry.fll": "'Detergent' is not an input variable",
     "mamdani/simple_dimmer_chained.fll": "'Power' is not an input variable",
     "mamdani/simple_dimmer_inverse.fll": "'Power' is not an input variable",
-    "takagi_sugeno/matlab/juggler.fll": "finite range with lower < upper",
     "mamdani/octave/investment_portfolio.fll": "hedge 'extremely'",
     "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely'",
     "takagi_sugeno/approximation.fll": "lock-previous",
@@ -106,6 +108,12 @@ def test_every_engine_is_recorded() -> None:
     assert not MATCH & set(REFUSED) and not (MATCH | set(REFUSED)) & set(DIFFERS)
 
 
+def output_spans(engine: Engine) -> np.ndarray:
+    """Each output's range, the scale of the tolerances (1 for a one-point range such as
+    juggler's `0 0`, where the tolerance is then absolute)."""
+    return np.array([v.hi - v.lo if v.hi > v.lo else 1.0 for v in engine.outputs])
+
+
 def _rows(path: Path) -> tuple[list[str], np.ndarray]:
     lines = [ln.split() for ln in path.read_text(encoding="utf-8").splitlines() if ln.strip()]
     return lines[0], np.array([[float(v) for v in row] for row in lines[1:]])
@@ -133,7 +141,7 @@ def test_engine(name: str, tmp_path: Path) -> None:
     n_in = len(ctrl.inputs)
     assert len(header) == n_in + len(ctrl.outputs)
     got, want = ctrl.evaluate_array(data[:, :n_in]), data[:, n_in:]
-    span = np.array([v.hi - v.lo for v in engine.outputs])
+    span = output_spans(engine)
     if name in DIFFERS:  # the FLD is not this FLL's: pyfuzzylite on the FLL is the oracle
         assert not _same(got, want, span).all(), f"{name} matches its FLD now: record it"
         peer = run_peer(fll, {v.name: data[:, j] for j, v in enumerate(engine.inputs)})
@@ -197,6 +205,7 @@ NOT_CARRIED = {
             "takagi_sugeno/matlab/slcp1.fll": "shape 'gauss_sd'",
             "takagi_sugeno/matlab/slcpp1.fll": "shape 'zshape'",
             "takagi_sugeno/matlab/sltbu_fl.fll": "shape 'zshape'",
+            "takagi_sugeno/matlab/juggler.fll": "shape 'bell'",
             "terms/semi_ellipse.fll": "shape 'semi_ellipse'"},
     "fll": {},
 }
@@ -235,7 +244,7 @@ def test_round_trip_through_each_format(name: str, fmt: str, tmp_path: Path) -> 
         fz = re.sub(r"resolution \d+", f"resolution {RESOLUTION}", fz)
     want = _outputs(fz, tmp_path / "engine.fz", x)
     engine = read_engine(fll_of(name).read_text(encoding="utf-8"), name, "fll")
-    span = np.array([v.hi - v.lo for v in engine.outputs])
+    span = output_spans(engine)
     lost = np.zeros_like(want, dtype=bool)
     if fmt == "fis":  # FIS stores no default: where ours is `default nan`, the middle
         lost = np.isnan(want)
@@ -280,7 +289,7 @@ def test_our_fll_export_gives_fuzzylites_outputs(
     want = data[:, n_in:]
     if name in DIFFERS:  # ours, which test_engine finds equal to pyfuzzylite's on the FLL
         want = _outputs(_imported(name, tmp_path)[0], tmp_path / "engine.fz", data[:, :n_in])
-    span = np.array([v.hi - v.lo for v in engine.outputs])
+    span = output_spans(engine)
     columns = list(got.values())  # in output order (an export may rename: `output_`)
     assert len(columns) == len(engine.outputs)
     for o, var in enumerate(engine.outputs):

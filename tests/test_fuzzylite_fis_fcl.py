@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from peer_support import fuzzylite_cli, requires_peer_cli
-from test_fuzzylite_examples import ENGINES, EXAMPLES, _rows
+from test_fuzzylite_examples import ENGINES, EXAMPLES, _rows, output_spans
 
 import fuzzydsl
 from fuzzydsl.formats import FormatError, controller_name, import_model, read_engine
@@ -50,7 +50,8 @@ REFUSED = {
             "mamdani/simple_dimmer_inverse.fll": "a rule needs at least one input",
             "takagi_sugeno/approximation.fll": "expected numbers, found [sin(",
             "terms/function.fll": "expected numbers, found [lt(",
-            "takagi_sugeno/matlab/juggler.fll": "Range is [lower upper]",
+            # its nine rules read the one term `out1mf` fuzzylite keeps
+            "takagi_sugeno/matlab/juggler.fll": "AggMethod 'max'",
             # fuzzylite writes AggMethod='max' for `aggregation: none`: ambiguous there
             "takagi_sugeno/octave/heart_disease_risk.fll": "AggMethod 'max'",
             "takagi_sugeno/octave/linear_tip_calculator.fll": "AggMethod 'max'",
@@ -65,7 +66,8 @@ REFUSED = {
             "mamdani/simple_dimmer_inverse.fll": "'Power' is not an input variable",
             "takagi_sugeno/approximation.fll": "DEFAULT ... | NC",
             "terms/function.fll": "FCL term kind 'Function'",
-            "takagi_sugeno/matlab/juggler.fll": "finite lower < upper",
+            # nine terms named `out1mf`, which only our FLL reader reads as fuzzylite does
+            "takagi_sugeno/matlab/juggler.fll": "term 'out1mf' of 'theta' is declared twice",
             "tsukamoto/tsukamoto.fll": "does not suit METHOD"},
 }
 CASES = [(name, fmt) for fmt in ("fis", "fcl") for name in ENGINES]
@@ -131,7 +133,7 @@ def test_fuzzylite_export_imports(name: str, fmt: str, converted: Path, tmp_path
     x, fld = data[:, :len(ctrl.inputs)], data[:, len(ctrl.inputs):]
     got = ctrl.evaluate_array(x)
     want = _fll_at_format_resolution(name, tmp_path).evaluate_array(x)
-    span = np.array([v.hi - v.lo for v in engine.outputs])
+    span = output_spans(engine)
     # FIS has no default: where the FLL's `default nan` answers, the import gives the middle
     no_default = np.isnan(want) & (fmt == "fis")
     mid = np.broadcast_to([0.5 * (v.lo + v.hi) for v in engine.outputs], got.shape)

@@ -175,7 +175,10 @@ def checked(engine: Engine) -> Engine:
         if var.name in seen:
             raise FormatError(f"variable '{var.name}' is declared twice", var.span)
         seen.add(var.name)
-        if not (math.isfinite(var.lo) and math.isfinite(var.hi) and var.lo < var.hi):
+        # A Sugeno output without terms may be one point (the .fz language's rule).
+        point = (engine.kind == "sugeno" and var in engine.outputs and var.lo == var.hi
+                 and all(t.shape in SUGENO_TERM_KINDS for t in var.terms))
+        if not (math.isfinite(var.lo) and math.isfinite(var.hi) and (var.lo < var.hi or point)):
             raise FormatError(f"the range of '{var.name}' needs finite lower < upper, got "
                               f"[{number(var.lo)}, {number(var.hi)}]", var.span)
         if var.default is not None and math.isinf(var.default):

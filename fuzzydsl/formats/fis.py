@@ -256,7 +256,11 @@ def _variable(section: str, span: Span, entries: dict[str, _Entry], n_inputs: in
     name = _string(_need(entries, "Name", section, span))
     rng = _need(entries, "Range", section, span)
     bounds = _numbers(rng.value.strip("[]"), rng.span)
-    if len(bounds) != 2 or not bounds[0] < bounds[1] or not all(map(math.isfinite, bounds)):
+    # An output's may be one point ([0 0], MATLAB's unset range): `checked` allows it for
+    # Sugeno outputs only.
+    ordered = bounds[0] < bounds[1] or (output and bounds[0] == bounds[1]) if len(bounds) == 2 \
+        else False
+    if not ordered or not all(map(math.isfinite, bounds)):
         raise FormatError("Range is [lower upper] with lower < upper", rng.span)
     count = _int(_need(entries, "NumMFs", section, span))
     terms = []

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from ..lang.diagnostics import Span
 from ..lang.ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond
 from ..lang.visitor import NodeVisitor
+from ..lang.wording import plural
 from .engine import (
     MAX_NESTING,
     Conclusion,
@@ -499,7 +500,7 @@ def _flag(section: _Section, key: str, default: bool) -> tuple[bool, Span]:
     return value == "true", span
 
 
-def _range(src: SourceText, section: _Section) -> tuple[float, float]:
+def _range(src: SourceText, section: _Section, point: bool = False) -> tuple[float, float]:
     got = section.one("range")
     if got is None:
         raise FormatError(f"{section.kind} '{section.name}' has no range", section.span)
@@ -510,10 +511,25 @@ def _range(src: SourceText, section: _Section) -> tuple[float, float]:
     # Checked together below, with the range's own message.
     lo = parse_number(lo_t, lo_s, allow_nan=True, allow_inf=True)
     hi = parse_number(hi_t, hi_s, allow_nan=True, allow_inf=True)
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi or (lo == hi and not point):
         raise FormatError(f"fuzzydsl needs a finite range with lower < upper, got {value}",
                           span)
     return lo, hi
+
+
+def _last_of_each_name(terms: tuple[Term, ...], var: str, notes: list[str]
+                       ) -> tuple[Term, ...]:
+    """One term per name, the last one given: pyfuzzylite's rules read the last term of a
+    repeated name (MATLAB's juggler, converted, names nine terms `out1mf`)."""
+    kept: dict[str, Term] = {}
+    for t in terms:
+        kept.pop(t.name, None)
+        kept[t.name] = t
+    if len(kept) < len(terms):
+        dropped = len(terms) - len(kept)
+        notes.append(f"'{var}': {plural(dropped, 'earlier term')} of a repeated name left "
+                     "out (fuzzylite's rules read the last)")
+    return tuple(kept.values())
 
 
 def _terms(src: SourceText, section: _Section) -> tuple[Term, ...]:
@@ -558,6 +574,7 @@ def read_fll(text: str, file: str) -> Engine:
         description = described[0]
     inputs: list[Variable] = []
     outputs: list[Variable] = []
+    notes: list[str] = []
     for s in sections:
         if s.kind in ("InputVariable", "OutputVariable"):
             enabled, span = _flag(s, "enabled", True)
@@ -565,15 +582,16 @@ def read_fll(text: str, file: str) -> Engine:
                 raise FormatError(f"disabled variable '{s.name}': remove it", span)
         if s.kind == "InputVariable":
             lo, hi = _range(src, s)
-            inputs.append(Variable(s.name, lo, hi, _terms(src, s), s.span))
+            inputs.append(Variable(s.name, lo, hi, _last_of_each_name(_terms(src, s), s.name,
+                                                                      notes), s.span))
     kinds: dict[str, str] = {}
     aggregations: dict[str, str] = {}
     defuzzifiers: dict[str, str] = {}
     for s in sections:
         if s.kind != "OutputVariable":
             continue
-        lo, hi = _range(src, s)
-        terms = _terms(src, s)
+        lo, hi = _range(src, s, point=True)  # a Mamdani output's range is checked below
+        terms = _last_of_each_name(_terms(src, s), s.name, notes)
         locked, lock_span = _flag(s, "lock-previous", False)
         if locked:
             raise FormatError("lock-previous: true (an output that remembers its last value) "
@@ -657,7 +675,7 @@ def read_fll(text: str, file: str) -> Engine:
     return checked(Engine(name=name, kind=kind, inputs=tuple(inputs), outputs=tuple(outputs),
                   rules=tuple(rules), and_op=and_op, or_op=or_op, implication=implication,
                   aggregation=aggregation, defuzzifier=next(iter(defuzzifiers.values())),
-                  description=description))
+                  description=description, notes=tuple(notes)))
 
 
 def _output_section(sections: list[_Section], name: str) -> _Section:

@@ -76,7 +76,11 @@ class VariableLowering(Lowering):
             elif child is not None:
                 unit = child
         lo, hi = self.num(universe.lo), self.num(universe.hi)
-        self._check_universe(lo.value, hi.value, self.span(universe.meta))
+        # An output without terms (Sugeno) may be one point, [0, 0], as MATLAB writes a range
+        # nobody set: nothing is evaluated over it.
+        point = str(role) == "output" and decls is None and lo.value == hi.value
+        if not point:
+            self._check_universe(lo.value, hi.value, self.span(universe.meta))
         terms: list[ir.Term] = []
         declared: set[str] = set()
         if decls is not None:
