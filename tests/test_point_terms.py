@@ -144,9 +144,15 @@ def test_invalid_terms_are_positioned_errors(term: str, message: str, column: in
     assert (d.message, d.span.line, d.span.column) == (message, 2, column)
 
 
-def test_too_many_points() -> None:
-    assert SHAPES["points"].arity_problem(2 * MAX_POINTS) is None
-    assert "got 2002 numbers" in (SHAPES["points"].arity_problem(2 * MAX_POINTS + 2) or "")
+def test_the_registry_entry_of_a_point_list() -> None:
+    shape = SHAPES["points"]
+    assert shape.arity_problem(2 * MAX_POINTS) is None
+    assert "got 2002 numbers" in (shape.arity_problem(2 * MAX_POINTS + 2) or "")
+    assert shape.param_names(6) == ("x1", "y1", "x2", "y2", "x3", "y3")
+    assert shape.signature == "x1, y1, x2, y2, ..."  # what the editor shows
+    row = shape.padded([0.0, 1.0, 2.0, 0.0], 8)
+    assert row[:4] == [0.0, 1.0, 2.0, 0.0] and all(math.isnan(v) for v in row[4:])
+    assert shape.arity_of(row) == 4 and shape.columns(9) == 8
 
 
 def test_fll_and_fcl_round_trips(loaded: fuzzydsl.LoadedModel,

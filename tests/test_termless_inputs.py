@@ -54,3 +54,13 @@ def test_what_they_cannot_do_is_a_positioned_error(old: str, new: str, message: 
     first = info.value.diagnostics[0]
     assert first.span is not None
     assert (first.message, first.span.line, first.span.column) == (message, line, column)
+
+
+def test_no_table_can_read_a_termless_input() -> None:
+    text = SUGENO.replace("  rules {", "  y = table T(g, v)\n  rules {").replace(
+        "controller c", "table T(g, v) {\n  g \\ v | A\n  LO    | 1\n  HI    | 2\n}\n\n"
+        "controller c")
+    with pytest.raises(FuzzyDslError) as info:
+        fuzzydsl.load("table.fz", text=text)
+    messages = [d.message for d in info.value.diagnostics]
+    assert "table axis 'v' is input 'v', which has no terms" in messages

@@ -457,6 +457,13 @@ class Shape:
             return len(self.params)
         return next((k for k, v in enumerate(row) if math.isnan(v)), len(row))
 
+    @property
+    def signature(self) -> str:
+        """The parameters as a reader sees them: `a, sigma`, or `x1, y1, x2, y2, ...`."""
+        if not self.repeated:
+            return ", ".join(self.params)
+        return ", ".join([*self.param_names(2 * len(self.params)), "..."])
+
     def columns(self, width: int) -> int:
         """How many columns of a plan row of `width` the formula reads."""
         return width - width % len(self.params) if self.repeated else len(self.params)

@@ -244,7 +244,7 @@ def _hover_text(names: Names, target: Target) -> str | None:
     if target.kind == "shape":
         if target.name in SHAPES:  # a registry, not a dict: no .get
             shape = SHAPES[target.name]
-            return f"shape `{shape.name}`({', '.join(shape.params)}): {shape.summary}"
+            return f"shape `{shape.name}`({shape.signature}): {shape.summary}"
         if target.name in PARTITIONS:
             return f"partition `{target.name}`: evenly spaced {PARTITIONS[target.name]} terms"
         return None
@@ -322,7 +322,7 @@ def completions(view: FileView, names: Names, offset: int) -> list[tuple[str, st
         return [(t.name, "term", v.name) for v in outs for t in v.terms]
     in_var = _around(view, "var_decl", view.decls.variables, offset)
     if in_var is not None and re.search(r"=\s*[A-Za-z_]?\w*$", before):
-        return ([(s, "shape", f"({', '.join(SHAPES[s].params)})") for s in SHAPES]
+        return ([(s, "shape", f"({SHAPES[s].signature})") for s in SHAPES]
                 + [(p, "shape", "partition") for p in PARTITIONS])
     return [(k, "keyword", "") for k in KEYWORDS]
 
