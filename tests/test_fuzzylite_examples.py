@@ -4,8 +4,9 @@ holds fuzzylite's outputs (issue 19).
 
 The set and table below record today's state, engine by engine: the engines that match on every
 row must keep matching (|error| <= 1e-6 of the output's range, NaN where fuzzylite gives
-NaN); the others must fail as recorded, so that an engine which starts to import or to
-match is noticed and moved. docs/formats.md (6.5) lists each with its reason, and
+NaN); an engine whose FLD was computed from another engine than its FLL (`DIFFERS`) must
+give pyfuzzylite's outputs on the same FLL; the others must fail as recorded, so that an
+engine which starts to import or to match is noticed and moved. docs/formats.md (6.5) lists each with its reason, and
 `bench/fuzzylite_suite.py` prints the same counts.
 
 Round trips: every engine that imports, exported by us to FLL, FIS and FCL and read back
@@ -23,10 +24,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from peer_support import PEER_ABSENT_REASON, peer_python, requires_peer, run_peer_batch
+from peer_support import (
+    PEER_ABSENT_REASON,
+    peer_python,
+    requires_peer,
+    run_peer,
+    run_peer_batch,
+)
 
 import fuzzydsl
 from fuzzydsl.formats import FormatError, export_model, import_model, read_engine
+from fuzzydsl.formats.engine import Engine
 from fuzzydsl.lang.diagnostics import FuzzyDslError
 
 TOLERANCE = 1e-6  # of the output's range
@@ -48,28 +56,32 @@ MATCH = frozenset({
     "takagi_sugeno/octave/heart_disease_risk.fll",
     "takagi_sugeno/octave/linear_tip_calculator.fll",
     # `default: nan`, imported as `default nan`: NaN in the rows where no rule fires
-    "mamdani/simple_dimmer.fll", "takagi_sugeno/simple_dimmer.fll", "terms/bell.fll",
+    "mamdani/laundry.fll", "mamdani/simple_dimmer.fll", "takagi_sugeno/simple_dimmer.fll", "terms/bell.fll",
     "terms/binary.fll", "terms/concave.fll", "terms/constant.fll", "terms/cosine.fll",
     "terms/gaussian.fll", "terms/gaussian_product.fll", "terms/linear.fll",
     "terms/pi_shape.fll", "terms/ramp.fll", "terms/rectangle.fll", "terms/sigmoid.fll",
     "terms/sigmoid_difference.fll", "terms/sigmoid_product.fll", "terms/spike.fll",
     "terms/trapezoid.fll", "terms/triangle.fll", "terms/zs_shape.fll",
+    # fuzzylite 8's Discrete (our `points`), Arc and SemiEllipse
+    "mamdani/all_terms.fll", "terms/arc.fll", "terms/semi_ellipse.fll",
+    # inputs without terms, read by the linear consequents only
+    "takagi_sugeno/matlab/slcp1.fll", "takagi_sugeno/matlab/slcpp1.fll",
+    "takagi_sugeno/matlab/sltbu_fl.fll",
+    # an output range `0 0` (MATLAB's unset range), nine terms named `out1mf`
+    "takagi_sugeno/matlab/juggler.fll",
 })
+# Engines that import and give pyfuzzylite's outputs on the same FLL, where the FLD beside
+# it was computed from another engine (docs/formats.md, 6.5): checked against pyfuzzylite.
+DIFFERS = {  # engine: why its FLD is not the FLL's
+    # the FLL rounds the points to 3 decimals (0.007 for examples/terms/discrete.py's 0.00666)
+    "terms/discrete.fll": "points rounded",
+}
 REFUSED = {  # engine: what the import's reason says
     "hybrid/obstacle_avoidance.fll": "is sugeno while another is mamdani",
     "hybrid/tipper.fll": "is sugeno while another is mamdani",
-    "mamdani/all_terms.fll": "FLL term kind 'Discrete'",
-    "mamdani/laundry.fll": "FLL term kind 'Discrete'",
-    "takagi_sugeno/matlab/juggler.fll": "finite range with lower < upper",
-    "takagi_sugeno/matlab/slcp1.fll": "input variable 'in1' has no terms",
-    "takagi_sugeno/matlab/slcpp1.fll": "input variable 'in1' has no terms",
-    "takagi_sugeno/matlab/sltbu_fl.fll": "input variable 'control1' has no terms",
     "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely'",
     "takagi_sugeno/approximation.fll": "lock-previous",
-    "terms/arc.fll": "FLL term kind 'Arc'",
-    "terms/discrete.fll": "FLL term kind 'Discrete'",
     "terms/function.fll": "FLL term kind 'Function'",
-    "terms/semi_ellipse.fll": "FLL term kind 'SemiEllipse'",
     "tsukamoto/tsukamoto.fll": "(Tsukamoto is not read)",
 }
 
@@ -92,8 +104,14 @@ def test_every_engine_is_recorded() -> None:
     if EXAMPLES is None:
         pytest.skip(PEER_ABSENT_REASON)
     assert len(ENGINES) == 61
-    assert set(ENGINES) == MATCH | set(REFUSED)
-    assert not MATCH & set(REFUSED)
+    assert set(ENGINES) == MATCH | set(REFUSED) | set(DIFFERS)
+    assert not MATCH & set(REFUSED) and not (MATCH | set(REFUSED)) & set(DIFFERS)
+
+
+def output_spans(engine: Engine) -> np.ndarray:
+    """Each output's range, the scale of the tolerances (1 for a one-point range such as
+    juggler's `0 0`, where the tolerance is then absolute)."""
+    return np.array([v.hi - v.lo if v.hi > v.lo else 1.0 for v in engine.outputs])
 
 
 def _rows(path: Path) -> tuple[list[str], np.ndarray]:
@@ -123,15 +141,23 @@ def test_engine(name: str, tmp_path: Path) -> None:
     n_in = len(ctrl.inputs)
     assert len(header) == n_in + len(ctrl.outputs)
     got, want = ctrl.evaluate_array(data[:, :n_in]), data[:, n_in:]
-    span = np.array([v.hi - v.lo for v in engine.outputs])
-    same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= TOLERANCE * span)
-    bad = np.flatnonzero(~same.all(axis=1))
+    span = output_spans(engine)
+    if name in DIFFERS:  # the FLD is not this FLL's: pyfuzzylite on the FLL is the oracle
+        assert not _same(got, want, span).all(), f"{name} matches its FLD now: record it"
+        peer = run_peer(fll, {v.name: data[:, j] for j, v in enumerate(engine.inputs)})
+        want = np.column_stack([peer[v.name] for v in engine.outputs])
+    bad = np.flatnonzero(~_same(got, want, span).all(axis=1))
     assert bad.size == 0, f"{name}: rows {bad[:5].tolist()} differ, e.g. {got[bad[0]]} " \
                           f"for fuzzylite's {want[bad[0]]}"
 
 
+def _same(got: np.ndarray, want: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """Where two output tables agree: both NaN, or within TOLERANCE of each output's range."""
+    return (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= TOLERANCE * span)
+
+
 # Round trips (issue 19): every engine we import, exported by us and read back by us.
-IMPORTED = sorted(MATCH)
+IMPORTED = sorted(MATCH | set(DIFFERS))
 # What a format cannot carry, refused by our exporter with the construct's name.
 NOT_CARRIED = {
     "fis": {"terms/binary.fll": "shape 'binary'", "terms/concave.fll": "shape 'concave'",
@@ -140,7 +166,10 @@ NOT_CARRIED = {
             "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'",
             "mamdani/octave/investment_portfolio.fll": "no OrMethod for or einstein_sum",
             "mamdani/simple_dimmer_chained.fll": "shape 'cosine'",
-            "mamdani/simple_dimmer_inverse.fll": "shape 'cosine'"},
+            "mamdani/simple_dimmer_inverse.fll": "shape 'cosine'",
+            "mamdani/all_terms.fll": "shape 'ramp'", "terms/arc.fll": "shape 'arc'",
+            "terms/discrete.fll": "shape 'points'", "mamdani/laundry.fll": "shape 'points'",
+            "terms/semi_ellipse.fll": "shape 'semi_ellipse'"},
     # standard FCL writes terms as point lists (and no linear consequents)
     "fcl": {"mamdani/matlab/mam21.fll": "shape 'bell'",
             "mamdani/matlab/mam22.fll": "shape 'bell'",
@@ -177,7 +206,13 @@ NOT_CARRIED = {
             "terms/zs_shape.fll": "shape 'zshape'",
             "mamdani/octave/investment_portfolio.fll": "no ACCU for aggregation einstein_sum",
             "mamdani/simple_dimmer_chained.fll": "shape 'cosine'",
-            "mamdani/simple_dimmer_inverse.fll": "shape 'cosine'"},
+            "mamdani/simple_dimmer_inverse.fll": "shape 'cosine'",
+            "mamdani/all_terms.fll": "shape 'sigmoid'", "terms/arc.fll": "shape 'arc'",
+            "takagi_sugeno/matlab/slcp1.fll": "shape 'gauss_sd'",
+            "takagi_sugeno/matlab/slcpp1.fll": "shape 'zshape'",
+            "takagi_sugeno/matlab/sltbu_fl.fll": "shape 'zshape'",
+            "takagi_sugeno/matlab/juggler.fll": "shape 'bell'",
+            "terms/semi_ellipse.fll": "shape 'semi_ellipse'"},
     "fll": {},
 }
 RESOLUTION = 100  # FIS and FCL store none: fuzzylite and we read a Mamdani output so
@@ -215,7 +250,7 @@ def test_round_trip_through_each_format(name: str, fmt: str, tmp_path: Path) -> 
         fz = re.sub(r"resolution \d+", f"resolution {RESOLUTION}", fz)
     want = _outputs(fz, tmp_path / "engine.fz", x)
     engine = read_engine(fll_of(name).read_text(encoding="utf-8"), name, "fll")
-    span = np.array([v.hi - v.lo for v in engine.outputs])
+    span = output_spans(engine)
     lost = np.zeros_like(want, dtype=bool)
     if fmt == "fis":  # FIS stores no default: where ours is `default nan`, the middle
         lost = np.isnan(want)
@@ -250,14 +285,17 @@ def peer_on_our_fll(tmp_path_factory: pytest.TempPathFactory
 @requires_peer
 @pytest.mark.parametrize("name", IMPORTED)
 def test_our_fll_export_gives_fuzzylites_outputs(
-        name: str, peer_on_our_fll: dict[str, dict[str, np.ndarray] | str]) -> None:
+        name: str, peer_on_our_fll: dict[str, dict[str, np.ndarray] | str],
+        tmp_path: Path) -> None:
     got = peer_on_our_fll[name]
     assert not isinstance(got, str), got
     _, data = _rows(fll_of(name).with_suffix(".fld"))
     engine = read_engine(fll_of(name).read_text(encoding="utf-8"), name, "fll")
     n_in = len(engine.inputs)
     want = data[:, n_in:]
-    span = np.array([v.hi - v.lo for v in engine.outputs])
+    if name in DIFFERS:  # ours, which test_engine finds equal to pyfuzzylite's on the FLL
+        want = _outputs(_imported(name, tmp_path)[0], tmp_path / "engine.fz", data[:, :n_in])
+    span = output_spans(engine)
     columns = list(got.values())  # in output order (an export may rename: `output_`)
     assert len(columns) == len(engine.outputs)
     for o, var in enumerate(engine.outputs):

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from peer_support import fuzzylite_cli, requires_peer_cli
-from test_fuzzylite_examples import ENGINES, EXAMPLES, _rows
+from test_fuzzylite_examples import ENGINES, EXAMPLES, _rows, output_spans
 
 import fuzzydsl
 from fuzzydsl.formats import FormatError, controller_name, import_model, read_engine
@@ -37,18 +37,12 @@ RESOLUTION = 100  # fuzzylite's and our reading of a FIS or FCL Mamdani output
 # The fuzzylite 6 tool itself fails on these (its factory has no Arc nor SemiEllipse).
 CLI_FAILS = frozenset({"terms/arc.fll", "terms/semi_ellipse.fll"})
 
-_BOTH = {  # refused in both formats, for the same reason as the FLL
-    "takagi_sugeno/matlab/slcp1.fll": "input variable 'in1' has no terms",
-    "takagi_sugeno/matlab/slcpp1.fll": "input variable 'in1' has no terms",
-    "takagi_sugeno/matlab/sltbu_fl.fll": "input variable 'control1' has no terms",
-}
 REFUSED = {
-    "fis": {**_BOTH,
+    "fis": {
             "hybrid/obstacle_avoidance.fll": "Type 'hybrid'",
             "hybrid/tipper.fll": "Type 'hybrid'",
-            "mamdani/all_terms.fll": "'discretemf'",
-            "mamdani/laundry.fll": "'discretemf'",
-            "terms/discrete.fll": "'discretemf'",
+            # the FIS rule's index on the output `Detergent` is 0 on the input side
+            "mamdani/laundry.fll": "a rule needs at least one input",
             # its hedges are read; the FIS reader has no Einstein norms
             "mamdani/octave/investment_portfolio.fll": "AggMethod 'einstein_sum'",
             "takagi_sugeno/octave/sugeno_tip_calculator.fll": "a hedge on a conclusion",
@@ -57,22 +51,21 @@ REFUSED = {
             "mamdani/simple_dimmer_inverse.fll": "a rule needs at least one input",
             "takagi_sugeno/approximation.fll": "expected numbers, found [sin(",
             "terms/function.fll": "expected numbers, found [lt(",
-            "takagi_sugeno/matlab/juggler.fll": "Range is [lower upper]",
+            # its nine rules read the one term `out1mf` fuzzylite keeps
+            "takagi_sugeno/matlab/juggler.fll": "AggMethod 'max'",
             # fuzzylite writes AggMethod='max' for `aggregation: none`: ambiguous there
             "takagi_sugeno/octave/heart_disease_risk.fll": "AggMethod 'max'",
             "takagi_sugeno/octave/linear_tip_calculator.fll": "AggMethod 'max'",
             "tsukamoto/tsukamoto.fll": "Type 'tsukamoto'"},
-    "fcl": {**_BOTH,
+    "fcl": {
             "hybrid/obstacle_avoidance.fll": "outputs with different METHODs",
             "hybrid/tipper.fll": "outputs with different METHODs",
-            "mamdani/all_terms.fll": "only point lists with heights 0 and 1",
-            "mamdani/laundry.fll": "only point lists with heights 0 and 1",
-            "terms/discrete.fll": "only point lists with heights 0 and 1",
             "mamdani/octave/investment_portfolio.fll": "ACCU : ESUM",
             "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely' on a conclusion",
             "takagi_sugeno/approximation.fll": "DEFAULT ... | NC",
             "terms/function.fll": "FCL term kind 'Function'",
-            "takagi_sugeno/matlab/juggler.fll": "finite lower < upper",
+            # nine terms named `out1mf`, which only our FLL reader reads as fuzzylite does
+            "takagi_sugeno/matlab/juggler.fll": "term 'out1mf' of 'theta' is declared twice",
             "tsukamoto/tsukamoto.fll": "does not suit METHOD"},
 }
 CASES = [(name, fmt) for fmt in ("fis", "fcl") for name in ENGINES]
@@ -138,7 +131,7 @@ def test_fuzzylite_export_imports(name: str, fmt: str, converted: Path, tmp_path
     x, fld = data[:, :len(ctrl.inputs)], data[:, len(ctrl.inputs):]
     got = ctrl.evaluate_array(x)
     want = _fll_at_format_resolution(name, tmp_path).evaluate_array(x)
-    span = np.array([v.hi - v.lo for v in engine.outputs])
+    span = output_spans(engine)
     # FIS has no default: where the FLL's `default nan` answers, the import gives the middle
     no_default = np.isnan(want) & (fmt == "fis")
     mid = np.broadcast_to([0.5 * (v.lo + v.hi) for v in engine.outputs], got.shape)

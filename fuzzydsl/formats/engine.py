@@ -175,7 +175,10 @@ def checked(engine: Engine) -> Engine:
         if var.name in seen:
             raise FormatError(f"variable '{var.name}' is declared twice", var.span)
         seen.add(var.name)
-        if not (math.isfinite(var.lo) and math.isfinite(var.hi) and var.lo < var.hi):
+        # A Sugeno output without terms may be one point (the .fz language's rule).
+        point = (engine.kind == "sugeno" and var in engine.outputs and var.lo == var.hi
+                 and all(t.shape in SUGENO_TERM_KINDS for t in var.terms))
+        if not (math.isfinite(var.lo) and math.isfinite(var.hi) and (var.lo < var.hi or point)):
             raise FormatError(f"the range of '{var.name}' needs finite lower < upper, got "
                               f"[{number(var.lo)}, {number(var.hi)}]", var.span)
         if var.default is not None and math.isinf(var.default):
@@ -190,14 +193,18 @@ def checked(engine: Engine) -> Engine:
             terms.add(term.name)
             for value in term.params:
                 finite(value, term.span or var.span, f"a parameter of term '{term.name}'")
-            problems = SHAPES[term.shape].validate(term.params) if term.shape in SHAPES else []
+            shape = SHAPES.get(term.shape)
+            arity = shape.arity_problem(len(term.params)) if shape is not None else None
+            if arity is not None:
+                raise FormatError(f"term '{term.name}': {arity}", term.span or var.span)
+            problems = shape.validate(term.params) if shape is not None else []
             if problems:
                 raise FormatError(f"term '{term.name}': invalid {term.shape} parameters: "
                                   f"{problems[0]}", term.span or var.span)
     for var in engine.inputs:
-        if not var.terms:  # fuzzylite keeps such an input (MATLAB's slcp1); .fz cannot
+        if not var.terms and engine.kind == "mamdani":  # Sugeno: read by linear terms
             raise FormatError(f"input variable '{var.name}' has no terms", var.span,
-                              "a fuzzydsl input needs terms")
+                              "a Mamdani controller reads its inputs only through terms")
     concluded = {c.output for rule in engine.rules for c in rule.conclusions}
     for var in engine.outputs:
         if var.name not in concluded:

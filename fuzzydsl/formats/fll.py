@@ -18,6 +18,7 @@ from ..lang.diagnostics import Span
 from ..lang.hedges import ANY, HEDGE_WORDS
 from ..lang.ir import CONDITIONS, AndCond, AnyCond, Condition, IsCond, NotCond, OrCond
 from ..lang.visitor import NodeVisitor
+from ..lang.wording import plural
 from .engine import (
     MAX_NESTING,
     Conclusion,
@@ -81,6 +82,8 @@ def term_text(term: Term) -> str:
         params = (p[1], p[0], p[2], p[3])  # falling right: sigmoid(a2, c2) is (c2 a2)
     elif term.shape == "binary":  # FLL's direction is a point: its infinity says the side
         kind, params = "Binary", (p[0], math.copysign(math.inf, p[1]))
+    elif term.shape == "points":
+        kind, params = "Discrete", p  # x1 y1 x2 y2 ...: the same flat list
     elif term.shape == "constant":
         kind, params = "Constant", p
     elif term.shape == "linear":
@@ -93,22 +96,27 @@ def term_text(term: Term) -> str:
 # Our shapes whose parameters FLL writes in the same order, by their FLL kind.
 FLL_SAME_ORDER = {"zshape": "ZShape", "sshape": "SShape", "pishape": "PiShape",
                   "ramp": "Ramp", "cosine": "Cosine", "concave": "Concave", "spike": "Spike",
-                  "gauss2": "GaussianProduct"}
+                  "gauss2": "GaussianProduct", "arc": "Arc", "semi_ellipse": "SemiEllipse"}
 FLL_SAME_ORDER_IN = {v: k for k, v in FLL_SAME_ORDER.items()}
 FLL_ARITY = {"Triangle": 3, "Trapezoid": 4, "Gaussian": 2, "Bell": 3, "Sigmoid": 2,
              "Rectangle": 2, "Constant": 1, "ZShape": 2, "SShape": 2, "PiShape": 4, "Ramp": 2,
              "Cosine": 2, "Concave": 2, "Spike": 2, "Binary": 2, "SigmoidProduct": 4,
-             "SigmoidDifference": 4, "GaussianProduct": 4}
+             "SigmoidDifference": 4, "GaussianProduct": 4, "Arc": 2, "SemiEllipse": 2}
+# Term kinds whose parameter lists have no fixed length (and what they are).
+FLL_LISTS = {"Linear": "coefficients", "Discrete": "x y pairs"}
+FLL_KINDS = (*FLL_ARITY, *FLL_LISTS)
 
 
 def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) -> Term:
     """Our term for an FLL term kind and its parameters (heights other than 1 refused)."""
     if kind == "Linear":
         return Term(name, "linear", tuple(params), span)
+    if kind == "Discrete":
+        return _discrete_from_fll(name, params, span)
     arity = FLL_ARITY.get(kind)
     if arity is None:
         raise FormatError(f"FLL term kind '{kind}' has no fuzzydsl counterpart", span,
-                          f"fuzzydsl reads: {', '.join([*FLL_ARITY, 'Linear'])}")
+                          f"fuzzydsl reads: {', '.join(FLL_KINDS)}")
     if len(params) not in (arity, arity + 1):
         raise FormatError(f"a {kind} takes {arity} parameters (and an optional height), "
                           f"got {len(params)}", span)
@@ -120,6 +128,8 @@ def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) 
         return _binary_from_fll(name, p, span)
     for value in p:  # only Binary's direction may be infinite
         finite(value, span, f"a parameter of term '{name}'")
+    if kind == "SemiEllipse":  # fuzzylite orders its ends itself; ours are start < end
+        return Term(name, "semi_ellipse", (min(p), max(p)), span)
     if kind in FLL_SAME_ORDER_IN:
         return Term(name, FLL_SAME_ORDER_IN[kind], tuple(p), span)
     if kind in ("SigmoidProduct", "SigmoidDifference"):  # left rising falling right
@@ -139,6 +149,21 @@ def term_from_fll(name: str, kind: str, params: list[float], span: Span | None) 
         return Term(name, "singleton" if p[0] == p[1] else "rect",
                     (p[0],) if p[0] == p[1] else tuple(p), span)
     return Term(name, "constant", tuple(p), span)
+
+
+def _discrete_from_fll(name: str, params: list[float], span: Span | None) -> Term:
+    """FLL `Discrete x1 y1 ... xn yn [height]`: our point list (heights other than 1
+    refused, as for every term)."""
+    if len(params) % 2:
+        if params[-1] != 1.0:
+            raise FormatError(f"term '{name}' has height {number(params[-1])}; fuzzydsl "
+                              "terms have height 1", span)
+        params = params[:-1]
+    for value in params:
+        finite(value, span, f"a parameter of term '{name}'")
+    if not params:
+        raise FormatError(f"term '{name}': a Discrete term needs x y pairs", span)
+    return Term(name, "points", tuple(params), span)
 
 
 def linear_with_constant(term: Term, n_inputs: int) -> Term:
@@ -492,7 +517,7 @@ def _flag(section: _Section, key: str, default: bool) -> tuple[bool, Span]:
     return value == "true", span
 
 
-def _range(src: SourceText, section: _Section) -> tuple[float, float]:
+def _range(src: SourceText, section: _Section, point: bool = False) -> tuple[float, float]:
     got = section.one("range")
     if got is None:
         raise FormatError(f"{section.kind} '{section.name}' has no range", section.span)
@@ -503,10 +528,25 @@ def _range(src: SourceText, section: _Section) -> tuple[float, float]:
     # Checked together below, with the range's own message.
     lo = parse_number(lo_t, lo_s, allow_nan=True, allow_inf=True)
     hi = parse_number(hi_t, hi_s, allow_nan=True, allow_inf=True)
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi or (lo == hi and not point):
         raise FormatError(f"fuzzydsl needs a finite range with lower < upper, got {value}",
                           span)
     return lo, hi
+
+
+def _last_of_each_name(terms: tuple[Term, ...], var: str, notes: list[str]
+                       ) -> tuple[Term, ...]:
+    """One term per name, the last one given: pyfuzzylite's rules read the last term of a
+    repeated name (MATLAB's juggler, converted, names nine terms `out1mf`)."""
+    kept: dict[str, Term] = {}
+    for t in terms:
+        kept.pop(t.name, None)
+        kept[t.name] = t
+    if len(kept) < len(terms):
+        dropped = len(terms) - len(kept)
+        notes.append(f"'{var}': {plural(dropped, 'earlier term')} of a repeated name left "
+                     "out (fuzzylite's rules read the last)")
+    return tuple(kept.values())
 
 
 def _terms(src: SourceText, section: _Section) -> tuple[Term, ...]:
@@ -515,9 +555,9 @@ def _terms(src: SourceText, section: _Section) -> tuple[Term, ...]:
         tok = Tokens.of_line(src, line, value, col)
         name, _ = tok.take("a term name")
         kind, kind_span = tok.take("a term kind")
-        if kind not in FLL_ARITY and kind != "Linear":
+        if kind not in FLL_KINDS:
             raise FormatError(f"FLL term kind '{kind}' has no fuzzydsl counterpart", kind_span,
-                              f"fuzzydsl reads: {', '.join([*FLL_ARITY, 'Linear'])}")
+                              f"fuzzydsl reads: {', '.join(FLL_KINDS)}")
         params = []
         while tok.peek() is not None:
             text, p_span = tok.take("a parameter")
@@ -551,6 +591,7 @@ def read_fll(text: str, file: str) -> Engine:
         description = described[0]
     inputs: list[Variable] = []
     outputs: list[Variable] = []
+    notes: list[str] = []
     for s in sections:
         if s.kind in ("InputVariable", "OutputVariable"):
             enabled, span = _flag(s, "enabled", True)
@@ -558,15 +599,16 @@ def read_fll(text: str, file: str) -> Engine:
                 raise FormatError(f"disabled variable '{s.name}': remove it", span)
         if s.kind == "InputVariable":
             lo, hi = _range(src, s)
-            inputs.append(Variable(s.name, lo, hi, _terms(src, s), s.span))
+            inputs.append(Variable(s.name, lo, hi, _last_of_each_name(_terms(src, s), s.name,
+                                                                      notes), s.span))
     kinds: dict[str, str] = {}
     aggregations: dict[str, str] = {}
     defuzzifiers: dict[str, str] = {}
     for s in sections:
         if s.kind != "OutputVariable":
             continue
-        lo, hi = _range(src, s)
-        terms = _terms(src, s)
+        lo, hi = _range(src, s, point=True)  # a Mamdani output's range is checked below
+        terms = _last_of_each_name(_terms(src, s), s.name, notes)
         locked, lock_span = _flag(s, "lock-previous", False)
         if locked:
             raise FormatError("lock-previous: true (an output that remembers its last value) "
@@ -650,7 +692,7 @@ def read_fll(text: str, file: str) -> Engine:
     return checked(Engine(name=name, kind=kind, inputs=tuple(inputs), outputs=tuple(outputs),
                   rules=tuple(rules), and_op=and_op, or_op=or_op, implication=implication,
                   aggregation=aggregation, defuzzifier=next(iter(defuzzifiers.values())),
-                  description=description))
+                  description=description, notes=tuple(notes)))
 
 
 def _output_section(sections: list[_Section], name: str) -> _Section:

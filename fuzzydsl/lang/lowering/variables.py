@@ -76,7 +76,11 @@ class VariableLowering(Lowering):
             elif child is not None:
                 unit = child
         lo, hi = self.num(universe.lo), self.num(universe.hi)
-        self._check_universe(lo.value, hi.value, self.span(universe.meta))
+        # An output without terms (Sugeno) may be one point, [0, 0], as MATLAB writes a range
+        # nobody set: nothing is evaluated over it.
+        point = str(role) == "output" and decls is None and lo.value == hi.value
+        if not point:
+            self._check_universe(lo.value, hi.value, self.span(universe.meta))
         terms: list[ir.Term] = []
         declared: set[str] = set()
         if decls is not None:
@@ -131,9 +135,9 @@ class VariableLowering(Lowering):
                 continue
             params = [self.value(a) for a in decl.args]
             shape = SHAPES[fn]
-            if len(params) != len(shape.params):
-                self.sink.error("arity", f"'{fn}' takes {len(shape.params)} parameters "
-                                f"({', '.join(shape.params)}), got {len(params)}", fn_span)
+            problem = shape.arity_problem(len(params))
+            if problem is not None:
+                self.sink.error("arity", problem, fn_span)
                 continue
             if any(math.isnan(p.value) for p in params):
                 continue  # a parameter that failed to evaluate is reported already
