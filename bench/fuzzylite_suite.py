@@ -109,7 +109,9 @@ def run_engine(fll: Path, folder: Path, tol: float) -> Outcome:
     want = data[:, n_in:]
     span = np.array([v.hi - v.lo for v in engine.outputs], dtype=np.float64)
     scale = np.where(np.isfinite(span) & (span > 0), span, 1.0)
-    same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= tol * scale)
+    with np.errstate(invalid="ignore"):  # inf - inf: the same infinity is equal below
+        near = np.abs(got - want) <= tol * scale
+    same = (np.isnan(got) & np.isnan(want)) | (got == want) | near
     at_nan = ~same.all(axis=1) & (same | np.isnan(want)).all(axis=1)
     return Outcome(name, None, int(same.all(axis=1).sum()), data.shape[0], int(at_nan.sum()))
 

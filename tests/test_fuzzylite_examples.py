@@ -51,10 +51,12 @@ MATCH = frozenset({
     "terms/pi_shape.fll", "terms/ramp.fll", "terms/rectangle.fll", "terms/sigmoid.fll",
     "terms/sigmoid_difference.fll", "terms/sigmoid_product.fll", "terms/spike.fll",
     "terms/trapezoid.fll", "terms/triangle.fll", "terms/zs_shape.fll",
+    # hybrid: Mamdani and Sugeno outputs side by side (`kind sugeno for tsTip`)
+    "hybrid/obstacle_avoidance.fll", "hybrid/tipper.fll",
+    # Tsukamoto: each rule's value is its monotone term's inverse at the rule's degree
+    "tsukamoto/tsukamoto.fll",
 })
 REFUSED = {  # engine: what the import's reason says
-    "hybrid/obstacle_avoidance.fll": "is sugeno while another is mamdani",
-    "hybrid/tipper.fll": "is sugeno while another is mamdani",
     "mamdani/all_terms.fll": "FLL term kind 'Discrete'",
     "mamdani/laundry.fll": "FLL term kind 'Discrete'",
     "mamdani/simple_dimmer_chained.fll": "'Power' is not an input variable",
@@ -70,7 +72,6 @@ REFUSED = {  # engine: what the import's reason says
     "terms/discrete.fll": "FLL term kind 'Discrete'",
     "terms/function.fll": "FLL term kind 'Function'",
     "terms/semi_ellipse.fll": "FLL term kind 'SemiEllipse'",
-    "tsukamoto/tsukamoto.fll": "(Tsukamoto is not read)",
 }
 
 
@@ -94,6 +95,14 @@ def test_every_engine_is_recorded() -> None:
     assert len(ENGINES) == 61
     assert set(ENGINES) == MATCH | set(REFUSED)
     assert not MATCH & set(REFUSED)
+
+
+def close(got: np.ndarray, want: np.ndarray, tol: np.ndarray | float) -> np.ndarray:
+    """Where got matches want: NaN for NaN, the same infinity (Tsukamoto's inverse of a
+    sigmoid at degree 1), else within tol."""
+    with np.errstate(invalid="ignore"):  # inf - inf
+        near = np.abs(got - want) <= tol
+    return (np.isnan(got) & np.isnan(want)) | (got == want) | near
 
 
 def _rows(path: Path) -> tuple[list[str], np.ndarray]:
@@ -124,7 +133,7 @@ def test_engine(name: str, tmp_path: Path) -> None:
     assert len(header) == n_in + len(ctrl.outputs)
     got, want = ctrl.evaluate_array(data[:, :n_in]), data[:, n_in:]
     span = np.array([v.hi - v.lo for v in engine.outputs])
-    same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= TOLERANCE * span)
+    same = close(got, want, TOLERANCE * span)
     bad = np.flatnonzero(~same.all(axis=1))
     assert bad.size == 0, f"{name}: rows {bad[:5].tolist()} differ, e.g. {got[bad[0]]} " \
                           f"for fuzzylite's {want[bad[0]]}"
@@ -137,7 +146,9 @@ NOT_CARRIED = {
     "fis": {"terms/binary.fll": "shape 'binary'", "terms/concave.fll": "shape 'concave'",
             "terms/cosine.fll": "shape 'cosine'", "terms/ramp.fll": "shape 'ramp'",
             "terms/spike.fll": "shape 'spike'", "mamdani/obstacle_avoidance.fll": "shape 'ramp'",
-            "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'"},
+            "takagi_sugeno/obstacle_avoidance.fll": "shape 'ramp'",
+            "hybrid/obstacle_avoidance.fll": "no hybrid", "hybrid/tipper.fll": "no hybrid",
+            "tsukamoto/tsukamoto.fll": "no Tsukamoto"},
     # standard FCL writes terms as point lists (and no linear consequents)
     "fcl": {"mamdani/matlab/mam21.fll": "shape 'bell'",
             "mamdani/matlab/mam22.fll": "shape 'bell'",
@@ -171,7 +182,9 @@ NOT_CARRIED = {
             "terms/sigmoid_difference.fll": "shape 'dsigmoid'",
             "terms/sigmoid_product.fll": "shape 'psigmoid'",
             "terms/spike.fll": "shape 'spike'",
-            "terms/zs_shape.fll": "shape 'zshape'"},
+            "terms/zs_shape.fll": "shape 'zshape'",
+            "hybrid/obstacle_avoidance.fll": "no hybrid", "hybrid/tipper.fll": "no hybrid",
+            "tsukamoto/tsukamoto.fll": "no Tsukamoto"},
     "fll": {},
 }
 RESOLUTION = 100  # FIS and FCL store none: fuzzylite and we read a Mamdani output so
@@ -215,8 +228,8 @@ def test_round_trip_through_each_format(name: str, fmt: str, tmp_path: Path) -> 
         lost = np.isnan(want)
         mid = np.broadcast_to([0.5 * (v.lo + v.hi) for v in engine.outputs], want.shape)
         np.testing.assert_array_equal(got[lost], mid[lost])
-    same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= 1e-12 * span)
-    assert (same | lost).all(), f"{name} through {fmt}: {np.abs(got - want)[~same].max()}"
+    same = close(got, want, 1e-12 * span)
+    assert (same | lost).all(), f"{name} through {fmt}: {got[~same]} for {want[~same]}"
 
 
 def fll_of(name: str) -> Path:
@@ -256,8 +269,7 @@ def test_our_fll_export_gives_fuzzylites_outputs(
     assert len(columns) == len(engine.outputs)
     for o, var in enumerate(engine.outputs):
         mine = columns[o]
-        same = (np.isnan(mine) & np.isnan(want[:, o])) | (
-            np.abs(mine - want[:, o]) <= TOLERANCE * span[o])
+        same = close(mine, want[:, o], TOLERANCE * span[o])
         bad = np.flatnonzero(~same)
         assert bad.size == 0, f"{name} {var.name}: rows {bad[:5].tolist()}: " \
                               f"{mine[bad[:3]]} for the FLD's {want[bad[:3], o]}"

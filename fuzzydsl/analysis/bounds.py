@@ -19,7 +19,9 @@ import numpy as np
 from ..backends.systems import AssignStage, GraphPlan, InstanceStage
 from ..compiler.plan import ControllerPlan
 from ..lang import ir
+from ..lang.membership import SHAPES
 from ..lang.operators import Defuzzifier
+from ..lang.tsukamoto import INVERSES
 from ..lang.visitor import NodeVisitor
 from .completeness import output_rules
 
@@ -46,12 +48,12 @@ def controller_bounds(plan: ControllerPlan, may_idle: Mapping[str, bool],
     for o, name in enumerate(plan.outputs):
         rules = output_rules(plan, o)
         default = float(plan.default[o])
-        if plan.kind == "mamdani":
+        if plan.kind_of(o) == "mamdani":
             grid = plan.out_grid[o]
             iv = (float(grid.min()), float(grid.max()))
         else:
-            each = []
-            for r in rules.tolist():
+            each = [] if plan.kind_of(o) != "tsukamoto" else _tsukamoto_ends(plan, o, rules)
+            for r in rules.tolist() if plan.kind_of(o) != "tsukamoto" else []:
                 c = float(plan.cons[r, o])
                 lo = hi = c
                 if plan.cons_linear is not None:
@@ -60,7 +62,7 @@ def controller_bounds(plan: ControllerPlan, may_idle: Mapping[str, bool],
                         lo += min(k * a, k * b)
                         hi += max(k * a, k * b)
                 each.append((lo, hi, float(plan.rule_weight[r])))
-            if plan.defuzz_code == Defuzzifier.WEIGHTED_SUM:
+            if plan.defuzz_of(o) == Defuzzifier.WEIGHTED_SUM:
                 iv = (sum(min(0.0, lo * w) for lo, _, w in each),
                       sum(max(0.0, hi * w) for _, hi, w in each))
             elif each:
@@ -73,6 +75,20 @@ def controller_bounds(plan: ControllerPlan, may_idle: Mapping[str, bool],
         if idle and not math.isnan(default):
             iv = hull(iv, (default, default))
         out.append(iv)
+    return out
+
+
+def _tsukamoto_ends(plan: ControllerPlan, o: int, rules: np.ndarray
+                    ) -> list[tuple[float, float, float]]:
+    """(lo, hi, weight) of each Tsukamoto rule's value: its term's inverse is monotone, so
+    its values lie between those at degrees 0 and 1."""
+    out = []
+    for r in rules.tolist():
+        t = int(plan.cons_term[r, o])
+        inverse = INVERSES[SHAPES.by_code(int(plan.out_term_shape[o][t])).name]
+        p = plan.out_term_params[o][t, :len(inverse.params)]
+        ends = inverse.formula(np.array([0.0, 1.0]), *p)
+        out.append((float(ends.min()), float(ends.max()), float(plan.rule_weight[r])))
     return out
 
 

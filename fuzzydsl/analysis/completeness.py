@@ -37,7 +37,7 @@ class Completeness:
 
 def output_rules(plan: ControllerPlan, o: int) -> np.ndarray:
     """Indices of the rules that give output `o` a value."""
-    if plan.kind == "mamdani":
+    if plan.kind_of(o) in ("mamdani", "tsukamoto"):
         return np.flatnonzero(plan.cons_term[:, o] >= 0)
     return np.flatnonzero(plan.cons_mask[:, o])
 

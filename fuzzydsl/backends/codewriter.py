@@ -27,6 +27,7 @@ from ..lang import ir
 from ..lang.diagnostics import Span
 from ..lang.membership import SHAPES, Shape, ShapeCode
 from ..lang.operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
+from ..lang.tsukamoto import INVERSES
 from . import mamdani, nan_policy
 from .systems import AssignStage, GraphPlan, InstanceStage
 
@@ -315,11 +316,41 @@ class ControllerWriter(Writer):
         for j in range(len(p.inputs)):
             self.assign(f"x_{j}", self.clamp(f"x_{j}", self.lit(p.input_lo[j]),
                                              self.lit(p.input_hi[j])))
+        if p.parts:
+            self.hybrid_outputs()
+        else:
+            self.outputs()
+        self.nan_end()
+        return self.lines
+
+    def hybrid_outputs(self) -> None:
+        """Each part of a hybrid controller in turn, its outputs kept as h_<controller's
+        index> (the next part writes y_0, ... again), then moved into place."""
+        whole = self.plan
+        for part in whole.parts:
+            self.plan, self.tun = part.plan, tunable(part.plan)
+            self.reads = (nan_policy.rule_reads(part.plan) if part.plan.nan_policy == "ignore"
+                          else None)
+            self.outputs()
+            for local, o in enumerate(part.outputs):
+                self.assign(f"h_{o}", f"y_{local}")
+        self.plan, self.tun = whole, tunable(whole)
+        self.reads = nan_policy.rule_reads(whole) if whole.nan_policy == "ignore" else None
+        for o in range(len(whole.outputs)):
+            self.assign(f"y_{o}", f"h_{o}")
+
+    def outputs(self) -> None:
+        """The memberships, the firing strengths and y_0, ... of a single-kind plan."""
+        p = self.plan
         self.memberships()
         if p.kind == "mamdani":
             self.firing([r for r in range(p.n_rules) if (p.cons_term[r] >= 0).any()])
             for o in range(len(p.outputs)):
                 self.mamdani_output(o)
+        elif p.kind == "tsukamoto":
+            self.firing([r for r in range(p.n_rules) if (p.cons_term[r] >= 0).any()])
+            for o in range(len(p.outputs)):
+                self.tsukamoto_output(o)
         else:
             grid_outputs = self.grid_outputs()
             rest = [o for o in range(len(p.outputs)) if o not in grid_outputs]
@@ -327,8 +358,6 @@ class ControllerWriter(Writer):
                 self.firing([r for r in range(p.n_rules) if p.cons_mask[r, rest].any()])
             for o in rest:
                 self.weighted_output(o)
-        self.nan_end()
-        return self.lines
 
     # ---- the NaN policy (fuzzydsl.backends.nan_policy): at the start, per rule, at the end -------
     def nan_start(self) -> None:
@@ -486,7 +515,7 @@ class ControllerWriter(Writer):
             text = p.rule_text[r] if r < len(p.rule_text) else f"rule {r + 1}"
             self.assign(f"f_{r}", f"({fire}) * {self.weight(r)}", span=span, note=text)
             self.nan_drop(r)
-            if p.kind == "mamdani":  # NaN degrees (NaN inputs) count as not fired
+            if p.kind in ("mamdani", "tsukamoto"):  # NaN degrees (NaN inputs): not fired
                 self.assign_if(self.is_nan(f"f_{r}"), f"f_{r}", self.lit(0.0))
 
     def weighted_output(self, o: int) -> None:
@@ -503,6 +532,27 @@ class ControllerWriter(Writer):
                        for j, c in enumerate(p.cons_linear[r, o].tolist())]
                 value = f"({value} + {tree_sum(lin)})" if lin else value
             terms.append(f"f_{r} * {value}")
+        self.assign("num", tree_sum(terms))
+        self.assign("den", tree_sum([f"f_{r}" for r in rules]))
+        self._finish(o, "num", "den")
+
+    def tsukamoto_output(self, o: int) -> None:
+        """`tsukamoto.tsukamoto_outputs` for output o: z_r, the inverse of rule r's term at
+        its strength f_r, spelled as a membership; a rule that does not fire adds 0."""
+        p = self.plan
+        rules = [r for r in range(p.n_rules) if p.cons_term[r, o] >= 0]
+        if not rules:
+            self.assign(f"y_{o}", self.default(o))
+            return
+        zero = self.lit(0.0)
+        terms = []
+        for r in rules:
+            t = int(p.cons_term[r, o])
+            inverse = INVERSES[SHAPES.by_code(int(p.out_term_shape[o][t])).name]
+            params = [self.lit(float(v))
+                      for v in p.out_term_params[o][t, :len(inverse.params)]]
+            self.membership(inverse, f"f_{r}", params, f"z_{r}")
+            terms.append(f"f_{r} * ({self.select(f'f_{r} > {zero}', f'z_{r}', zero)})")
         self.assign("num", tree_sum(terms))
         self.assign("den", tree_sum([f"f_{r}" for r in rules]))
         self._finish(o, "num", "den")

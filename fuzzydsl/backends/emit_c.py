@@ -323,7 +323,8 @@ class CController(CSpelling, ControllerWriter):
     def membership(self, shape: Shape, x: str, params: list[str], mu: str) -> None:
         holes = [f"p{k}__" for k in range(len(params))]
         self.subst = {"x__": x, "mu__": mu, **dict(zip(holes, params, strict=True))}
-        t = int(mu.removeprefix("mu_"))
+        # a term's membership mu_<t>; else a Tsukamoto inverse z_<rule>, of no input term
+        t = int(mu.removeprefix("mu_")) if mu.startswith("mu_") else len(self.term_spans)
         try:
             tree = ast.parse("\n".join(shape.scalar_lines("x__", holes, "mu__")))
             self.to_c.statements(tree.body, self)

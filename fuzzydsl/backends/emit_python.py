@@ -26,6 +26,7 @@ from ..compiler.plan import ControllerPlan
 from ..lang import norms
 from ..lang.membership import SHAPES, Shape
 from ..lang.operators import Aggregation, Implication, SNorm, TNorm
+from ..lang.tsukamoto import INVERSES
 from . import mamdani, nan_policy
 from .codewriter import ControllerWriter, GraphWriter, Norm, PythonStatements
 from .systems import GraphPlan, InstanceStage
@@ -80,9 +81,9 @@ def _norm_functions(controllers: list[ControllerPlan]) -> list[Callable[..., Any
             used.append(norms.TNORM_FORMS[p.and_code])
         if p.or_code not in _OWN_SNORMS:
             used.append(norms.SNORM_FORMS[p.or_code])
-        if p.kind == "mamdani" and p.implication_code not in _OWN_IMPLICATIONS:
+        if p.kind in ("mamdani", "hybrid") and p.implication_code not in _OWN_IMPLICATIONS:
             used.append(norms.IMPLICATION_FORMS[p.implication_code])
-        if p.kind == "mamdani" and p.aggregation_code not in _OWN_AGGREGATIONS:
+        if p.kind in ("mamdani", "hybrid") and p.aggregation_code not in _OWN_AGGREGATIONS:
             used.append(norms.AGGREGATION_FORMS[p.aggregation_code])
     return list(dict.fromkeys(used))
 
@@ -123,7 +124,7 @@ def _copied(funcs: Iterable[Callable[..., Any]]) -> str:
 
 def _shape_functions() -> str:
     """Every registered shape's NumPy form, with the functions it calls."""
-    return _copied(f for shape in SHAPES.values()
+    return _copied(f for shape in (*SHAPES.values(), *INVERSES.values())
                    for f in (shape.formula, *shape.formula_support))
 
 
@@ -303,7 +304,7 @@ def emit_module(source: str, controllers: list[ControllerPlan], systems: list[Gr
         shapes += "\n\n\n" + _copied(used)
     parts = [HEADER.format(source=source, slots=slot_names, values=slot_values,
                            nan_hint=nan_policy.HINT, shapes=shapes), ""]
-    if any(p.kind == "mamdani" for p in controllers):
+    if any(p.kind in ("mamdani", "hybrid") for p in controllers):
         parts.append(_mamdani_support(used))
     for plan in controllers:
         parts.extend(_ControllerWriter(plan).write())

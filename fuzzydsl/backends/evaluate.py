@@ -21,6 +21,7 @@ from ..lang.operators import SUGENO_METHODS, Defuzzifier, SNorm, TNorm
 from ..lang.wording import plural
 from . import nan_policy
 from .mamdani import mamdani_outputs
+from .tsukamoto import tsukamoto_outputs
 
 F64 = NDArray[np.float64]
 B = NDArray[np.bool_]
@@ -388,6 +389,8 @@ def _evaluate_block(plan: ControllerPlan, x: F64, slots: F64 | None, group: int)
     mu = memberships(plan, xc, r.params)
     if plan.kind == "mamdani":
         return mamdani_outputs(plan, firing(plan, mu, r.weight), r.default)
+    if plan.kind == "tsukamoto":
+        return tsukamoto_outputs(plan, firing(plan, mu, r.weight), r.default)
     return _sugeno(plan, xc, mu, r)
 
 
@@ -403,6 +406,11 @@ def evaluate_plan(plan: ControllerPlan, x: F64, slots: F64 | None = None, *,
     if x.ndim != 2 or x.shape[1] != len(plan.inputs):
         raise ValueError(f"controller '{plan.name}' takes {plural(len(plan.inputs), 'input')} "
                          f"({', '.join(plan.inputs)}), got {x.shape[-1]}")
+    if plan.parts:  # a hybrid controller: each kind's outputs from its own plan
+        out = np.empty((n, len(plan.outputs)))
+        for part in plan.parts:
+            out[:, part.outputs] = evaluate_plan(part.plan, x, slots, slot_group=slot_group)
+        return out
     s = None if slots is None else np.asarray(slots, dtype=np.float64)
     group = slot_group
     if (s is not None and s.ndim == 2 and s.shape[0] * group != n
@@ -452,6 +460,8 @@ def _masked_outputs(plan: ControllerPlan, x: F64, slots: F64 | None, mask: B) ->
     mu = memberships(general, xc, r.params)
     if plan.kind == "mamdani":
         return mamdani_outputs(general, firing(general, mu, weight), r.default)
+    if plan.kind == "tsukamoto":
+        return tsukamoto_outputs(general, firing(general, mu, weight), r.default)
     return _sugeno(general, xc, mu, Resolved(r.params, r.cons, weight, r.default))
 
 

@@ -324,7 +324,7 @@ def _plot_explain(args: argparse.Namespace, model: api.LoadedModel) -> None:
     from ..review import plot
 
     compiled = api.compile(model)
-    mamdani = [n for n, c in compiled.controllers.items() if c.plan.kind == "mamdani"]
+    mamdani = [n for n, c in compiled.controllers.items() if c.plan.kind in ("mamdani", "hybrid")]
     name = args.controller or (mamdani[0] if mamdani else None)
     if name is None:
         raise plot.PlotError("the model has no Mamdani controller: --what explain draws "

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import assert_never
 
 import numpy as np
@@ -15,7 +15,7 @@ from ..lang.membership import SHAPES, evaluate
 from ..lang.operators import Aggregation, Defuzzifier, Implication, SNorm, TNorm
 from ..lang.slots import SlotTable, cell_value
 from ..lang.visitor import NodeVisitor
-from .plan import MAX_PARAMS, ControllerPlan, GridBlock, SlotTarget, frozen
+from .plan import MAX_PARAMS, ControllerPlan, GridBlock, PlanPart, SlotTarget, frozen
 
 MAX_CLAUSES_PER_RULE = 4096
 
@@ -122,7 +122,7 @@ class _ControllerCompiler:
         axis_terms = [self.ports[b][1] for b in bindings]
         by_key = {c.key: c for c in table.cells}
         owner = self.ctrl.name if use.copy_ else None
-        mamdani = self.ctrl.kind == "mamdani"
+        mamdani = self.ctrl.concludes_terms(use.output)  # cells name output terms
         out_terms = self.model.variables[self.ctrl.outputs[o].var].term_names()
         cells: list[tuple[Clause, ir.Cell, tuple[str, ...]]] = []
         full = True
@@ -300,8 +300,8 @@ class _ControllerCompiler:
                 default_out.append(o)
         out_grid: list[np.ndarray] = []
         out_mu: list[np.ndarray] = []
-        if ctrl.kind == "mamdani":
-            for p in ctrl.outputs:
+        for p in ctrl.outputs:
+            if ctrl.kind_of(p.name) == "mamdani":
                 var = self.model.variables[p.var]
                 # Midpoints of `resolution` equal cells, as fuzzylite's integral defuzzifiers.
                 step = (var.hi.value - var.lo.value) / var.grid_points
@@ -311,6 +311,20 @@ class _ControllerCompiler:
                        for t in var.terms]
                 out_grid.append(frozen(grid))
                 out_mu.append(frozen(np.asarray(mus)))
+            elif ctrl.hybrid:  # another kind's output of a hybrid controller has no grid
+                out_grid.append(frozen(np.zeros(0)))
+                out_mu.append(frozen(np.zeros((0, 0))))
+        out_shape: list[np.ndarray] = []
+        out_params: list[np.ndarray] = []
+        if any(ctrl.kind_of(p.name) == "tsukamoto" for p in ctrl.outputs):
+            for p in ctrl.outputs:  # the terms whose inverses the rules take
+                terms = (self.model.variables[p.var].terms
+                         if ctrl.kind_of(p.name) == "tsukamoto" else [])
+                out_shape.append(frozen(np.asarray([int(SHAPES[t.shape].code) for t in terms],
+                                                   dtype=np.int64)))
+                out_params.append(frozen(np.asarray(
+                    [[q.value for q in t.params] + [0.0] * (MAX_PARAMS - len(t.params))
+                     for t in terms], dtype=np.float64).reshape(len(terms), MAX_PARAMS)))
         ints = lambda xs: frozen(np.asarray(xs, dtype=np.int64))  # noqa: E731
         target = SlotTarget(
             cons_slot=ints(cons_slot), cons_rule=ints(cons_rule), cons_out=ints(cons_out),
@@ -318,8 +332,8 @@ class _ControllerCompiler:
             weight_slot=ints(weight_slot), weight_rule=ints(weight_rule),
             default_slot=ints(default_slot), default_out=ints(default_out),
         )
-        return ControllerPlan(
-            name=ctrl.name, kind=ctrl.kind,
+        plan = ControllerPlan(
+            name=ctrl.name, kind="hybrid" if ctrl.hybrid else ctrl.kind,
             inputs=tuple(p.name for p in ctrl.inputs),
             outputs=tuple(p.name for p in ctrl.outputs),
             input_lo=frozen(np.array([v.lo.value for v in self.in_vars])),
@@ -335,6 +349,7 @@ class _ControllerCompiler:
             cons_linear=frozen(linear) if any_linear else None, cons_term=frozen(cons_term),
             defuzz_code=Defuzzifier.parse(ctrl.defuzzifier), default=frozen(default),
             out_grid=tuple(out_grid), out_term_mu=tuple(out_mu),
+            out_term_shape=tuple(out_shape), out_term_params=tuple(out_params),
             implication_code=Implication.parse(ctrl.implication),
             aggregation_code=Aggregation.parse(ctrl.aggregation),
             grid_blocks=blocks, slot_target=target, n_slots=len(self.slots),
@@ -342,6 +357,50 @@ class _ControllerCompiler:
             rule_text=tuple(r.text for r in self.rules),
             nan_policy=ctrl.nan,
         )
+        if not ctrl.hybrid:
+            return plan
+        parts = []
+        for kind in (ctrl.kind, *sorted({*ctrl.output_kinds.values()} - {ctrl.kind})):
+            outs = tuple(o for o, p in enumerate(ctrl.outputs) if ctrl.kind_of(p.name) == kind)
+            defuzz = Defuzzifier.parse(ctrl.defuzzifier_of(ctrl.outputs[outs[0]].name))
+            parts.append(PlanPart(part_plan(plan, kind, outs, defuzz), outs))
+        return replace(plan, grid_blocks=(), parts=tuple(parts))
+
+
+def part_plan(plan: ControllerPlan, kind: str, outs: tuple[int, ...],
+              defuzz: Defuzzifier) -> ControllerPlan:
+    """The single-kind plan of outputs `outs` of a hybrid plan: the same inputs, terms and
+    rules (those concluding no output here fire into nothing), the columns of `outs`."""
+    idx = np.asarray(outs, dtype=np.int64)
+    local = {o: k for k, o in enumerate(outs)}
+    tgt = plan.slot_target
+    assert tgt is not None
+    cons_keep = np.isin(tgt.cons_out, idx)
+    default_keep = np.isin(tgt.default_out, idx)
+    remap = np.vectorize(local.__getitem__, otypes=[np.int64])
+    target = replace(
+        tgt, cons_slot=frozen(tgt.cons_slot[cons_keep]), cons_rule=frozen(tgt.cons_rule[cons_keep]),
+        cons_out=frozen(remap(tgt.cons_out[cons_keep]) if cons_keep.any()
+                        else tgt.cons_out[cons_keep]),
+        default_slot=frozen(tgt.default_slot[default_keep]),
+        default_out=frozen(remap(tgt.default_out[default_keep]) if default_keep.any()
+                           else tgt.default_out[default_keep]))
+    linear = plan.cons_linear[:, idx] if plan.cons_linear is not None else None
+    return replace(
+        plan, kind=kind, outputs=tuple(plan.outputs[o] for o in outs),
+        cons=frozen(plan.cons[:, idx]), cons_mask=frozen(plan.cons_mask[:, idx]),
+        cons_linear=frozen(linear) if linear is not None and linear.any() else None,
+        cons_term=frozen(plan.cons_term[:, idx]), defuzz_code=defuzz,
+        default=frozen(plan.default[idx]),
+        out_grid=tuple(plan.out_grid[o] for o in outs) if kind == "mamdani" else (),
+        out_term_mu=tuple(plan.out_term_mu[o] for o in outs) if kind == "mamdani" else (),
+        out_term_shape=(tuple(plan.out_term_shape[o] for o in outs) if kind == "tsukamoto"
+                        else ()),
+        out_term_params=(tuple(plan.out_term_params[o] for o in outs) if kind == "tsukamoto"
+                         else ()),
+        grid_blocks=tuple(replace(b, output=local[b.output]) for b in plan.grid_blocks
+                          if b.output in local),
+        slot_target=target, parts=())
 
 
 def compile_controller(model: ir.Model, name: str, slots: SlotTable,

@@ -11,7 +11,8 @@ Conventions:
   `rule_clause_start[r] : rule_clause_start[r + 1]` (most rules have one clause).
 - Zero-order Sugeno consequents: `cons[r, o]`, valid where `cons_mask[r, o]`.
   First order adds `cons_linear[r, o, j]` times input j.
-- Mamdani: `cons_term[r, o]` is the output term of rule r for output o (-1: none).
+- Mamdani and Tsukamoto: `cons_term[r, o]` is the output term of rule r for output o
+  (-1: none).
 """
 
 from __future__ import annotations
@@ -127,11 +128,26 @@ class SlotTarget:
 
 
 @dataclass(frozen=True)
+class PlanPart:
+    """The outputs of one kind of a hybrid controller: a plan of that kind alone, and the
+    index of each of its outputs among the controller's."""
+
+    plan: ControllerPlan
+    outputs: tuple[int, ...]
+
+
+@dataclass(frozen=True)
 class ControllerPlan:
-    """One controller, compiled."""
+    """One controller, compiled.
+
+    A hybrid controller (Mamdani and Sugeno outputs) has kind "hybrid": its arrays cover
+    every output (cons for the Sugeno ones, cons_term and out_grid for the Mamdani ones;
+    defuzz_code is the controller's `defuzzify`), and every backend evaluates its `parts`,
+    one single-kind plan per kind, whose outputs it scatters into place.
+    """
 
     name: str
-    kind: str  # "sugeno" | "mamdani"
+    kind: str  # "sugeno" | "mamdani" | "hybrid"
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
     input_lo: F64
@@ -158,6 +174,10 @@ class ControllerPlan:
     # Mamdani output universes
     out_grid: tuple[F64, ...] = ()  # per output (K_o,)
     out_term_mu: tuple[F64, ...] = ()  # per output (T_o, K_o)
+    # Tsukamoto outputs: each term's shape code (T_o,) and parameters (T_o, MAX_PARAMS), per
+    # output (empty for the outputs of other kinds; () when no output is Tsukamoto)
+    out_term_shape: tuple[I64, ...] = ()
+    out_term_params: tuple[F64, ...] = ()
     implication_code: Implication = Implication.MIN
     aggregation_code: Aggregation = Aggregation.MAX
     grid_blocks: tuple[GridBlock, ...] = ()
@@ -166,6 +186,17 @@ class ControllerPlan:
     rule_spans: tuple[Span | None, ...] = field(default=(), repr=False)
     rule_text: tuple[str, ...] = field(default=(), repr=False)
     nan_policy: str = "error"  # what a NaN input does: error, default or ignore
+    parts: tuple[PlanPart, ...] = ()  # a hybrid controller's single-kind plans
+
+    def kind_of(self, o: int) -> str:
+        """The kind of output o: its part's in a hybrid plan, else the plan's."""
+        part = next((q for q in self.parts if o in q.outputs), None)
+        return self.kind if part is None else part.plan.kind
+
+    def defuzz_of(self, o: int) -> Defuzzifier:
+        """The defuzzifier of output o: its part's in a hybrid plan, else the plan's."""
+        part = next((q for q in self.parts if o in q.outputs), None)
+        return self.defuzz_code if part is None else part.plan.defuzz_code
 
     @property
     def n_rules(self) -> int:

@@ -52,6 +52,8 @@ class Variable:
     # importer then picks one), NaN where it declares NaN (fuzzylite's `default: nan`).
     default: float | None = None
     resolution: int | None = None
+    # outputs of a hybrid engine only: the output's kind where it is not the engine's
+    kind: str | None = None
 
     def term(self, name: str) -> Term | None:
         return next((t for t in self.terms if t.name == name), None)
@@ -89,6 +91,15 @@ class Engine:
 
     def input(self, name: str) -> Variable | None:
         return next((v for v in self.inputs if v.name == name), None)
+
+    def kind_of(self, var: Variable) -> str:
+        """An output's kind: its own in a hybrid engine, else the engine's."""
+        return var.kind or self.kind
+
+    @property
+    def hybrid(self) -> bool:
+        """Whether the outputs are of more than one kind (Mamdani and Sugeno)."""
+        return any(self.kind_of(v) != self.kind for v in self.outputs)
 
     def output(self, name: str) -> Variable | None:
         return next((v for v in self.outputs if v.name == name), None)

@@ -123,19 +123,21 @@ def engine_from_controller(loaded: LoadedModel, compiled: CompiledController) ->
     for o, port in enumerate(ctrl.outputs):
         var = model.variables[port.var]
         default = float(plan.default[o])
-        if plan.kind == "mamdani":
+        kind = ctrl.kind_of(port.name)
+        if ctrl.concludes_terms(port.name):  # Mamdani, Tsukamoto
             terms = tuple(_term(t) for t in var.terms)
             names = var.term_names()
             by_rule = {int(r): names[int(plan.cons_term[r, o])]
                        for r in np.flatnonzero(plan.cons_term[:, o] >= 0)}
-            resolution = var.grid_points
+            resolution = var.grid_points if kind == "mamdani" else None
         else:
             taken = {p.name for p in ctrl.inputs}  # a .fz constant so named reads as the input
             terms, by_rule = _sugeno_terms(model, plan, o, taken)
             resolution = None
         outputs.append(Variable(port.name, var.lo.value, var.hi.value, terms,
                                 port.span or var.span, default=default,
-                                resolution=resolution))
+                                resolution=resolution,
+                                kind=kind if kind != ctrl.kind else None))
         rule_terms.append(by_rule)
     rules = []
     for r in range(plan.n_rules):
@@ -150,7 +152,7 @@ def engine_from_controller(loaded: LoadedModel, compiled: CompiledController) ->
     if math.isnan(float(np.sum(plan.default))):
         notes.append("An output declared `default nan` is NaN when no rule fires.")
     return Engine(
-        name=plan.name, kind=plan.kind, inputs=inputs, outputs=tuple(outputs),
+        name=plan.name, kind=ctrl.kind, inputs=inputs, outputs=tuple(outputs),
         rules=tuple(rules), and_op=plan.and_code.spelling, or_op=plan.or_code.spelling,
         implication=plan.implication_code.spelling,
         aggregation=plan.aggregation_code.spelling,

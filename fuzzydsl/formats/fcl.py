@@ -92,6 +92,11 @@ def write_fcl(engine: Engine) -> str:
     from .fll import check_names
 
     check_names(engine, RESERVED, "FCL")
+    if engine.hybrid:
+        raise FormatError("FCL export writes one kind of controller: no hybrid controller "
+                          "(Mamdani and Sugeno outputs)", hint="export to FLL")
+    if engine.kind == "tsukamoto":
+        raise FormatError("FCL has no Tsukamoto function blocks", hint="export to FLL")
     sugeno = engine.kind == "sugeno"
     if engine.defuzzifier not in METHODS:
         raise FormatError(f"FCL has no METHOD for {engine.defuzzifier}")

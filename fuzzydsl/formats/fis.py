@@ -99,6 +99,11 @@ def _literals(rule: Rule, engine: Engine) -> tuple[list[int], int]:
 
 def write_fis(engine: Engine) -> str:
     """MATLAB FIS text of an engine."""
+    if engine.hybrid:
+        raise FormatError("FIS has one Type for the whole system: no hybrid controller "
+                          "(Mamdani and Sugeno outputs)", hint="export to FLL")
+    if engine.kind == "tsukamoto":
+        raise FormatError("FIS has no Tsukamoto systems", hint="export to FLL")
     sugeno = engine.kind == "sugeno"
     uses_or = any(isinstance(r.condition, OrCond) for r in engine.rules)
     if uses_or and engine.or_op not in OR_METHODS:

@@ -12,10 +12,11 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from ..lang.diagnostics import Span
 from ..lang.ir import CONDITIONS, AndCond, Condition, IsCond, NotCond, OrCond
+from ..lang.tsukamoto import MONOTONE_SHAPES
 from ..lang.visitor import NodeVisitor
 from .engine import (
     MAX_NESTING,
@@ -94,6 +95,8 @@ FLL_SAME_ORDER = {"zshape": "ZShape", "sshape": "SShape", "pishape": "PiShape",
                   "ramp": "Ramp", "cosine": "Cosine", "concave": "Concave", "spike": "Spike",
                   "gauss2": "GaussianProduct"}
 FLL_SAME_ORDER_IN = {v: k for k, v in FLL_SAME_ORDER.items()}
+# The FLL kinds of the monotone shapes (lang/tsukamoto.py), whose inverses Tsukamoto takes.
+MONOTONE_FLL = ("Ramp", "Sigmoid", "SShape", "ZShape", "Concave")
 FLL_ARITY = {"Triangle": 3, "Trapezoid": 4, "Gaussian": 2, "Bell": 3, "Sigmoid": 2,
              "Rectangle": 2, "Constant": 1, "ZShape": 2, "SShape": 2, "PiShape": 4, "Ramp": 2,
              "Cosine": 2, "Concave": 2, "Spike": 2, "Binary": 2, "SigmoidProduct": 4,
@@ -213,6 +216,16 @@ def check_names(engine: Engine, reserved: frozenset[str], fmt: str) -> None:
                 raise FormatError(f"'{name}' is a keyword of {fmt} rules; rename it", span)
 
 
+def _refuse_shared_tsukamoto_terms(engine: Engine, var: Variable) -> None:
+    """fuzzylite sums the degrees of the rules sharing a Tsukamoto term before inverting."""
+    used = [c.term for r in engine.rules for c in r.conclusions if c.output == var.name]
+    twice = next((t for t in used if used.count(t) > 1), None)
+    if twice is not None:
+        raise FormatError(f"FLL cannot carry Tsukamoto output '{var.name}': two rules "
+                          f"conclude its term '{twice}', and fuzzylite inverts their summed "
+                          "degree where fuzzydsl inverts each rule's", var.span)
+
+
 def write_fll(engine: Engine) -> str:
     """FLL text of an engine."""
     check_names(engine, RESERVED, "FLL")
@@ -225,14 +238,21 @@ def write_fll(engine: Engine) -> str:
                   f"  range: {number(var.lo)} {number(var.hi)}",
                   "  lock-range: true"]  # fuzzydsl clamps inputs into the universe
         lines += [f"  term: {t.name} {term_text(t)}" for t in var.terms]
-    sugeno = engine.kind == "sugeno"
+    usual = {"mamdani": "centroid", "sugeno": "weighted_average",
+             "tsukamoto": "weighted_average"}
     for var in engine.outputs:
-        if sugeno:
+        # a hybrid's outputs of the other kind defuzzify by their kind's usual method
+        defuzz = engine.defuzzifier if var.kind is None else usual[var.kind]
+        if engine.kind_of(var) == "sugeno":
             aggregation = "none"  # rules weighted one by one, not grouped by term
-            defuzzifier = f"{DEFUZZIFIERS[engine.defuzzifier]} TakagiSugeno"
+            defuzzifier = f"{DEFUZZIFIERS[defuzz]} TakagiSugeno"
+        elif engine.kind_of(var) == "tsukamoto":
+            _refuse_shared_tsukamoto_terms(engine, var)
+            aggregation = "none"  # (no two rules share a term: nothing to group)
+            defuzzifier = f"{DEFUZZIFIERS[defuzz]} Tsukamoto"
         else:
             aggregation = AGGREGATIONS[engine.aggregation]
-            defuzzifier = f"{DEFUZZIFIERS[engine.defuzzifier]} {var.resolution}"
+            defuzzifier = f"{DEFUZZIFIERS[defuzz]} {var.resolution}"
         lines += [f"OutputVariable: {var.name}", "  enabled: true",
                   f"  range: {number(var.lo)} {number(var.hi)}", "  lock-range: false",
                   f"  aggregation: {aggregation}", f"  defuzzifier: {defuzzifier}",
@@ -240,10 +260,11 @@ def write_fll(engine: Engine) -> str:
                   f"  default: {number(math.nan if var.default is None else var.default)}",
                   "  lock-previous: false"]
         lines += [f"  term: {t.name} {term_text(t)}" for t in var.terms]
+    implies = any(engine.kind_of(v) == "mamdani" for v in engine.outputs)
     lines += ["RuleBlock: rules", "  enabled: true",
               f"  conjunction: {T_NORMS[engine.and_op]}",
               f"  disjunction: {S_NORMS[engine.or_op]}",
-              f"  implication: {'none' if sugeno else T_NORMS[engine.implication]}",
+              f"  implication: {T_NORMS[engine.implication] if implies else 'none'}",
               "  activation: General"]
     lines += [f"  rule: {rule_text(r)}" for r in engine.rules]
     return "\n".join(lines) + "\n"
@@ -567,13 +588,18 @@ def read_fll(text: str, file: str) -> Engine:
         resolution = None
         extra = tok.take("")[0] if tok.peek() is not None else None
         if defuzz.startswith("weighted"):
-            if extra not in (None, "Automatic", "TakagiSugeno"):
-                raise FormatError(f"{dname} {extra}: only Takagi-Sugeno outputs are read",
-                                  span)
-            if any(t.shape not in ("constant", "linear") for t in terms):
+            if extra not in (None, "Automatic", "TakagiSugeno", "Tsukamoto"):
+                raise FormatError(f"{dname} {extra}: only Takagi-Sugeno and Tsukamoto outputs "
+                                  "are read", span)
+            if extra != "Tsukamoto" and all(t.shape in ("constant", "linear") for t in terms):
+                kinds[s.name] = "sugeno"
+            elif extra != "TakagiSugeno" and terms and all(t.shape in MONOTONE_SHAPES
+                                                          for t in terms):
+                kinds[s.name] = "tsukamoto"  # each rule: its term's inverse at its degree
+            else:
                 raise FormatError(f"output '{s.name}' of a weighted defuzzifier needs Constant "
-                                  "or Linear terms (Tsukamoto is not read)", span)
-            kinds[s.name] = "sugeno"
+                                  "or Linear terms (Takagi-Sugeno), or monotone terms "
+                                  f"(Tsukamoto: {', '.join(MONOTONE_FLL)})", span)
         else:
             resolution = (DEFAULT_RESOLUTION if extra is None else
                           resolution_of(parse_number(extra, span, True, True), span))
@@ -595,19 +621,27 @@ def read_fll(text: str, file: str) -> Engine:
         raise FormatError("the file declares no output variable", sections[0].span
                           if sections else src.span(1))
     kind = next(iter(kinds.values()))
-    for out_name, k in kinds.items():
-        if k != kind:
-            raise FormatError(f"output '{out_name}' is {k} while another is {kind}: fuzzydsl "
-                              "controllers are one kind", next(o.span for o in outputs
-                                                               if o.name == out_name))
-    if len(set(defuzzifiers.values())) > 1:
+    if len(set(kinds.values())) > 1:  # hybrid: each output keeps its kind
+        outputs = [replace(o, kind=kinds[o.name]) if kinds[o.name] != kind else o
+                   for o in outputs]
+    usual = {"mamdani": "centroid", "sugeno": "weighted_average",
+             "tsukamoto": "weighted_average"}
+    mine = {d for n, d in defuzzifiers.items() if kinds[n] == kind}
+    if len(mine) > 1:
         raise FormatError("outputs with different defuzzifiers: fuzzydsl controllers "
                           "defuzzify all outputs the same way", outputs[1].span)
+    for out in outputs:
+        if kinds[out.name] != kind and defuzzifiers[out.name] != usual[kinds[out.name]]:
+            raise FormatError(f"{kinds[out.name]} output '{out.name}' of a hybrid engine "
+                              f"defuzzifies by {defuzzifiers[out.name]}: fuzzydsl gives the "
+                              f"outputs of the other kind its usual "
+                              f"{usual[kinds[out.name]]}", out.span)
     blocks = [s for s in sections if s.kind == "RuleBlock"]
     if not blocks:
         raise FormatError("the file has no RuleBlock", sections[-1].span)
-    settings: set[tuple[str, str, str]] = set()
+    settings: set[tuple[str, str, str | None]] = set()
     rules: list[Rule] = []
+    hybrid = len(set(kinds.values())) > 1
     for b in blocks:
         enabled, span = _flag(b, "enabled", True)
         if not enabled:
@@ -616,23 +650,36 @@ def read_fll(text: str, file: str) -> Engine:
         if act is not None and act[0] not in ("General", "none", ""):
             raise FormatError(f"activation '{act[0]}': fuzzydsl fires every rule (General)",
                               act[3])
+        block_rules = [parse_rule(src, line, value, col)
+                       for value, line, col, _ in b.values("rule")]
+        rules += block_rules
+        # In a hybrid engine, a block of Sugeno rules implies nothing: its implication
+        # (often `none`) is no operator to agree on.
+        implies = not hybrid or any(kinds.get(c.output) == "mamdani"
+                                    for r in block_rules for c in r.conclusions)
         settings.add((_operator(b, "conjunction", T_NORMS_IN, "min"),
                       _operator(b, "disjunction", S_NORMS_IN, "max"),
-                      _operator(b, "implication", T_NORMS_IN, "min")))
-        for value, line, col, _ in b.values("rule"):
-            rules.append(parse_rule(src, line, value, col))
+                      _operator(b, "implication", T_NORMS_IN, "min") if implies else None))
+    if hybrid and len(settings) > 1:
+        settings -= {(a, o, None) for a, o, i in settings if i is not None}
     if len(settings) > 1:
         raise FormatError("rule blocks with different operators: fuzzydsl controllers have "
                           "one set", blocks[1].span)
-    and_op, or_op, implication = settings.pop()
-    if kind == "mamdani":
-        aggregation = _aggregation(aggregations, outputs, sections)
-    else:
-        aggregation = "sum"
-        _check_sugeno_grouping(aggregations, rules, sections)
+    and_op, or_op, implied = settings.pop()
+    implication = implied or "min"
+    of_kind = {k: {n: a for n, a in aggregations.items() if kinds[n] == k} for k in kinds.values()}
+    aggregation = "sum"
+    if "mamdani" in of_kind:
+        mamdani = [o for o in outputs if kinds[o.name] == "mamdani"]
+        aggregation = _aggregation(of_kind["mamdani"], mamdani, sections)
+    if "sugeno" in of_kind:
+        _check_sugeno_grouping(of_kind["sugeno"], rules, sections)
+    if "tsukamoto" in of_kind:
+        _check_tsukamoto_grouping(of_kind["tsukamoto"], rules, sections)
     return checked(Engine(name=name, kind=kind, inputs=tuple(inputs), outputs=tuple(outputs),
                   rules=tuple(rules), and_op=and_op, or_op=or_op, implication=implication,
-                  aggregation=aggregation, defuzzifier=next(iter(defuzzifiers.values())),
+                  aggregation=aggregation,
+                  defuzzifier=next(d for n, d in defuzzifiers.items() if kinds[n] == kind),
                   description=description))
 
 
@@ -658,6 +705,19 @@ def _aggregation(aggregations: dict[str, str], outputs: list[Variable],
         raise FormatError("outputs with different aggregations: fuzzydsl controllers have one",
                           outputs[1].span)
     return found.pop()
+
+
+def _check_tsukamoto_grouping(aggregations: dict[str, str], rules: list[Rule],
+                              sections: list[_Section]) -> None:
+    """fuzzylite aggregates the degrees of the rules sharing a term, then inverts the sum;
+    we invert rule by rule: the same only when no two rules conclude one term."""
+    for name in aggregations:
+        used = [c.term for r in rules for c in r.conclusions if c.output == name]
+        twice = next((t for t in used if used.count(t) > 1), None)
+        if twice is not None:
+            raise FormatError(f"two rules conclude term '{twice}' of Tsukamoto output "
+                              f"'{name}': fuzzylite inverts their aggregated degree, fuzzydsl "
+                              "each rule's", _output_section(sections, name).span)
 
 
 def _check_sugeno_grouping(aggregations: dict[str, str], rules: list[Rule],

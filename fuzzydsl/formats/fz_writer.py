@@ -231,23 +231,25 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
     lines.append("")
     for var in engine.inputs:
         lines += [*EXACT.variable(_variable("input", var)), ""]
-    sugeno = engine.kind == "sugeno"
+    sugeno_out = {v.name for v in engine.outputs if engine.kind_of(v) == "sugeno"}
     for out_var in engine.outputs:
         shown = Variable(out_var.name, out_var.lo, out_var.hi,
-                         () if sugeno else out_var.terms, resolution=out_var.resolution)
+                         () if out_var.name in sugeno_out else out_var.terms,
+                         resolution=out_var.resolution)
         lines += [*EXACT.variable(_variable("output", shown)), ""]
     const_sets: dict[str, str] = {}
     clash = {fz_name(v.name) for v in engine.inputs}  # a const named as an input reads as it
-    if sugeno:
-        for var in engine.outputs:
-            consts = [t for t in var.terms if t.shape == "constant"
-                      and fz_name(t.name) not in clash]
-            if consts:
-                const_sets[var.name] = f"{fz_name(var.name)}_values"
-                lines += [*EXACT.const_set(ir.ConstSet(
-                    name=const_sets[var.name],
-                    consts=[ir.Const(name=fz_name(t.name), value=_signed(t.params[0]))
-                            for t in consts])), ""]
+    for var in engine.outputs:
+        if var.name not in sugeno_out:
+            continue
+        consts = [t for t in var.terms if t.shape == "constant"
+                  and fz_name(t.name) not in clash]
+        if consts:
+            const_sets[var.name] = f"{fz_name(var.name)}_values"
+            lines += [*EXACT.const_set(ir.ConstSet(
+                name=const_sets[var.name],
+                consts=[ir.Const(name=fz_name(t.name), value=_signed(t.params[0]))
+                        for t in consts])), ""]
     tables = grid_tables(engine)
     taken = {(r, out) for out, (_, _, rules) in tables.items() for r in rules}
     uses = []
@@ -256,49 +258,52 @@ def write_fz(engine: Engine, source: str, controller: str) -> str:
         assert table_out is not None
         label: Callable[[str], ir.Cell] = _mamdani_label
         value_set: str | None = fz_name(out)
-        if sugeno:
+        if out in sugeno_out:
             value_set = const_sets.get(out)
             label = partial(_sugeno_label, var=table_out, set_name=value_set, clash=clash)
         name = f"{fz_name(out)}_table"
         lines += [*EXACT.table(_table(name, engine, axes, cells, value_set, label)), ""]
         uses.append(ir.TableUse(output=fz_name(out), table=name, bindings=[]))
-    default_kind = "weighted_average" if sugeno else "centroid"
+    default_kind = "centroid" if engine.kind == "mamdani" else "weighted_average"
     settings = {"and_op": engine.and_op, "or_op": engine.or_op}
-    if not sugeno:
+    if any(engine.kind_of(v) == "mamdani" for v in engine.outputs):
         settings |= {"implication": engine.implication, "aggregation": engine.aggregation}
     defaults = {fz_name(v.name): _default(v) for v in engine.outputs}
     blocks: list[ir.RuleBlock] = []
-    if sugeno:
-        for var in engine.outputs:
-            set_name = const_sets.get(var.name)
-            rules = []
-            for r, rule in enumerate(engine.rules):
-                for c in rule.conclusions:
-                    if c.output != var.name or (r, c.output) in taken:
-                        continue
-                    term = var.term(c.term)
-                    assert term is not None
-                    then = _sugeno_value(term, var, engine, set_name, clash)
-                    rules.append(ir.Rule(condition=_renamed(rule.condition),
-                                         consequents=[then], weight=_weight(rule)))
-            if rules:
-                blocks.append(ir.RuleBlock(value_set=set_name, rules=rules))
-    else:
+    rules = []
+    for r, rule in enumerate(engine.rules):
+        thens: list[ir.Consequent] = [
+            ir.TermConsequent(output=fz_name(c.output), term=fz_name(c.term))
+                 for c in rule.conclusions
+                 if (r, c.output) not in taken and c.output not in sugeno_out]
+        if thens:
+            rules.append(ir.Rule(condition=_renamed(rule.condition), consequents=thens,
+                                 weight=_weight(rule)))
+    if rules:
+        blocks.append(ir.RuleBlock(rules=rules))
+    for var in engine.outputs:
+        if var.name not in sugeno_out:
+            continue
+        set_name = const_sets.get(var.name)
         rules = []
         for r, rule in enumerate(engine.rules):
-            thens: list[ir.Consequent] = [
-                ir.TermConsequent(output=fz_name(c.output), term=fz_name(c.term))
-                     for c in rule.conclusions if (r, c.output) not in taken]
-            if thens:
-                rules.append(ir.Rule(condition=_renamed(rule.condition), consequents=thens,
-                                     weight=_weight(rule)))
+            for c in rule.conclusions:
+                if c.output != var.name or (r, c.output) in taken:
+                    continue
+                term = var.term(c.term)
+                assert term is not None
+                then = _sugeno_value(term, var, engine, set_name, clash)
+                rules.append(ir.Rule(condition=_renamed(rule.condition),
+                                     consequents=[then], weight=_weight(rule)))
         if rules:
-            blocks.append(ir.RuleBlock(rules=rules))
+            blocks.append(ir.RuleBlock(value_set=set_name, rules=rules))
     ports = [[ir.Port(name=fz_name(v.name), var=fz_name(v.name)) for v in vs]
              for vs in (engine.inputs, engine.outputs)]
     ctrl = ir.Controller(
         name=fz_name(controller), inputs=ports[0], outputs=ports[1],
-        kind="sugeno" if sugeno else "mamdani", **settings,
+        kind=engine.kind, **settings,
+        output_kinds={fz_name(v.name): engine.kind_of(v) for v in engine.outputs
+                      if engine.kind_of(v) != engine.kind},
         defuzzify=None if engine.defuzzifier == default_kind else engine.defuzzifier,
         defaults=defaults, nan_policy=nan_policy(engine), tables=uses, rule_blocks=blocks)
     lines += EXACT.controller(ctrl)

@@ -275,7 +275,11 @@ class Controller(Node):
     name: str
     inputs: list[Port]
     outputs: list[Port]
-    kind: Literal["sugeno", "mamdani"] = "sugeno"
+    kind: Literal["sugeno", "mamdani", "tsukamoto"] = "sugeno"
+    # Outputs of the other kind (`kind sugeno for y`: a hybrid controller, Mamdani and
+    # Sugeno outputs side by side); left out of dumps when empty, so they read as before.
+    output_kinds: dict[str, Literal["sugeno", "mamdani", "tsukamoto"]] = Field(
+        default_factory=dict)
     and_op: str = "product"
     or_op: str = "max"
     implication: str = "min"
@@ -293,7 +297,29 @@ class Controller(Node):
         data: dict[str, Any] = handler(self)
         if self.nan_policy is None:
             data.pop("nan_policy", None)
+        if not self.output_kinds:
+            data.pop("output_kinds", None)
         return data
+
+    def kind_of(self, output: str) -> str:
+        """The kind of one output: its own (`kind K for OUT`), else the controller's."""
+        return self.output_kinds.get(output, self.kind)
+
+    @property
+    def hybrid(self) -> bool:
+        """Whether the outputs are of more than one kind."""
+        return any(k != self.kind for k in self.output_kinds.values())
+
+    def defuzzifier_of(self, output: str) -> str:
+        """An output's defuzzifier: the controller's for outputs of its kind, else the
+        other kind's usual method."""
+        if self.kind_of(output) == self.kind:
+            return self.defuzzifier
+        return "centroid" if self.kind_of(output) == "mamdani" else "weighted_average"
+
+    def concludes_terms(self, output: str) -> bool:
+        """Whether the output's rules conclude terms (`OUT is TERM`: Mamdani, Tsukamoto)."""
+        return self.kind_of(output) in ("mamdani", "tsukamoto")
 
     @property
     def nan(self) -> str:

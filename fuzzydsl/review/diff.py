@@ -306,6 +306,9 @@ def _controller(name: str, a: ir.Controller | None, b: ir.Controller | None) -> 
             out.append(_value((*path, setting.removesuffix("_op")), va, vb, a, b))
     if a.defuzzifier != b.defuzzifier:
         out.append(_value((*path, "defuzzify"), a.defuzzifier, b.defuzzifier, a, b))
+    for port in dict.fromkeys([p.name for p in (*a.outputs, *b.outputs)]):
+        if a.output_port(port) and b.output_port(port) and a.kind_of(port) != b.kind_of(port):
+            out.append(_value((*path, "kind of", port), a.kind_of(port), b.kind_of(port), a, b))
     if a.nan != b.nan:
         out.append(_value((*path, "nan"), a.nan, b.nan, a, b))
     for out_name, x, y in _keyed(a.defaults, b.defaults):

@@ -105,7 +105,7 @@ def _consequents(plan: ControllerPlan, r: int, x: F64,
                  out_terms: Mapping[str, Sequence[str]]) -> dict[str, float | str]:
     then: dict[str, float | str] = {}
     for o, name in enumerate(plan.outputs):
-        if plan.kind == "mamdani":
+        if plan.kind_of(o) in ("mamdani", "tsukamoto"):
             t = int(plan.cons_term[r, o])
             if t >= 0:
                 terms = out_terms.get(name, ())
@@ -125,11 +125,13 @@ def _term_label(term: str) -> str:
 
 def output_sets(plan: ControllerPlan, fire: F64, outputs: F64) -> list[OutputSetReport]:
     """Each Mamdani output's aggregated set for one sample's firing strengths fire (R,)."""
-    if plan.kind != "mamdani":
+    if plan.kind not in ("mamdani", "hybrid"):
         return []
     fire = np.where(np.isnan(fire), 0.0, fire)[None, :]
     reports = []
     for o, name in enumerate(plan.outputs):
+        if plan.kind_of(o) != "mamdani":  # a Sugeno output of a hybrid controller
+            continue
         rules = np.flatnonzero(plan.cons_term[:, o] >= 0)
         grid = np.asarray(plan.out_grid[o])
         degrees, sets = term_degrees(plan.aggregation_code, fire[:, rules],

@@ -482,6 +482,9 @@ class Printer:
                   "ctrl_defuzzify": "defuzzify", "ctrl_nan": "nan"}
         if node.data in simple:
             return Item(f"{simple[node.data]} {node.children[0]}", node)
+        if node.data == "ctrl_kind_for":
+            kind, *outs = node.children
+            return Item(f"kind {kind} for {', '.join(str(o) for o in outs)}", node)
         if node.data == "ctrl_default":
             parts = []
             for d in _trees(node):

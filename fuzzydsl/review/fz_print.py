@@ -226,8 +226,12 @@ class FzPrinter:
     def controller(self, c: ir.Controller) -> list[str]:
         """The whole declaration; every operator written out, the defuzzifier when chosen."""
         lines = [f"controller {c.name}({self.ports(c.inputs)}) -> ({self.ports(c.outputs)}) {{",
-                 f"  kind {c.kind}", f"  and {c.and_op}", f"  or {c.or_op}"]
-        if c.kind == "mamdani":
+                 f"  kind {c.kind}"]
+        other = sorted({*c.output_kinds.values()} - {c.kind})
+        lines += [f"  kind {k} for {', '.join(o for o, v in c.output_kinds.items() if v == k)}"
+                  for k in other]
+        lines += [f"  and {c.and_op}", f"  or {c.or_op}"]
+        if any(c.kind_of(p.name) == "mamdani" for p in c.outputs):
             lines += [f"  implication {c.implication}", f"  aggregation {c.aggregation}"]
         if c.defuzzify is not None:
             lines.append(f"  defuzzify {c.defuzzify}")

@@ -261,19 +261,23 @@ def plot_output_set(compiled: CompiledModel, controller: str, values: Sequence[f
         raise PlotError(f"no controller '{controller}' "
                         f"(controllers: {', '.join(compiled.controllers) or 'none'})")
     plan = compiled.controllers[controller].plan
-    if plan.kind != "mamdani":
+    if plan.kind not in ("mamdani", "hybrid"):
         raise PlotError(f"controller '{controller}' is a Sugeno controller: its outputs are "
                         "numbers, not fuzzy sets (use explain)")
-    out = output or plan.outputs[0]
+    fuzzy = [n for o, n in enumerate(plan.outputs) if plan.kind_of(o) == "mamdani"]
+    out = output or fuzzy[0]
     if out not in plan.outputs:
         raise PlotError(f"controller '{controller}' has no output '{out}' "
                         f"(outputs: {', '.join(plan.outputs)})")
+    if out not in fuzzy:
+        raise PlotError(f"output '{out}' of controller '{controller}' is a Sugeno output: "
+                        "a number, not a fuzzy set (use explain)")
     try:
         report = explain_controller(plan, values, min_strength=0.0)
     except ExplainError as exc:
         raise PlotError(str(exc)) from exc
     o = plan.outputs.index(out)
-    sec = report.output_sets[o]
+    sec = next(s for s in report.output_sets if s.output == out)
     grid = np.asarray(sec.grid)
     names = _output_term_names(model, controller, out)
     fig = _figure(6.4, 4.0)

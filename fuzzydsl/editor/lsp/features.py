@@ -40,8 +40,8 @@ N = TypeVar("N", bound=Node)
 KEYWORDS = ("import", "consts", "input", "output", "resolution", "table", "tunable", "bounds",
             "controller", "kind", "and", "or", "not", "implication", "aggregation",
             "defuzzify", "nan", "default", "copy", "rules", "if", "is", "then", "weight",
-            "system", "const", "for", "in", "sugeno", "mamdani", "tie", "monotone", "along",
-            "nondecreasing", "nonincreasing", "ordered")
+            "system", "const", "for", "in", "sugeno", "mamdani", "tsukamoto", "tie", "monotone",
+            "along", "nondecreasing", "nonincreasing", "ordered")
 
 
 @dataclass

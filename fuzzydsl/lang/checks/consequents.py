@@ -28,9 +28,9 @@ from ..lower import MAX_MAGNITUDE
 def check_consequents(model: Model, sink: DiagnosticSink) -> None:
     """Warn about every Sugeno consequent value outside its output's universe."""
     for ctrl in model.controllers.values():
-        if ctrl.kind != "sugeno":
-            continue
         for port in ctrl.outputs:
+            if ctrl.kind_of(port.name) != "sugeno":
+                continue
             var = model.variables.get(port.var)
             if var is None or not _finite_universe(var):
                 continue

@@ -18,8 +18,10 @@ from ..ir import (
     Table,
     TableUse,
     TermConsequent,
+    Variable,
     leaves,
 )
+from ..tsukamoto import MONOTONE_SHAPES
 from ..wording import plural
 
 
@@ -68,9 +70,25 @@ def _check_ports(model: Model, ctrl: Controller, sink: DiagnosticSink) -> None:
                            f"{role} of controller '{ctrl.name}'", p.span)
             if role == "input" and not var.terms:
                 sink.error("no-terms", f"input variable '{var.name}' has no terms", p.span)
-            if role == "output" and ctrl.kind == "mamdani" and not var.terms:
+            if role == "output" and ctrl.kind_of(p.name) == "mamdani" and not var.terms:
                 sink.error("no-terms", f"output '{var.name}' of a Mamdani controller needs "
                            "terms", p.span)
+            if role == "output" and ctrl.kind_of(p.name) == "tsukamoto":
+                _check_monotone_terms(var, p, sink)
+
+
+def _check_monotone_terms(var: Variable, port: Port, sink: DiagnosticSink) -> None:
+    """A Tsukamoto output's terms are monotone: each rule's value is the inverse of one."""
+    if not var.terms:
+        sink.error("no-terms", f"output '{var.name}' of a Tsukamoto controller needs terms",
+                   port.span)
+    for t in var.terms:
+        if t.shape not in MONOTONE_SHAPES:
+            sink.error("shape", f"term '{t.name}' of '{var.name}' is {t.shape}, not monotone: "
+                       "a Tsukamoto output's terms are "
+                       f"{', '.join(MONOTONE_SHAPES[:-1])} or {MONOTONE_SHAPES[-1]}",
+                       t.span or port.span, f"used by a Tsukamoto output at line "
+                       f"{port.span.line}" if port.span else None)
 
 
 def _check_settings(ctrl: Controller, sink: DiagnosticSink) -> None:
@@ -163,10 +181,11 @@ def _check_table_use(model: Model, ctrl: Controller, use: TableUse,
     out_port = ctrl.output_port(use.output)
     if out_port is None:
         return
-    if ctrl.kind == "mamdani" and table.value_set != out_port.var:
-        sink.error("table-kind", f"a Mamdani table for output '{use.output}' holds terms of "
-                   f"'{out_port.var}' (declare it `: {out_port.var}`)", use.span)
-    if ctrl.kind == "sugeno" and table.value_set in model.variables:
+    if ctrl.concludes_terms(use.output) and table.value_set != out_port.var:
+        sink.error("table-kind", f"a {ctrl.kind_of(use.output).title()} table for output "
+                   f"'{use.output}' holds terms of '{out_port.var}' (declare it "
+                   f"`: {out_port.var}`)", use.span)
+    if ctrl.kind_of(use.output) == "sugeno" and table.value_set in model.variables:
         sink.error("table-kind", f"table '{table.name}' holds output terms; controller "
                    f"'{ctrl.name}' is Sugeno (write `kind mamdani`)", use.span)
 
@@ -201,9 +220,10 @@ def _check_rule_block(model: Model, ctrl: Controller, block: RuleBlock,
                 continue
             port = ctrl.output_port(c.output)
             assert port is not None
-            if ctrl.kind == "mamdani":
+            if ctrl.concludes_terms(c.output):
                 if not isinstance(c, TermConsequent):
-                    sink.error("rule-kind", "a Mamdani rule says `output is TERM`", c.span)
+                    sink.error("rule-kind", f"a {ctrl.kind_of(c.output).title()} rule says "
+                               "`output is TERM`", c.span)
                     continue
                 var = model.variables.get(port.var)
                 if (var is not None and c.term not in var.term_names()

@@ -17,7 +17,7 @@ from .expressions import ExprLowering, mentions
 
 # Each one-word setting's rule: the Controller field it sets and the words it accepts.
 SETTINGS = {
-    "ctrl_kind": ("kind", {"sugeno", "mamdani"}),
+    "ctrl_kind": ("kind", {"sugeno", "mamdani", "tsukamoto"}),
     "ctrl_and": ("and_op", set(TNorm.spellings())),
     "ctrl_or": ("or_op", set(SNorm.spellings())),
     "ctrl_implication": ("implication", set(Implication.spellings())),
@@ -33,6 +33,15 @@ class Setting:
 
     rule: str
     value: Token
+    meta: Meta
+
+
+@dataclass(frozen=True)
+class KindFor:
+    """`kind sugeno for y, z`: outputs of the other kind (a hybrid controller)."""
+
+    kind: Token
+    outputs: tuple[Token, ...]
     meta: Meta
 
 
@@ -119,6 +128,9 @@ class ControllerLowering(ExprLowering):
     def port_list(self, meta: Meta, *ports: ir.Port) -> list[ir.Port]:
         return list(ports)
 
+    def ctrl_kind_for(self, meta: Meta, kind: Token, *outputs: Token) -> KindFor:
+        return KindFor(kind, outputs, meta)
+
     def default_item(self, meta: Meta, output: Token | None, slot: Slot | Token) -> Default:
         return Default(output, slot)
 
@@ -145,8 +157,11 @@ class ControllerLowering(ExprLowering):
         blocks: list[ir.RuleBlock] = []
         seen_setting: dict[str, Span] = {}
         input_names = {p.name for p in inputs}
+        kinds_for: list[KindFor] = []
         for item in items:
-            if isinstance(item, Setting):
+            if isinstance(item, KindFor):
+                kinds_for.append(item)
+            elif isinstance(item, Setting):
                 key, allowed = SETTINGS[item.rule]
                 value = str(item.value)
                 if key in seen_setting:
@@ -178,10 +193,42 @@ class ControllerLowering(ExprLowering):
                 tables.append(item)
             elif isinstance(item, RuleBlockSyntax):
                 blocks.append(self._rule_block(item, input_names))
+        output_kinds = self._output_kinds(kinds_for, fields.get("kind", "sugeno"), outputs)
         self.out.controllers.append(ir.Controller(
             name=str(name), inputs=inputs, outputs=outputs, defaults=defaults,
-            tables=tables, rule_blocks=blocks, span=self.span(name), **fields,
+            tables=tables, rule_blocks=blocks, span=self.span(name),
+            output_kinds=output_kinds, **fields,
         ))
+
+    def _output_kinds(self, items: list[KindFor], kind: str, outputs: list[ir.Port]
+                      ) -> dict[str, str]:
+        """The outputs `kind K for OUT` gives the other kind (reported: unknown kinds and
+        outputs, an output named twice, the controller's own kind)."""
+        allowed = SETTINGS["ctrl_kind"][1]
+        names = [p.name for p in outputs]
+        found: dict[str, str] = {}
+        for item in items:
+            value = str(item.kind)
+            if value not in allowed:
+                self.sink.error("operator", f"unknown kind '{value}'", self.span(item.kind),
+                                did_you_mean(value, allowed)
+                                or f"expected one of {', '.join(sorted(allowed))}")
+                continue
+            if value == kind:
+                self.sink.error("duplicate", f"the controller is {kind} already: `kind "
+                                f"{value} for ...` names outputs of another kind",
+                                self.span(item.meta))
+                continue
+            for out in item.outputs:
+                if str(out) not in names:
+                    self.sink.error("undefined", f"'{out}' is not an output of the controller",
+                                    self.span(out), did_you_mean(str(out), names))
+                elif str(out) in found:
+                    self.sink.error("duplicate", f"the kind of '{out}' is set twice",
+                                    self.span(out))
+                else:
+                    found[str(out)] = value
+        return found
 
     def _rule_block(self, block: RuleBlockSyntax, inputs: set[str]) -> ir.RuleBlock:
         return ir.RuleBlock(value_set=block.value_set,
