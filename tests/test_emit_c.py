@@ -206,10 +206,14 @@ def _numpy(model: fuzzydsl.CompiledModel, case: Case, x: np.ndarray, named: dict
 
 def _jumps(model: fuzzydsl.CompiledModel, case: Case) -> bool:
     """Whether an output picks grid points by exact comparison (Mamdani's bisector and
-    maxima): a jump in the output, where float and double may pick neighbouring points."""
+    maxima): a jump in the output, where float and double may pick neighbouring points; or
+    takes a Tsukamoto inverse, whose slope is unbounded (sshape and zshape near degree 1,
+    sigmoid near 0 and 1), where a float degree's rounding moves the value by its root."""
     plans = (list(model.systems[case.name].controllers.values()) if case.kind == "system"
              else [model.controllers[case.name].plan])
-    return any(p.kind == "mamdani" and p.defuzz_code != Defuzzifier.CENTROID for p in plans)
+    plans += [q.plan for p in plans for q in p.parts]  # a hybrid's single-kind parts
+    return any((p.kind == "mamdani" and p.defuzz_code != Defuzzifier.CENTROID)
+               or p.kind == "tsukamoto" for p in plans)
 
 
 def _widths(model: ir.Model, case: Case) -> np.ndarray:
