@@ -56,7 +56,8 @@ MATCH = frozenset({
     "takagi_sugeno/octave/heart_disease_risk.fll",
     "takagi_sugeno/octave/linear_tip_calculator.fll",
     # `default: nan`, imported as `default nan`: NaN in the rows where no rule fires
-    "mamdani/laundry.fll", "mamdani/simple_dimmer.fll", "takagi_sugeno/simple_dimmer.fll", "terms/bell.fll",
+    "mamdani/laundry.fll",
+    "mamdani/simple_dimmer.fll", "takagi_sugeno/simple_dimmer.fll", "terms/bell.fll",
     "terms/binary.fll", "terms/concave.fll", "terms/constant.fll", "terms/cosine.fll",
     "terms/gaussian.fll", "terms/gaussian_product.fll", "terms/linear.fll",
     "terms/pi_shape.fll", "terms/ramp.fll", "terms/rectangle.fll", "terms/sigmoid.fll",
@@ -69,6 +70,10 @@ MATCH = frozenset({
     "takagi_sugeno/matlab/sltbu_fl.fll",
     # an output range `0 0` (MATLAB's unset range), nine terms named `out1mf`
     "takagi_sugeno/matlab/juggler.fll",
+    # hybrid: Mamdani and Sugeno outputs side by side (`kind sugeno for tsTip`)
+    "hybrid/obstacle_avoidance.fll", "hybrid/tipper.fll",
+    # Tsukamoto: each rule's value is its monotone term's inverse at the rule's degree
+    "tsukamoto/tsukamoto.fll",
 })
 # Engines that import and give pyfuzzylite's outputs on the same FLL, where the FLD beside
 # it was computed from another engine (docs/formats.md, 6.5): checked against pyfuzzylite.
@@ -77,12 +82,9 @@ DIFFERS = {  # engine: why its FLD is not the FLL's
     "terms/discrete.fll": "points rounded",
 }
 REFUSED = {  # engine: what the import's reason says
-    "hybrid/obstacle_avoidance.fll": "is sugeno while another is mamdani",
-    "hybrid/tipper.fll": "is sugeno while another is mamdani",
     "takagi_sugeno/octave/sugeno_tip_calculator.fll": "hedge 'extremely'",
     "takagi_sugeno/approximation.fll": "lock-previous",
     "terms/function.fll": "FLL term kind 'Function'",
-    "tsukamoto/tsukamoto.fll": "(Tsukamoto is not read)",
 }
 
 
@@ -112,6 +114,14 @@ def output_spans(engine: Engine) -> np.ndarray:
     """Each output's range, the scale of the tolerances (1 for a one-point range such as
     juggler's `0 0`, where the tolerance is then absolute)."""
     return np.array([v.hi - v.lo if v.hi > v.lo else 1.0 for v in engine.outputs])
+
+
+def close(got: np.ndarray, want: np.ndarray, tol: np.ndarray | float) -> np.ndarray:
+    """Where got matches want: NaN for NaN, the same infinity (Tsukamoto's inverse of a
+    sigmoid at degree 1), else within tol."""
+    with np.errstate(invalid="ignore"):  # inf - inf
+        near = np.abs(got - want) <= tol
+    return (np.isnan(got) & np.isnan(want)) | (got == want) | near
 
 
 def _rows(path: Path) -> tuple[list[str], np.ndarray]:
@@ -152,8 +162,9 @@ def test_engine(name: str, tmp_path: Path) -> None:
 
 
 def _same(got: np.ndarray, want: np.ndarray, span: np.ndarray) -> np.ndarray:
-    """Where two output tables agree: both NaN, or within TOLERANCE of each output's range."""
-    return (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= TOLERANCE * span)
+    """Where two output tables agree: both NaN, the same infinity, or within TOLERANCE of
+    each output's range."""
+    return close(got, want, TOLERANCE * span)
 
 
 # Round trips (issue 19): every engine we import, exported by us and read back by us.
@@ -169,7 +180,9 @@ NOT_CARRIED = {
             "mamdani/simple_dimmer_inverse.fll": "shape 'cosine'",
             "mamdani/all_terms.fll": "shape 'ramp'", "terms/arc.fll": "shape 'arc'",
             "terms/discrete.fll": "shape 'points'", "mamdani/laundry.fll": "shape 'points'",
-            "terms/semi_ellipse.fll": "shape 'semi_ellipse'"},
+            "terms/semi_ellipse.fll": "shape 'semi_ellipse'",
+            "hybrid/obstacle_avoidance.fll": "no hybrid", "hybrid/tipper.fll": "no hybrid",
+            "tsukamoto/tsukamoto.fll": "no Tsukamoto"},
     # standard FCL writes terms as point lists (and no linear consequents)
     "fcl": {"mamdani/matlab/mam21.fll": "shape 'bell'",
             "mamdani/matlab/mam22.fll": "shape 'bell'",
@@ -212,7 +225,9 @@ NOT_CARRIED = {
             "takagi_sugeno/matlab/slcpp1.fll": "shape 'zshape'",
             "takagi_sugeno/matlab/sltbu_fl.fll": "shape 'zshape'",
             "takagi_sugeno/matlab/juggler.fll": "shape 'bell'",
-            "terms/semi_ellipse.fll": "shape 'semi_ellipse'"},
+            "terms/semi_ellipse.fll": "shape 'semi_ellipse'",
+            "hybrid/obstacle_avoidance.fll": "no hybrid", "hybrid/tipper.fll": "no hybrid",
+            "tsukamoto/tsukamoto.fll": "no Tsukamoto"},
     "fll": {},
 }
 RESOLUTION = 100  # FIS and FCL store none: fuzzylite and we read a Mamdani output so
@@ -256,8 +271,8 @@ def test_round_trip_through_each_format(name: str, fmt: str, tmp_path: Path) -> 
         lost = np.isnan(want)
         mid = np.broadcast_to([0.5 * (v.lo + v.hi) for v in engine.outputs], want.shape)
         np.testing.assert_array_equal(got[lost], mid[lost])
-    same = (np.isnan(got) & np.isnan(want)) | (np.abs(got - want) <= 1e-12 * span)
-    assert (same | lost).all(), f"{name} through {fmt}: {np.abs(got - want)[~same].max()}"
+    same = close(got, want, 1e-12 * span)
+    assert (same | lost).all(), f"{name} through {fmt}: {got[~same]} for {want[~same]}"
 
 
 def fll_of(name: str) -> Path:
@@ -300,8 +315,7 @@ def test_our_fll_export_gives_fuzzylites_outputs(
     assert len(columns) == len(engine.outputs)
     for o, var in enumerate(engine.outputs):
         mine = columns[o]
-        same = (np.isnan(mine) & np.isnan(want[:, o])) | (
-            np.abs(mine - want[:, o]) <= TOLERANCE * span[o])
+        same = close(mine, want[:, o], TOLERANCE * span[o])
         bad = np.flatnonzero(~same)
         assert bad.size == 0, f"{name} {var.name}: rows {bad[:5].tolist()}: " \
                               f"{mine[bad[:3]]} for the FLD's {want[bad[:3], o]}"

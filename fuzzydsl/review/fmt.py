@@ -532,6 +532,9 @@ class Printer(Interpreter[Token, None]):
                   "ctrl_defuzzify": "defuzzify", "ctrl_nan": "nan"}
         if node.data in simple:
             return Item(f"{simple[node.data]} {node.children[0]}", node)
+        if node.data == "ctrl_kind_for":
+            kind, *outs = node.children
+            return Item(f"kind {kind} for {', '.join(str(o) for o in outs)}", node)
         if node.data == "ctrl_default":
             parts = [PHRASES.visit(d) for d in _trees(node)]
             return Item(f"default {', '.join(parts)}", node)
