@@ -6,8 +6,8 @@ The set and table below record today's state, engine by engine: the engines that
 row must keep matching (|error| <= 1e-6 of the output's range, NaN where fuzzylite gives
 NaN); an engine whose FLD was computed from another engine than its FLL (`DIFFERS`) must
 give pyfuzzylite's outputs on the same FLL; the others must fail as recorded, so that an
-engine which starts to import or to match is noticed and moved. docs/formats.md (6.5) lists each with its reason, and
-`bench/fuzzylite_suite.py` prints the same counts.
+engine which starts to import or to match is noticed and moved. docs/formats.md (6.5) lists
+each with its reason, and `bench/fuzzylite_suite.py` prints the same counts.
 
 Round trips: every engine that imports, exported by us to FLL, FIS and FCL and read back
 by us, gives the same outputs on the FLD inputs (1e-12 of the range; FIS and FCL at the
