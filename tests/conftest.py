@@ -112,11 +112,31 @@ def emit_and_import(model: Path, target: Path) -> ModuleType:
     """`fuzzydsl compile MODEL --emit python TARGET`, then TARGET imported as a module."""
     run = run_cli(["compile", str(model), "--emit", "python", str(target)])
     assert run.status == 0, run.stderr
-    spec = importlib.util.spec_from_file_location(target.stem, target)
+    return import_file(target)
+
+
+def import_file(path: Path, source: str | None = None) -> ModuleType:
+    """The module in `path` (first written with `source` when given), imported by its stem."""
+    if source is not None:
+        path.write_text(source, encoding="utf-8")
+    spec = importlib.util.spec_from_file_location(path.stem, path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
+
+
+def points_by_hand(p: Sequence[float], v: float) -> float:
+    """A point list (x1, y1, ..., xn, yn) at v, written out: linear between neighbouring
+    points, the later point's side at a repeated x, flat outside (fuzzylite's Discrete)."""
+    pts = list(zip(p[0::2], p[1::2], strict=True))
+    if v < pts[0][0]:
+        return pts[0][1]
+    k = max(i for i, (px, _) in enumerate(pts) if px <= v)
+    if k == len(pts) - 1:
+        return pts[k][1]
+    (xa, ya), (xb, yb) = pts[k], pts[k + 1]
+    return ya + (yb - ya) * (v - xa) / (xb - xa)
 
 
 def one_output_per_term(terms: Mapping[str, tuple[str, Sequence[float]]]) -> str:

@@ -8,7 +8,6 @@ numba compiles one kernel), and exported to FLL, evaluated by pyfuzzylite.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 from collections.abc import Callable
@@ -17,7 +16,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import FIXTURES
+from conftest import FIXTURES, import_file
 from peer_support import peer_python, requires_peer, run_peer
 
 import fuzzydsl
@@ -143,12 +142,7 @@ def test_emitted_python(model: fuzzydsl.CompiledModel, tmp_path: Path) -> None:
     plans = list(c.plan for c in model.controllers.values())
     source = emit_module("norms.fz", plans, list(model.systems.values()),
                          list(model.slots.names), [float(v) for v in model.slots.values])
-    path = tmp_path / "gen_norms.py"
-    path.write_text(source, encoding="utf-8")
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = import_file(tmp_path / "gen_norms.py", source)
     inputs = _inputs()
     want = model.systems["all"].evaluate(None, **inputs)
     got = module.all(inputs["t"], inputs["h"])

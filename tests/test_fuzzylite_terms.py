@@ -7,13 +7,12 @@ against pyfuzzylite through an FLL export, on a dense grid.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import one_output_per_term
+from conftest import import_file, one_output_per_term
 from peer_support import requires_peer, run_peer
 
 import fuzzydsl
@@ -121,12 +120,8 @@ def test_numpy_evaluator(controller: fuzzydsl.CompiledController) -> None:
 
 
 def test_emitted_python(controller: fuzzydsl.CompiledController, tmp_path: Path) -> None:
-    path = tmp_path / "gen_terms.py"
-    path.write_text(emit_module("terms.fz", [controller.plan], [], [], []), encoding="utf-8")
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = import_file(tmp_path / "gen_terms.py",
+                         emit_module("terms.fz", [controller.plan], [], [], []))
     out = module.c(XS)
     got = np.stack([out[f"y{t}"] for t in TERMS], axis=1)
     np.testing.assert_array_equal(got, controller.evaluate_array(XS[:, None]))

@@ -8,13 +8,12 @@ FCL, whose native terms they are, and with a tunable point (the plan pads shorte
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import one_output_per_term
+from conftest import import_file, one_output_per_term, points_by_hand
 from peer_support import requires_peer, run_peer
 
 import fuzzydsl
@@ -43,14 +42,7 @@ def _one(shape: str, p: tuple[float, ...], v: float) -> float:
     """A term's membership at v, from fuzzylite's definitions (`Discrete` is numpy.interp:
     at a repeated x the last of its points counts)."""
     if shape == "points":
-        pts = list(zip(p[0::2], p[1::2], strict=True))
-        if v < pts[0][0]:
-            return pts[0][1]
-        k = max(i for i, (px, _) in enumerate(pts) if px <= v)
-        if k == len(pts) - 1:
-            return pts[k][1]
-        (xa, ya), (xb, yb) = pts[k], pts[k + 1]
-        return ya + (yb - ya) * (v - xa) / (xb - xa)
+        return points_by_hand(p, v)
     s, e = p
     if shape == "arc":  # centre at the end, radius |e - s|
         r = abs(e - s)
@@ -83,12 +75,8 @@ def test_numpy_evaluator(controller: fuzzydsl.CompiledController) -> None:
 
 
 def test_emitted_python(controller: fuzzydsl.CompiledController, tmp_path: Path) -> None:
-    path = tmp_path / "gen_points.py"
-    path.write_text(emit_module("points.fz", [controller.plan], [], [], []), encoding="utf-8")
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = import_file(tmp_path / "gen_points.py",
+                         emit_module("points.fz", [controller.plan], [], [], []))
     out = module.c(XS)
     got = np.stack([out[f"y{t}"] for t in TERMS], axis=1)
     np.testing.assert_allclose(got, _expected(), rtol=1e-12, atol=1e-15)

@@ -8,14 +8,13 @@ says (the numba writer once picked formulas by position, and a `gauss` term then
 
 from __future__ import annotations
 
-import importlib.util
 import math
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import one_output_per_term
+from conftest import import_file, one_output_per_term, points_by_hand
 
 import fuzzydsl
 from fuzzydsl.backends.emit_python import emit_module
@@ -52,18 +51,6 @@ TERMS = {  # term name: (shape, parameters)
 }
 
 
-def _points_by_hand(p: tuple[float, ...], v: float) -> float:
-    """Linear between neighbouring points (the later point's side at a step), flat outside."""
-    pts = list(zip(p[0::2], p[1::2], strict=True))
-    if v < pts[0][0]:
-        return pts[0][1]
-    k = max(i for i, (px, _) in enumerate(pts) if px <= v)
-    if k == len(pts) - 1:
-        return pts[k][1]
-    (xa, ya), (xb, yb) = pts[k], pts[k + 1]
-    return ya + (yb - ya) * (v - xa) / (xb - xa)
-
-
 def _by_hand(name: str, x: Array) -> Array:
     """Each shape's membership, written out independently of fuzzydsl."""
     shape, p = TERMS[name]
@@ -84,7 +71,7 @@ def _by_hand(name: str, x: Array) -> Array:
     if shape == "rect":
         return ((x >= p[0]) & (x <= p[1])).astype(float)
     if shape == "points":
-        return np.array([_points_by_hand(p, v) for v in x])
+        return np.array([points_by_hand(p, v) for v in x])
     if shape == "arc":  # a circle of radius |e - s| about (e, 0); 1 past e
         s, e = p
         return np.array([1.0 if (v - e) * (e - s) > 0 else 0.0 if (v - s) * (e - s) < 0
@@ -134,12 +121,7 @@ def test_numpy_evaluator(ramp_first: fuzzydsl.CompiledController) -> None:
 def test_emitted_python(ramp_first: fuzzydsl.CompiledController, tmp_path: Path) -> None:
     source = emit_module("shapes.fz", [ramp_first.plan], [], [], [])
     reference = ramp_first.evaluate_array(XS[:, None])
-    path = tmp_path / "gen_shapes.py"
-    path.write_text(source, encoding="utf-8")
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = import_file(tmp_path / "gen_shapes.py", source)
     out = module.c(XS)
     got = np.stack([out[f"y{t}"] for t in TERMS], axis=1)
     np.testing.assert_array_equal(got, reference)  # the same NumPy code, copied
