@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import VALID, run_cli
+from conftest import VALID, emit_and_import, run_cli
 from reference_shapes import trap, tri
 
 import fuzzydsl
+from fuzzydsl.backends.selection import numba_available
 from fuzzydsl.formats import export_model, import_model
 from fuzzydsl.review.diff import diff_models
 from fuzzydsl.review.fz_print import EXACT
@@ -69,6 +70,35 @@ def test_the_mamdani_output_is_the_mamdani_controller_alone(tmp_path: Path) -> N
     hybrid = fuzzydsl.compile(fuzzydsl.load(MODEL)).controller()
     np.testing.assert_array_equal(hybrid.evaluate_array(GRID)[:, 0],
                                   mamdani.evaluate_array(GRID)[:, 0])
+
+
+def test_hedged_hybrid_is_the_same_on_every_backend(tmp_path: Path) -> None:
+    # Each part of a hybrid writes its hedged literals again: the code writer once kept the
+    # earlier parts' outputs in the same variables (h_0, ...), so numba and emitted Python
+    # gave the Mamdani output a hedge's value.
+    text = (MODEL.read_text(encoding="utf-8")
+            .replace("if service is good then", "if service is very good then")
+            .replace("if service is excellent then", "if service is somewhat excellent then"))
+    assert text.count(" is very good") == 1 and text.count(" is somewhat excellent") == 1
+    path = tmp_path / "hedged.fz"
+    path.write_text(text, encoding="utf-8")
+    ctrl = fuzzydsl.compile(fuzzydsl.load(path)).controller()
+    got = ctrl.evaluate_array(GRID)
+    s, f = GRID[:, 0], GRID[:, 1]
+    w = [np.maximum([trap(v, 0, 0, 2.5, 5) for v in s], [trap(v, 0, 0, 2.5, 7.5) for v in f]),
+         np.array([tri(v, 2.5, 5, 7.5) for v in s]) ** 2 * 0.75,  # very: squared
+         np.sqrt([trap(v, 5, 7.5, 10, 10) for v in s])]  # somewhat: square root
+    z = [np.full_like(s, 5.0), 0.5 * s + 12, np.full_like(s, 25.0)]
+    den = sum(w)
+    quick = np.where(den > 0, sum(a * b for a, b in zip(w, z, strict=True)) /
+                     np.where(den > 0, den, 1.0), 0.5)
+    np.testing.assert_allclose(got[:, 1], quick, rtol=1e-12, atol=1e-12)
+    out = emit_and_import(path, tmp_path / "gen.py").tipper(*GRID.T)
+    emitted = np.stack([out[o] for o in ctrl.outputs], axis=1)
+    np.testing.assert_allclose(emitted, got, rtol=1e-12, atol=1e-12)
+    if numba_available():
+        np.testing.assert_allclose(ctrl.evaluate_array(GRID, backend="numba"), got,
+                                   rtol=1e-12, atol=1e-12)
 
 
 def test_slots_reach_each_part() -> None:

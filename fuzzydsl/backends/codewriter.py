@@ -354,8 +354,9 @@ class ControllerWriter(Writer):
         return self.lines
 
     def hybrid_outputs(self) -> None:
-        """Each part of a hybrid controller in turn, its outputs kept as h_<controller's
-        index> (the next part writes y_0, ... again), then moved into place."""
+        """Each part of a hybrid controller in turn, its outputs kept as held_<controller's
+        index> (the next part writes y_0, ... and its hedged literals h_0, ... again), then
+        moved into place."""
         whole = self.plan
         for part in whole.parts:
             self.plan, self.tun = part.plan, tunable(part.plan)
@@ -363,11 +364,11 @@ class ControllerWriter(Writer):
                           else None)
             self.outputs()
             for local, o in enumerate(part.outputs):
-                self.assign(f"h_{o}", f"y_{local}")
+                self.assign(f"held_{o}", f"y_{local}")
         self.plan, self.tun = whole, tunable(whole)
         self.reads = nan_policy.rule_reads(whole) if whole.nan_policy == "ignore" else None
         for o in range(len(whole.outputs)):
-            self.assign(f"y_{o}", f"h_{o}")
+            self.assign(f"y_{o}", f"held_{o}")
 
     def outputs(self) -> None:
         """The memberships, the firing strengths and y_0, ... of a single-kind plan."""
