@@ -120,6 +120,25 @@ def test_tune_data_method_anfis_end_to_end(tmp_path: Path) -> None:
     assert rmse < 1.06 * NOISE  # the written (rounded) values fit as well
 
 
+def test_tune_data_method_anfis_keeps_the_models_expectations(tmp_path: Path) -> None:
+    # As the search path does: a fit that breaks an `expect` of its model writes nothing.
+    problem, _, _ = _problem(tmp_path)
+    rows = np.column_stack([problem.train.x, problem.train.observed])
+    csv = tmp_path / "train.csv"
+    csv.write_text("x,y,z\n" + "".join(f"{a!r},{b!r},{c!r}\n" for a, b, c in rows.tolist()))
+    # Every cell starts at 5: z = 5 everywhere, until the fit moves the cells.
+    (tmp_path / "m.fz").write_text(MODEL + "expect fit: 4.9 <= z <= 5.1\n")
+    argv = ["tune", str(tmp_path / "m.fz"), "--data", str(csv), "--method", "anfis",
+            "-o", str(tmp_path / "out.fz")]
+    run = run_cli(argv)
+    assert run.status == 1, run.stderr
+    assert "10 by Levenberg-Marquardt (anfis)" in run.stderr
+    assert "the tuned model breaks 1 expectation" in run.stderr
+    assert not (tmp_path / "out.fz").exists()
+    assert run_cli([*argv, "--ignore-expectations"]).status == 0
+    assert (tmp_path / "out.fz").exists()
+
+
 @pytest.mark.parametrize(("change", "argv", "message"), [
     (None, ["--method", "anfis"], "fuzzydsl: error: --method anfis fits to data: give "
                                   "--data TRAIN"),

@@ -312,10 +312,12 @@ def _fit_anfis(args: argparse.Namespace, model: api.LoadedModel, problem: FitPro
         rounded[i] = written_value(float(result.slots[i]), slots.slots[i].lo, slots.slots[i].hi)
     rows = _report_rows(problem, observed, {"train": train, "validate": val}, values, rounded)
     written: list[Path] = []
+    refused = False
     if targets:
         tuned = tuned_texts(slots, [float(result.slots[i]) for i in indices], indices,
                             {f: model.sources.text(f) or "" for f in model.ir.files})
-        written = write_tuned(tuned, targets, only_changed=args.in_place)
+        refused = refuse_tuned(model, tuned.texts, args.ignore_expectations)
+        written = [] if refused else write_tuned(tuned, targets, only_changed=args.in_place)
     iterations = result.history[-1].iteration
     method = "least squares and Levenberg-Marquardt (anfis)"
     print(_report_text(rows, args.loss))
@@ -332,4 +334,6 @@ def _fit_anfis(args: argparse.Namespace, model: api.LoadedModel, problem: FitPro
                 "written": [display_path(p) for p in written]}
         write_text_atomic(args.report, json.dumps({**meta, "rows": rows}, indent=2) + "\n")
         print(f"wrote {args.report}", file=sys.stderr)
+    if refused:
+        return ExitCode.FAILED
     return ExitCode.INTERRUPTED if result.interrupted else ExitCode.OK
