@@ -1,7 +1,8 @@
 """IX-1's right-hand passage: the kinematic bound and a search that rewards passing right.
 
-Evidence for docs/reproduction.md, section 7 (why `models/variants/best/` stays above the
-paper's 374.65 mm on IX-1). Run by hand; writes nothing into models/:
+Evidence for docs/reproduction.md, section 7 (why tables bounded to [0, 120] mm/s stayed
+above the paper's 374.65 mm on IX-1, and what `models/variants/best/` commands at its start).
+Run by hand; writes nothing into models/:
 
     python bench/ix1_passage.py bound
     python bench/ix1_passage.py start MODEL.fz

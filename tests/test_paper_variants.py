@@ -32,9 +32,9 @@ def test_the_calibrated_model_reproduces_its_documented_J_within_3_percent() -> 
 
 
 # models/variants/best, the same way (docs/reproduction.md, section 7).
-BEST = {"ix-1": 392.82814277402287, "ix-2": 436.91791979553045, "ix-3": 330.24800080233393,
-        "x-1": 443.19623460305695, "x-2": 458.425235653415, "x-3": 400.2158864926683,
-        "x-4": 441.36034223599694}
+BEST = {"ix-1": 366.68876269560667, "ix-2": 435.2643411626734, "ix-3": 328.3984699740433,
+        "x-1": 436.1500270812236, "x-2": 457.2536595019684, "x-3": 396.6993123498507,
+        "x-4": 436.336406929607}
 
 
 def test_the_best_model_reproduces_its_documented_J_and_its_claims_hold() -> None:
@@ -44,9 +44,9 @@ def test_the_best_model_reproduces_its_documented_J_and_its_claims_hold() -> Non
         assert r["reached"] and not r["collided"], name
         assert r["J"] == pytest.approx(BEST[name], abs=1e-9), name
         assert r["min_clearance"] >= 5.0, name
-    # The claims of the docs: the paper's "after" beaten on six of seven (all but IX-1),
-    # and a mean J / shortest of at most 1.03 (the ratio recomputed from J and the yardstick).
+    # The claims of the docs: the paper's "after" beaten on all seven, and a mean
+    # J / shortest of at most 1.03 (the ratio recomputed from J and the yardstick).
     below = {n for n, r in rows.items() if r["J"] <= r["paper_J_after"]}
-    assert below == set(BEST) - {"ix-1"}
+    assert below == set(BEST)
     ratios = [r["J"] / r["J_shortest"] for r in rows.values()]
     assert sum(ratios) / len(ratios) <= 1.03
