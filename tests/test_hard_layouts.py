@@ -128,7 +128,7 @@ def grid_connected(discs: list[tuple[float, float, float]], start: tuple[float, 
 
 
 def test_random_81_of_the_test_set_is_passable_with_the_margin_around_its_closed_gaps() -> None:
-    """The layout the robust model collided on (docs/reproduction.md, section 8), drawn again
+    """The layout the unguarded robust model collided on (docs/reproduction.md, 8.3), drawn again
     from its seed: two closed gaps in a wall of three obstacles, with a way round its end."""
     drawn = generate_layouts(81, 303, rules=HARD_RULES)[80]
     kept = load_scenarios(ROOT_MODELS / "scenarios" / "hard_test.yaml").scenarios[80]

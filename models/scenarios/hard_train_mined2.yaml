@@ -1,6 +1,7 @@
 # The robust model's second mined training set (docs/reproduction.md, section 8):
 # hard_train_mined.yaml, then the 14 hard layouts among the first 400 of seeds 306 and 307
-# where models/variants/robust/ collided (11) or came within 5 mm of an obstacle (3),
+# where the robust model of that time (now models/variants/robust_unguarded/) collided (11)
+# or came within 5 mm of an obstacle (3),
 # renamed seed306-N, seed307-N:
 #   python -m fuzzydsl.sim.layouts h306.yaml --count 400 --seed 306 --hard   (and 307)
 # Hard layouts: gaps between obstacles may be closed; each layout has a shortest
