@@ -310,7 +310,10 @@ def test_cli_check_and_in_place_exclude_each_other(tmp_path: Path) -> None:
     assert p.read_text() == MESSY
 
 
-TOKEN = re.compile(r'"[^"\n]*"|\d+(?:\.\d+)?(?:[eE][+-]?\d+)?|\.\.|->|<=|>=|[A-Za-z_]\w*|\S')
+# A sign written against a number after a space, `(` or `|` stays on it: a table cell is
+# one signed number (`-47.2`, never `- 47.2`), and an argument's sign may be either.
+TOKEN = re.compile(r'"[^"\n]*"|(?<![\w)\].])[+-]?\d+(?:\.\d+)?(?:[eE][+-]?\d+)?|\.\.|->|<=|>='
+                   r'|[A-Za-z_]\w*|\S')
 
 
 def _uncommented(text: str) -> str:
