@@ -6,9 +6,13 @@ time (before any model is loaded or any GA generation spent) with the option's e
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import threading
+import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +26,8 @@ from fuzzydsl.lang.loader import display_path
 MODELS = Path(__file__).resolve().parents[1] / "models"
 MODEL = str(MODELS / "target_flc.fz")
 
+TINY_TUNE = ["--scenarios", str(MODELS / "scenarios" / "free_space.yaml"), "--generations", "1",
+             "--population", "2", "--tournament-size", "1"]
 BAD = ("0", "-1", "nan", "inf", "1e309", "fast")
 SECONDS = "expected a finite number of seconds greater than 0, got '{}'"
 FRACTION = "expected a number in [0, 1], got '{}'"
@@ -239,3 +245,59 @@ def test_import_reads_only_regular_utf8_files(tmp_path: Path, make: Any, reason:
     assert (run.status, run.stderr) == (2, f"fuzzydsl: error: cannot read '{source}': "
                                            f"{reason}\n")
     assert not (tmp_path / "out.fz").exists()
+
+
+@contextlib.contextmanager
+def _pipe_with_a_writer(path: Path) -> Iterator[None]:
+    """A named pipe at `path` whose writer opens it once a reader does, then closes it at once.
+
+    A reader that never blocks refuses the pipe; one that blocks on it gets an empty file
+    rather than hanging the suite, and so fails the test on its message instead."""
+    os.mkfifo(path)
+    stop = threading.Event()
+
+    def feed() -> None:
+        while not stop.is_set():
+            try:
+                os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+            except OSError:  # ENXIO: no reader yet
+                time.sleep(0.01)
+
+    writer = threading.Thread(target=feed, daemon=True)
+    writer.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        writer.join()
+
+
+PIPE_REFUSED = "not a regular file (a pipe, socket or device is never read)"
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["fmt", "{pipe}"],
+     "fuzzydsl: error: '{pipe}' is not a regular file (a pipe, socket or device is never read "
+     "as a model)"),
+    (["fmt", "--check", "{pipe}"],
+     "fuzzydsl: error: '{pipe}' is not a regular file (a pipe, socket or device is never read "
+     "as a model)"),
+    (["run", MODEL, "--scenarios", "{pipe}"],
+     f"{{pipe}}:1:1: error: cannot read scenario file: {PIPE_REFUSED}"),
+    (["tune", MODEL, "--settings", "{pipe}", "-o", "{out}", *TINY_TUNE],
+     f"{{pipe}}:1:1: error: cannot read GA settings file: {PIPE_REFUSED}"),
+    (["tune", MODEL, "--resume", "{pipe}", "-o", "{out}", *TINY_TUNE],
+     f"fuzzydsl: error: cannot read GA checkpoint {{pipe}}: {PIPE_REFUSED}"),
+    (["tune", MODEL, "--method", "cmaes", "--resume", "{pipe}", "-o", "{out}", *TINY_TUNE],
+     f"fuzzydsl: error: cannot read checkpoint '{{pipe}}': {PIPE_REFUSED}"),
+], ids=["fmt", "fmt-check", "scenarios", "settings", "ga-checkpoint", "cmaes-checkpoint"])
+def test_a_named_pipe_is_refused_by_every_reader(
+    tmp_path: Path, argv: list[str], message: str
+) -> None:
+    # Each of these once read with Path.read_text, which blocks on a pipe with no writer.
+    pipe, out = tmp_path / "in.pipe", tmp_path / "out.fz"
+    with _pipe_with_a_writer(pipe):
+        run = run_cli([a.format(pipe=pipe, out=out) for a in argv])
+    assert run.status == 2
+    assert run.stderr.splitlines()[-1] == message.format(pipe=pipe)
+    assert "Traceback" not in run.stderr and not out.exists()
