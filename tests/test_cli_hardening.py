@@ -109,6 +109,13 @@ def test_good_values_parse_to_numbers() -> None:
          "fuzzydsl: error: invalid GA settings: tournament_size (5) exceeds population (3)"),
         (["tune", MODEL, "--population", "3", "--elite", "3"],
          "fuzzydsl: error: invalid GA settings: elite (3) must be smaller than population (3)"),
+        # These two once got past parsing and ended in NumPy's MemoryError, with a traceback.
+        (["tune", MODEL, "--population", "99999999999"],
+         "fuzzydsl: error: invalid GA settings: --population: Input should be less than or "
+         "equal to 100000"),
+        (["test", MODEL, "--samples", "99999999999999"],
+         "fuzzydsl test: error: argument --samples: expected a whole number from 0 to "
+         "1,000,000, got '99999999999999' (see 'fuzzydsl test --help')"),
     ],
 )
 def test_values_wrong_together_are_one_line(

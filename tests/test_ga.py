@@ -482,6 +482,7 @@ def test_unknown_key_is_located_and_gets_a_hint(tmp_path: Path) -> None:
         ("seed: 1\npopulation: 1\n", 2, "population"),
         ("population: yes\n", 1, "valid integer"),
         ("mutation_rate: 1.5\n", 1, "less than or equal to 1"),
+        ("population: 100001\n", 1, "less than or equal to 100000"),  # once a MemoryError
         ("seed: '3'\n", 1, "valid integer"),
         ("seed: 1\nseed: 2\n", 2, "given twice"),
     ],

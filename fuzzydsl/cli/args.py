@@ -27,14 +27,18 @@ def seconds(text: str) -> float:
     return value
 
 
-def count(minimum: int) -> Callable[[str], int]:
-    """A whole number of at least `minimum` (`--population`, `--generations`, ...)."""
+def count(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
+    """A whole number of at least `minimum` (`--population`, `--generations`, ...), and at
+    most `maximum` where a larger one would only exhaust memory."""
 
     def parse(text: str) -> int:
         try:
             value = int(text, 10)
         except ValueError:
             value = None
+        if maximum is not None and (value is None or not minimum <= value <= maximum):
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number from {minimum} to {maximum:,}, got '{text}'")
         if value is None or value < minimum:
             raise argparse.ArgumentTypeError(
                 f"expected a whole number of at least {minimum}, got '{text}'")

@@ -21,6 +21,8 @@ from ..lang.wording import plural
 from .args import count
 from .main import ExitCode, command, print_diagnostics
 
+MAX_SAMPLES = 1_000_000
+
 
 def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("models", nargs="+", metavar="MODEL", help="the .fz model files")
@@ -28,8 +30,10 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing --junit file")
     p.add_argument("--seed", type=count(0), default=0, metavar="N",
                    help="seed of the random points a property is checked at (default 0)")
-    p.add_argument("--samples", type=count(0), default=Settings.random, metavar="N",
-                   help="random points per property, beside the grid")
+    # Capped: every point is evaluated in one batch, and 10^14 of them once ended in NumPy's
+    # MemoryError (a million take some 14 s on models/paper_expectations.fz).
+    p.add_argument("--samples", type=count(0, MAX_SAMPLES), default=Settings.random, metavar="N",
+                   help=f"random points per property, beside the grid (at most {MAX_SAMPLES:,})")
 
 
 @dataclass

@@ -14,6 +14,8 @@ from fuzzydsl.files.atomic import write_text_atomic
 from fuzzydsl.lang.diagnostics import DiagnosticSink, FuzzyDslError, Span, did_you_mean
 from fuzzydsl.tune.objectives import DEFAULT_OBJECTIVE, TERMS, Objective
 
+MAX_POPULATION = 100_000
+
 
 class GASettings(BaseModel):
     """Parameters of the real-coded GA; defaults follow the paper where it gives a value."""
@@ -22,7 +24,10 @@ class GASettings(BaseModel):
     # allow_inf_nan=False: `.inf` or `.nan` is a mistake too (crossover_alpha: .inf passes ge=0).
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
-    population: int = Field(10, ge=2, description="individuals per generation (paper: 10)")
+    # Capped: the GA holds a population x slots array per generation, and 10^11 individuals
+    # once ended in NumPy's MemoryError after the model and scenarios had loaded.
+    population: int = Field(10, ge=2, le=MAX_POPULATION,
+                            description="individuals per generation (paper: 10)")
     generations: int = Field(40, ge=0, description="generations bred after the initial one")
     seed: int = Field(0, ge=0, description="seed of the one random generator")
     crossover_rate: float = Field(0.9, ge=0.0, le=1.0, description="chance a pair is crossed")
