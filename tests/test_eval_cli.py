@@ -145,6 +145,28 @@ def test_broken_files(tmp_path: Path, text: str, message: str) -> None:
     assert "Traceback" not in run.stderr
 
 
+LONE_CR = "error: a carriage return (\\r) not followed by \\n: lines end at \\n or \\r\\n"
+
+
+@pytest.mark.parametrize(("text", "line", "column", "quoted"), [
+    ("d,phi\r1,1\r", 1, 6, "d,phi"),  # old Mac line ends
+    ("d,phi\n1,1\r2,1\n", 2, 4, "1,1"),
+    ("d,phi\n\"a\rb\",1\r3,4\n", 2, 8, '"a\rb",1'),  # the quoted one is part of the cell
+])
+def test_a_lone_carriage_return_is_named_and_its_line_quoted_up_to_it(
+    tmp_path: Path, text: str, line: int, column: int, quoted: str
+) -> None:
+    # This was "not a valid CSV header (new-line character seen in unquoted field - do you
+    # need to open the file in universal-newline mode?)" at column 1, quoting two lines.
+    path = tmp_path / "x.csv"
+    path.write_bytes(text.encode())
+    run = run_cli(["eval", TARGET, str(path)])
+    assert run.status == 2
+    assert run.stderr.splitlines()[0] == f"{path}:{line}:{column}: {LONE_CR}"
+    shown = quoted.replace("\r", " ")  # the printer shows a control character as a space
+    assert run.stderr.splitlines()[1:3] == [f"    {shown}", " " * (4 + column - 1) + "^"]
+
+
 def test_empty_cells_are_refused_under_the_default_nan_policy(tmp_path: Path) -> None:
     data = _write(tmp_path / "n.csv", "d,phi\n1,2\n\n3,\n")
     run = run_cli(["eval", TARGET, data])

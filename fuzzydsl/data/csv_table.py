@@ -190,7 +190,7 @@ class DataReader:
         try:
             names = [h.strip() for h in next(csv.reader([text], strict=True))]
         except csv.Error as exc:
-            raise DataError([_error(self.file, 1, 1, f"not a valid CSV header ({exc})")],
+            raise DataError([self._not_csv(1, text, "header", str(exc))],
                             self.error_lines) from None
         problems: list[Diagnostic] = []
         where: dict[str, int] = {}
@@ -208,6 +208,20 @@ class DataReader:
             raise DataError(problems, self.error_lines)
         self.names += tuple(n for n in self._optional if n in where)
         return text, names, [where[n] for n in self.names]
+
+    def _not_csv(self, line_no: int, text: str, what: str, reason: str) -> Diagnostic:
+        """The error for a header or row the CSV reader refused (`reason`), kept for printing.
+
+        A carriage return that ends no line (lines end at \\n or \\r\\n) is named at its
+        column, and the line quoted up to it: to an editor, and to str.splitlines, it ends
+        the line there (the CSV reader's own words ask for a "universal-newline mode")."""
+        at = _lone_carriage_return(text)
+        if at is None:
+            self.error_lines[line_no] = text
+            return _error(self.file, line_no, 1, f"not a valid CSV {what} ({reason})")
+        self.error_lines[line_no] = text[:at]
+        return _error(self.file, line_no, at + 1, "a carriage return (\\r) not followed by "
+                      "\\n: lines end at \\n or \\r\\n")
 
     def _missing(self, missing: list[str], others: list[str]) -> Diagnostic:
         guesses = [f"'{_short(c)}' for '{_short(n)}'" for n in missing
@@ -276,9 +290,7 @@ class DataReader:
         ok = True
         for line_no, text, fields in _records(lines, first):
             if isinstance(fields, str):
-                self.error_lines[line_no] = text
-                self.errors.append(_error(self.file, line_no, 1,
-                                          f"not a valid CSV row ({fields})"))
+                self.errors.append(self._not_csv(line_no, text, "row", fields))
                 return None
             if len(fields) != width:
                 ok = False
@@ -333,6 +345,17 @@ def _records(lines: list[str], first: int
         start, done = done, reader.line_num
         if fields and not (len(fields) == 1 and not fields[0].strip()):  # a blank line
             yield first + start, "\n".join(lines[start:done]), fields
+
+
+def _lone_carriage_return(text: str) -> int | None:
+    """The index of the first "\\r" of `text` outside quotes, or None."""
+    quoted = False
+    for i, ch in enumerate(text):
+        if ch == '"':
+            quoted = not quoted
+        elif ch == "\r" and not quoted:
+            return i
+    return None
 
 
 def _bad_utf8(file: str, first: int, raw: list[bytes]) -> Diagnostic:
