@@ -308,3 +308,26 @@ def test_a_named_pipe_is_refused_by_every_reader(
     assert run.status == 2
     assert run.stderr.splitlines()[-1] == message.format(pipe=pipe)
     assert "Traceback" not in run.stderr and not out.exists()
+
+
+HIERARCHY = str(MODELS / "khepera_hierarchy.fz")
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["explain", MODEL, "--input", "d=1", "--input", "d=2", "--input", "phi=0"],
+     "fuzzydsl explain: error: --input 'd=2': d is given twice"),
+    (["explain", HIERARCHY, "--input", "d_o[3]=1", "--input", "d_o[3]=2"],
+     "fuzzydsl explain: error: --input 'd_o[3]=2': d_o[3] is given twice"),
+    (["plot", MODEL, "--what", "surface", "--at", "d=1", "--at", "d=2", "-o", "{tmp}/s.png"],
+     "fuzzydsl plot: error: --at 'd=2': d is held twice"),
+    (["graph", HIERARCHY, "--format", "dot", "-o", "{tmp}/g.dot"],
+     "fuzzydsl: error: --format dot prints on stdout and writes no -o file; drop "
+     "-o '{tmp}/g.dot' (or redirect: > {tmp}/g.dot)"),
+], ids=["explain-input", "explain-indexed", "plot-at", "graph-dot-o"])
+def test_an_option_value_that_would_be_dropped_in_silence_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    # Each of these once exited 0: the last --input or --at won, or -o was ignored.
+    err = _fails(capsys, *[a.format(tmp=tmp_path) for a in argv])
+    assert err.splitlines() == [message.format(tmp=tmp_path)]
+    assert list(tmp_path.iterdir()) == []

@@ -24,6 +24,11 @@ def _options(p: argparse.ArgumentParser) -> None:
 @command("graph", _options)
 def cmd_graph(args: argparse.Namespace) -> int:
     """Draw the interconnection graph of a system (PNG/SVG) or print it as DOT."""
+    if args.format == "dot" and args.output is not None:
+        # DOT goes to stdout only: -o was once dropped in silence, leaving no file behind.
+        print(f"fuzzydsl: error: --format dot prints on stdout and writes no -o file; drop "
+              f"-o '{args.output}' (or redirect: > {args.output})", file=sys.stderr)
+        return ExitCode.ERROR
     loaded = load_or_exit(args.model)
     model = loaded.ir
     name = args.system or (model.main if model.main in model.systems else None)

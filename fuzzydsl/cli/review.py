@@ -362,6 +362,8 @@ def _held_inputs(items: list[str]) -> dict[str, float]:
             value = math.nan
         if not sep or not name.strip() or not math.isfinite(value):
             raise PlotError(f"--at '{item[:60]}': expected INPUT=NUMBER, e.g. --at d=150")
+        if name.strip() in held:  # the last one used to win in silence
+            raise PlotError(f"--at '{item[:60]}': {name.strip()[:60]} is held twice")
         held[name.strip()] = value
     return held
 

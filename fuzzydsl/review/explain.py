@@ -305,7 +305,12 @@ def parse_inputs(items: Sequence[str]) -> dict[str, dict[int | None, list[float]
             raise ExplainError(f"--input '{item}': '{raw}' is not a number") from exc
         if index is not None and len(values) != 1:
             raise ExplainError(f"--input '{item}': an indexed input takes one value")
-        out.setdefault(name, {})[None if index is None else int(index)] = values
+        slots = out.setdefault(name, {})
+        key = None if index is None else int(index)
+        if key in slots:  # the last one used to win in silence
+            shown = name if key is None else f"{name}[{key}]"
+            raise ExplainError(f"--input '{item}': {shown} is given twice")
+        slots[key] = values
     return out
 
 
