@@ -179,6 +179,9 @@ def _write_plants(folder: Path) -> None:
         "            raise ValueError('valve stuck')\n        q = np.clip("))
     (folder / "no_step.py").write_text(tank.replace("def step(", "def stride("))
     (folder / "broken_import.py").write_text("import no_such_module_here\n")
+    (folder / "exiting.py").write_text("import sys\nsys.exit(3)\n")
+    (folder / "exit_step.py").write_text(tank.replace(
+        "        q = np.clip(", "        raise SystemExit(3)\n        q = np.clip("))
 
 
 @pytest.mark.parametrize(("spec", "expected"), [
@@ -192,6 +195,10 @@ def _write_plants(folder: Path) -> None:
     ("broken_import.py:plant", "fuzzydsl: error: plant module 'broken_import.py' raised "
                                "ModuleNotFoundError on import"),
     ("raising.py:plant", "fuzzydsl: error: plant 'tank' raised ValueError in step at step "),
+    # sys.exit() in a plant once ended fuzzydsl with the plant's status, and no message.
+    ("exiting.py:plant", "fuzzydsl: error: plant module 'exiting.py' raised SystemExit on "
+                         "import: 3"),
+    ("exit_step.py:plant", "fuzzydsl: error: plant 'tank' raised SystemExit in step at step "),
 ])
 def test_a_bad_plant_is_one_line_and_exit_2(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                             spec: str, expected: str) -> None:

@@ -197,7 +197,9 @@ def _call(plant: Plant, what: str, step: int, fn: Callable[..., Any], *args: Any
         return fn(*args)
     except PlantError:
         raise
-    except Exception as exc:  # the user's code: whatever it raises is reported, not a trace
+    # The user's code: whatever it raises is reported, not a trace; sys.exit() in a
+    # plant is the plant's bug, not a way to end fuzzydsl with its own status.
+    except (Exception, SystemExit) as exc:
         raise PlantError(f"plant '{plant.name}' raised {type(exc).__name__} in {what} at "
                          f"step {step}: {exc}") from None
 

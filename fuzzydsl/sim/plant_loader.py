@@ -52,7 +52,7 @@ def _import_file(path: Path, shown: str) -> ModuleType:
     sys.modules[name] = module  # dataclasses and pickling look their module up here
     try:
         spec.loader.exec_module(module)
-    except Exception as exc:  # the user's code: report it in one line
+    except (Exception, SystemExit) as exc:  # the user's code (even sys.exit): one line
         del sys.modules[name]
         raise _fail(f"plant module '{shown}' raised {type(exc).__name__} on import: "
                     f"{exc}") from None
@@ -68,7 +68,7 @@ def _import_name(module: str) -> ModuleType:
                         "Python path)") from None
         raise _fail(f"plant module '{module}' raised ModuleNotFoundError on import: "
                     f"{exc}") from None
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:
         raise _fail(f"plant module '{module}' raised {type(exc).__name__} on import: "
                     f"{exc}") from None
 
@@ -82,7 +82,7 @@ def _plant_in(module: ModuleType, name: str, shown: str) -> Plant:
     if isinstance(obj, type | FunctionType):  # a class or factory: the plant it makes
         try:
             obj = obj()
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:
             raise _fail(f"'{shown}:{name}' raised {type(exc).__name__} when called: "
                         f"{exc}") from None
     problem = protocol_problem(obj)
