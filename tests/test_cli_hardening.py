@@ -320,14 +320,18 @@ HIERARCHY = str(MODELS / "khepera_hierarchy.fz")
      "fuzzydsl explain: error: --input 'd_o[3]=2': d_o[3] is given twice"),
     (["plot", MODEL, "--what", "surface", "--at", "d=1", "--at", "d=2", "-o", "{tmp}/s.png"],
      "fuzzydsl plot: error: --at 'd=2': d is held twice"),
+    (["tune", MODEL, "--objective", "J=1", "--objective", "time=1", "-o", "{tmp}/t.fz"],
+     "fuzzydsl tune: error: argument --objective: given twice; list every term in one, e.g. "
+     "--objective 'J=1,clearance=5' (see 'fuzzydsl tune --help')"),
     (["graph", HIERARCHY, "--format", "dot", "-o", "{tmp}/g.dot"],
      "fuzzydsl: error: --format dot prints on stdout and writes no -o file; drop "
      "-o '{tmp}/g.dot' (or redirect: > {tmp}/g.dot)"),
-], ids=["explain-input", "explain-indexed", "plot-at", "graph-dot-o"])
+], ids=["explain-input", "explain-indexed", "plot-at", "tune-objective", "graph-dot-o"])
 def test_an_option_value_that_would_be_dropped_in_silence_is_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], message: str
 ) -> None:
-    # Each of these once exited 0: the last --input or --at won, or -o was ignored.
+    # Each of these once exited 0: the last --input, --at or --objective won, or -o was
+    # ignored.
     err = _fails(capsys, *[a.format(tmp=tmp_path) for a in argv])
     assert err.splitlines() == [message.format(tmp=tmp_path)]
     assert list(tmp_path.iterdir()) == []

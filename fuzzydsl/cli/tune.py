@@ -85,7 +85,7 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--init", choices=["random", "current"],
                    help="generation 0: all random, or seeded with the model's own values "
                    "(default: current)")
-    p.add_argument("--objective", type=_objective_spec, metavar="TERM=W,...",
+    p.add_argument("--objective", type=_objective_spec, action=_GivenOnce, metavar="TERM=W,...",
                    help="the cost's terms and weights, e.g. 'J=1,clearance=5' (terms: "
                    f"{', '.join(TERMS)}; unnamed terms weigh 0; default: the --settings "
                    "file's objective, else J=1); see docs/tutorial.md")
@@ -107,6 +107,18 @@ def _options(p: argparse.ArgumentParser) -> None:
                    "and the GA is long enough to repay compiling it")
     add_plant_options(p)
     add_data_options(p)
+
+
+class _GivenOnce(argparse.Action):
+    """Store the value; a second use of the option is an error. A repeated --objective
+    reads as adding terms, while argparse would keep the last list alone, in silence."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        if getattr(namespace, self.dest, None) is not None:
+            raise argparse.ArgumentError(self, "given twice; list every term in one, e.g. "
+                                         "--objective 'J=1,clearance=5'")
+        setattr(namespace, self.dest, values)
 
 
 def _objective_spec(text: str) -> dict[str, float]:
