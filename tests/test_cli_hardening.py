@@ -335,3 +335,14 @@ def test_an_option_value_that_would_be_dropped_in_silence_is_refused(
     err = _fails(capsys, *[a.format(tmp=tmp_path) for a in argv])
     assert err.splitlines() == [message.format(tmp=tmp_path)]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_emit_c_to_stdout_is_refused_rather_than_a_folder_named_dash(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # `-` is stdout for every other output; --emit c once made a folder called `-` instead.
+    monkeypatch.chdir(tmp_path)
+    assert _fails(capsys, "compile", MODEL, "--emit", "c", "-").splitlines() == [
+        "fuzzydsl: error: --emit c writes NAME.h and NAME.c into a folder, not to stdout "
+        "('-'): give a DIR"]
+    assert list(tmp_path.iterdir()) == []

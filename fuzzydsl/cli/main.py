@@ -207,6 +207,10 @@ def _emit_c(args: argparse.Namespace, model: LoadedModel,
     if len(args.emit) != 2:
         print("fuzzydsl: error: --emit c takes one DIR", file=sys.stderr)
         return ExitCode.ERROR
+    if args.emit[1] == "-":  # elsewhere '-' is stdout, which cannot hold two files
+        print("fuzzydsl: error: --emit c writes NAME.h and NAME.c into a folder, not to "
+              "stdout ('-'): give a DIR", file=sys.stderr)
+        return ExitCode.ERROR
     folder = Path(args.emit[1])
     if args.controller is not None:
         if args.controller not in compiled.controllers:
