@@ -346,3 +346,22 @@ def test_emit_c_to_stdout_is_refused_rather_than_a_folder_named_dash(
         "fuzzydsl: error: --emit c writes NAME.h and NAME.c into a folder, not to stdout "
         "('-'): give a DIR"]
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("argv", "option"), [
+    (["test", MODEL, "--junit", "-"], "--junit"),
+    (["tune", MODEL, "-o", "-", *TINY_TUNE], "-o"),
+    (["tune", MODEL, "-o", "t.fz", "--report", "-", *TINY_TUNE], "--report"),
+    (["tune", MODEL, "-o", "t.fz", "--checkpoint", "-", *TINY_TUNE], "--checkpoint"),
+], ids=["test-junit", "tune-o", "tune-report", "tune-checkpoint"])
+def test_dash_is_refused_by_the_outputs_that_cannot_go_to_stdout(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+    argv: list[str], option: str
+) -> None:
+    # These once wrote a file called `-` (tune: and its imports' copies beside it), where
+    # export, import and eval read `-` as stdout.
+    monkeypatch.chdir(tmp_path)
+    assert _fails(capsys, *argv).splitlines() == [
+        f"fuzzydsl: error: {option} '-': this output cannot go to stdout; give a file name "
+        "(./- for a file called '-')"]
+    assert list(tmp_path.iterdir()) == []

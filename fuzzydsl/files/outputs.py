@@ -102,6 +102,11 @@ def _folder_problem(folder: Path) -> str | None:
 def _problem(w: Wanted, given: str, reads: list[_Read], force: bool
              ) -> tuple[str | None, Output | None]:
     """The one-line problem with one output, or the checked output."""
+    if given == "-":
+        # The outputs that can go to stdout take '-' before they get here (export, import,
+        # eval); for the others, a file called '-' in the working folder was never meant.
+        return (f"{w.option} '-': this output cannot go to stdout; give a file name "
+                "(./- for a file called '-')"), None
     try:
         os.stat(given)
     except OSError as exc:
