@@ -6,9 +6,13 @@ time (before any model is loaded or any GA generation spent) with the option's e
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import threading
+import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +26,8 @@ from fuzzydsl.lang.loader import display_path
 MODELS = Path(__file__).resolve().parents[1] / "models"
 MODEL = str(MODELS / "target_flc.fz")
 
+TINY_TUNE = ["--scenarios", str(MODELS / "scenarios" / "free_space.yaml"), "--generations", "1",
+             "--population", "2", "--tournament-size", "1"]
 BAD = ("0", "-1", "nan", "inf", "1e309", "fast")
 SECONDS = "expected a finite number of seconds greater than 0, got '{}'"
 FRACTION = "expected a number in [0, 1], got '{}'"
@@ -103,6 +109,13 @@ def test_good_values_parse_to_numbers() -> None:
          "fuzzydsl: error: invalid GA settings: tournament_size (5) exceeds population (3)"),
         (["tune", MODEL, "--population", "3", "--elite", "3"],
          "fuzzydsl: error: invalid GA settings: elite (3) must be smaller than population (3)"),
+        # These two once got past parsing and ended in NumPy's MemoryError, with a traceback.
+        (["tune", MODEL, "--population", "99999999999"],
+         "fuzzydsl: error: invalid GA settings: --population: Input should be less than or "
+         "equal to 100000"),
+        (["test", MODEL, "--samples", "99999999999999"],
+         "fuzzydsl test: error: argument --samples: expected a whole number from 0 to "
+         "1,000,000, got '99999999999999' (see 'fuzzydsl test --help')"),
     ],
 )
 def test_values_wrong_together_are_one_line(
@@ -239,3 +252,116 @@ def test_import_reads_only_regular_utf8_files(tmp_path: Path, make: Any, reason:
     assert (run.status, run.stderr) == (2, f"fuzzydsl: error: cannot read '{source}': "
                                            f"{reason}\n")
     assert not (tmp_path / "out.fz").exists()
+
+
+@contextlib.contextmanager
+def _pipe_with_a_writer(path: Path) -> Iterator[None]:
+    """A named pipe at `path` whose writer opens it once a reader does, then closes it at once.
+
+    A reader that never blocks refuses the pipe; one that blocks on it gets an empty file
+    rather than hanging the suite, and so fails the test on its message instead."""
+    os.mkfifo(path)
+    stop = threading.Event()
+
+    def feed() -> None:
+        while not stop.is_set():
+            try:
+                os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+            except OSError:  # ENXIO: no reader yet
+                time.sleep(0.01)
+
+    writer = threading.Thread(target=feed, daemon=True)
+    writer.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        writer.join()
+
+
+PIPE_REFUSED = "not a regular file (a pipe, socket or device is never read)"
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["fmt", "{pipe}"],
+     "fuzzydsl: error: '{pipe}' is not a regular file (a pipe, socket or device is never read "
+     "as a model)"),
+    (["fmt", "--check", "{pipe}"],
+     "fuzzydsl: error: '{pipe}' is not a regular file (a pipe, socket or device is never read "
+     "as a model)"),
+    (["run", MODEL, "--scenarios", "{pipe}"],
+     f"{{pipe}}:1:1: error: cannot read scenario file: {PIPE_REFUSED}"),
+    (["tune", MODEL, "--settings", "{pipe}", "-o", "{out}", *TINY_TUNE],
+     f"{{pipe}}:1:1: error: cannot read GA settings file: {PIPE_REFUSED}"),
+    (["tune", MODEL, "--resume", "{pipe}", "-o", "{out}", *TINY_TUNE],
+     f"fuzzydsl: error: cannot read GA checkpoint {{pipe}}: {PIPE_REFUSED}"),
+    (["tune", MODEL, "--method", "cmaes", "--resume", "{pipe}", "-o", "{out}", *TINY_TUNE],
+     f"fuzzydsl: error: cannot read checkpoint '{{pipe}}': {PIPE_REFUSED}"),
+], ids=["fmt", "fmt-check", "scenarios", "settings", "ga-checkpoint", "cmaes-checkpoint"])
+def test_a_named_pipe_is_refused_by_every_reader(
+    tmp_path: Path, argv: list[str], message: str
+) -> None:
+    # Each of these once read with Path.read_text, which blocks on a pipe with no writer.
+    pipe, out = tmp_path / "in.pipe", tmp_path / "out.fz"
+    with _pipe_with_a_writer(pipe):
+        run = run_cli([a.format(pipe=pipe, out=out) for a in argv])
+    assert run.status == 2
+    assert run.stderr.splitlines()[-1] == message.format(pipe=pipe)
+    assert "Traceback" not in run.stderr and not out.exists()
+
+
+HIERARCHY = str(MODELS / "khepera_hierarchy.fz")
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["explain", MODEL, "--input", "d=1", "--input", "d=2", "--input", "phi=0"],
+     "fuzzydsl explain: error: --input 'd=2': d is given twice"),
+    (["explain", HIERARCHY, "--input", "d_o[3]=1", "--input", "d_o[3]=2"],
+     "fuzzydsl explain: error: --input 'd_o[3]=2': d_o[3] is given twice"),
+    (["plot", MODEL, "--what", "surface", "--at", "d=1", "--at", "d=2", "-o", "{tmp}/s.png"],
+     "fuzzydsl plot: error: --at 'd=2': d is held twice"),
+    (["tune", MODEL, "--objective", "J=1", "--objective", "time=1", "-o", "{tmp}/t.fz"],
+     "fuzzydsl tune: error: argument --objective: given twice; list every term in one, e.g. "
+     "--objective 'J=1,clearance=5' (see 'fuzzydsl tune --help')"),
+    (["graph", HIERARCHY, "--format", "dot", "-o", "{tmp}/g.dot"],
+     "fuzzydsl: error: --format dot prints on stdout and writes no -o file; drop "
+     "-o '{tmp}/g.dot' (or redirect: > {tmp}/g.dot)"),
+], ids=["explain-input", "explain-indexed", "plot-at", "tune-objective", "graph-dot-o"])
+def test_an_option_value_that_would_be_dropped_in_silence_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], message: str
+) -> None:
+    # Each of these once exited 0: the last --input, --at or --objective won, or -o was
+    # ignored.
+    err = _fails(capsys, *[a.format(tmp=tmp_path) for a in argv])
+    assert err.splitlines() == [message.format(tmp=tmp_path)]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_emit_c_to_stdout_is_refused_rather_than_a_folder_named_dash(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # `-` is stdout for every other output; --emit c once made a folder called `-` instead.
+    monkeypatch.chdir(tmp_path)
+    assert _fails(capsys, "compile", MODEL, "--emit", "c", "-").splitlines() == [
+        "fuzzydsl: error: --emit c writes NAME.h and NAME.c into a folder, not to stdout "
+        "('-'): give a DIR"]
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("argv", "option"), [
+    (["test", MODEL, "--junit", "-"], "--junit"),
+    (["tune", MODEL, "-o", "-", *TINY_TUNE], "-o"),
+    (["tune", MODEL, "-o", "t.fz", "--report", "-", *TINY_TUNE], "--report"),
+    (["tune", MODEL, "-o", "t.fz", "--checkpoint", "-", *TINY_TUNE], "--checkpoint"),
+], ids=["test-junit", "tune-o", "tune-report", "tune-checkpoint"])
+def test_dash_is_refused_by_the_outputs_that_cannot_go_to_stdout(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str],
+    argv: list[str], option: str
+) -> None:
+    # These once wrote a file called `-` (tune: and its imports' copies beside it), where
+    # export, import and eval read `-` as stdout.
+    monkeypatch.chdir(tmp_path)
+    assert _fails(capsys, *argv).splitlines() == [
+        f"fuzzydsl: error: {option} '-': this output cannot go to stdout; give a file name "
+        "(./- for a file called '-')"]
+    assert list(tmp_path.iterdir()) == []
