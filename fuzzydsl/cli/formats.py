@@ -11,7 +11,7 @@ from ..files.atomic import write_text_atomic
 from ..files.outputs import Wanted, model_reads, plan_outputs
 from ..formats import FORMATS, FormatError, export_engine, format_of, import_model, writer_for
 from ..formats.engine import Engine
-from ..lang.loader import MAX_FILE_BYTES, FileTooLarge, NotARegularFile, read_source
+from ..lang.loader import Unreadable, read_source, why_unreadable
 from .main import ExitCode, command, load_or_exit
 
 LOST = {
@@ -126,15 +126,11 @@ def _read_input(file: str) -> str | None:
     try:
         data = read_source(Path(file))
         return data.decode("utf-8")
-    except NotARegularFile:
-        why = "not a regular file (a pipe, socket or device is never read)"
-    except FileTooLarge:
-        why = f"larger than {MAX_FILE_BYTES // (1024 * 1024)} MB"
     except UnicodeDecodeError as exc:
         line = data[:exc.start].count(b"\n") + 1
         why = f"not UTF-8 text (line {line}, byte {exc.start + 1})"
-    except OSError as exc:
-        why = exc.strerror or str(exc)
+    except (Unreadable, OSError) as exc:
+        why = why_unreadable(exc)
     print(f"fuzzydsl: error: cannot read '{file}': {why}", file=sys.stderr)
     return None
 

@@ -16,7 +16,7 @@ from ..files.atomic import write_files_atomic
 from ..files.outputs import Wanted, model_reads, plan_outputs
 from ..lang import ir
 from ..lang.diagnostics import DiagnosticSink, FuzzyDslError, render_all
-from ..lang.loader import MAX_FILE_BYTES, FileTooLarge, NotARegularFile, read_source
+from ..lang.loader import Unreadable, read_source, source_read_error
 from ..lang.parser import decode_source
 from ..review.diff import RENDERERS, diff_models
 from .args import fraction
@@ -41,15 +41,8 @@ def _read_source(path: str) -> str:
     try:
         # As models are read (lang.loader): a named pipe would block Path.read_bytes for ever.
         data = read_source(Path(path))
-    except NotARegularFile:
-        sink.error("io", f"'{path}' is not a regular file (a pipe, socket or device is never "
-                   "read as a model)", None)
-        raise FuzzyDslError(sink.sorted()) from None
-    except FileTooLarge:
-        sink.error("io", f"'{path}' is larger than {MAX_FILE_BYTES >> 20} MiB", None)
-        raise FuzzyDslError(sink.sorted()) from None
-    except OSError as exc:
-        sink.error("io", f"cannot read '{path}': {exc.strerror}", None)
+    except (Unreadable, OSError) as exc:
+        sink.error("io", source_read_error(path, exc), None)
         raise FuzzyDslError(sink.sorted()) from exc
     source = decode_source(path, data, sink)
     if source is None:

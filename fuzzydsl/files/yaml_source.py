@@ -18,7 +18,7 @@ from typing import Any
 import yaml
 
 from fuzzydsl.lang.diagnostics import Diagnostic, DiagnosticSink, FuzzyDslError, Severity, Span
-from fuzzydsl.lang.loader import MAX_FILE_BYTES, FileTooLarge, NotARegularFile, read_source
+from fuzzydsl.lang.loader import Unreadable, read_source, why_unreadable
 
 # Scenario and settings files nest five levels at most; 64 leaves room and stays far below
 # the recursion limit of PyYAML's composer and constructor.
@@ -116,14 +116,8 @@ def read_text(path: str | os.PathLike[str], code: str, what: str) -> str:
     try:
         # Never Path.read_bytes: a named pipe with no writer would block it for ever.
         data = read_source(Path(path))
-    except NotARegularFile:
-        raise _fail(code, f"cannot read {what}: not a regular file (a pipe, socket or device "
-                    "is never read)", Span.point(file)) from None
-    except FileTooLarge:
-        raise _fail(code, f"cannot read {what}: larger than {MAX_FILE_BYTES >> 20} MiB",
-                    Span.point(file)) from None
-    except OSError as exc:
-        raise _fail(code, f"cannot read {what}: {exc.strerror or exc}",
+    except (Unreadable, OSError) as exc:
+        raise _fail(code, f"cannot read {what}: {why_unreadable(exc)}",
                     Span.point(file)) from None
     try:
         return data.decode("utf-8")

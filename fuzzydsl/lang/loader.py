@@ -42,12 +42,37 @@ def display_path(path: Path) -> str:
         return str(path)
 
 
-class NotARegularFile(Exception):
+class Unreadable(Exception):
+    """A file `read_source` refuses; str() says why, a phrase for after "cannot read X: "."""
+
+
+class NotARegularFile(Unreadable):
     """A pipe, socket or device: reading it could block forever or never end."""
 
+    def __init__(self) -> None:
+        super().__init__("not a regular file (a pipe, socket or device is never read)")
 
-class FileTooLarge(Exception):
+
+class FileTooLarge(Unreadable):
     """Larger than MAX_FILE_BYTES."""
+
+    def __init__(self) -> None:
+        super().__init__(f"larger than {MAX_FILE_BYTES >> 20} MiB")
+
+
+def why_unreadable(exc: Unreadable | OSError) -> str:
+    """Why `read_source` gave no bytes, as a phrase: every reader words it the same way."""
+    return str(exc) if isinstance(exc, Unreadable) else exc.strerror or str(exc)
+
+
+def source_read_error(shown: str, exc: Unreadable | OSError) -> str:
+    """The message for a model file (or one `fmt` and `diff` read) that cannot be read."""
+    if isinstance(exc, NotARegularFile):
+        return (f"'{shown}' is not a regular file (a pipe, socket or device is never read as "
+                "a model)")
+    if isinstance(exc, Unreadable):
+        return f"'{shown}' is {exc}"
+    return f"cannot read '{shown}': {exc.strerror}"
 
 
 def _resolve(path: Path) -> Path | None:
@@ -70,12 +95,12 @@ def read_source(path: Path) -> bytes:
         if stat.S_ISDIR(info.st_mode):
             raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(path))
         if not stat.S_ISREG(info.st_mode):
-            raise NotARegularFile(str(path))
+            raise NotARegularFile
         if info.st_size > MAX_FILE_BYTES:
-            raise FileTooLarge(str(path))
+            raise FileTooLarge
         data = f.read(MAX_FILE_BYTES + 1)
     if len(data) > MAX_FILE_BYTES:  # it grew after the check
-        raise FileTooLarge(str(path))
+        raise FileTooLarge
     return data
 
 
@@ -115,21 +140,12 @@ def load_files(root: str | os.PathLike[str], sink: DiagnosticSink,
         else:
             try:
                 data = read_source(path)
-            except NotARegularFile:
-                sink.error("io", f"'{shown}' is not a regular file (a pipe, socket or device "
-                           "is never read as a model)", at)
-                failed = True
-                return
-            except FileTooLarge:
-                sink.error("io", f"'{shown}' is larger than {MAX_FILE_BYTES >> 20} MiB", at)
-                failed = True
-                return
             except FileNotFoundError:
                 sink.error("import-missing" if at else "io", f"file not found: '{shown}'", at)
                 failed = True
                 return
-            except OSError as exc:
-                sink.error("io", f"cannot read '{shown}': {exc.strerror}", at)
+            except (Unreadable, OSError) as exc:
+                sink.error("io", source_read_error(shown, exc), at)
                 failed = True
                 return
         source = decode_source(shown, data, sink)

@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from ..files.atomic import write_text_atomic
 from ..lang.diagnostics import Diagnostic, FuzzyDslError, Severity
-from ..lang.loader import MAX_FILE_BYTES, FileTooLarge, NotARegularFile, read_source
+from ..lang.loader import Unreadable, read_source
 from .ga import RESUMABLE_CHANGES, Evaluate, GAResult, GenerationStats, HistoryEntry
 from .settings import GASettings
 
@@ -158,12 +158,8 @@ def _load(path: str | os.PathLike[str], settings: GASettings, lo: np.ndarray,
     try:
         # read_source, not Path.read_text: a named pipe with no writer would block for ever.
         state = json.loads(read_source(name).decode("utf-8"))
-    except NotARegularFile:
-        raise _error("T201", f"cannot read checkpoint '{name}': not a regular file (a pipe, "
-                     "socket or device is never read)") from None
-    except FileTooLarge:
-        raise _error("T201", f"cannot read checkpoint '{name}': larger than "
-                     f"{MAX_FILE_BYTES >> 20} MiB") from None
+    except Unreadable as exc:
+        raise _error("T201", f"cannot read checkpoint '{name}': {exc}") from None
     except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise _error("T201", f"cannot read checkpoint '{name}': "
                      f"{getattr(exc, 'strerror', None) or 'not a JSON checkpoint'}") from None

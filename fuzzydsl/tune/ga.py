@@ -43,7 +43,7 @@ from pydantic import ValidationError
 
 from fuzzydsl.files.atomic import write_text_atomic
 from fuzzydsl.lang.diagnostics import DiagnosticSink, FuzzyDslError
-from fuzzydsl.lang.loader import MAX_FILE_BYTES, FileTooLarge, NotARegularFile, read_source
+from fuzzydsl.lang.loader import Unreadable, read_source, why_unreadable
 from fuzzydsl.lang.wording import plural
 from fuzzydsl.tune.settings import GASettings
 
@@ -366,14 +366,8 @@ def _load_checkpoint(
     try:
         # read_source, not Path.read_text: a named pipe with no writer would block for ever.
         text = read_source(path).decode("utf-8")
-    except NotARegularFile:
-        raise _error("T201", f"cannot read GA checkpoint {path}: not a regular file (a pipe, "
-                     "socket or device is never read)") from None
-    except FileTooLarge:
-        raise _error("T201", f"cannot read GA checkpoint {path}: larger than "
-                     f"{MAX_FILE_BYTES >> 20} MiB") from None
-    except OSError as exc:
-        raise _error("T201", f"cannot read GA checkpoint {path}: {exc.strerror or exc}") from None
+    except (Unreadable, OSError) as exc:
+        raise _error("T201", f"cannot read GA checkpoint {path}: {why_unreadable(exc)}") from None
     except UnicodeDecodeError:
         raise _error("T201", f"cannot read GA checkpoint {path}: it is not UTF-8 text") from None
     try:
