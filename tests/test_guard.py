@@ -112,10 +112,15 @@ def test_a_near_flank_is_never_turned_towards(speeds: Speeds) -> None:
     assert turn[left_only].max() <= -GUARD["k_turn"] + 1e-9
 
 
-def test_the_robust_model_keeps_the_hand_set_guard() -> None:
-    table = _compiled("variants/robust/khepera_guarded.fz").slots
-    values = dict(zip(table.names, table.values, strict=True))
-    assert {name: values[f"khepera.{name}"] for name in GUARD} == GUARD
+@pytest.mark.parametrize("rel", ["khepera_guarded.fz", "variants/robust/khepera_guarded.fz"])
+def test_the_guard_is_hand_set_and_no_search_can_reach_it(rel: str) -> None:
+    """Plain constants, not slots: a tune of the model (with or without --slots) leaves the
+    guard as set, so no saving in length can buy a weaker guard."""
+    model = fuzzydsl.load(MODELS / rel)
+    consts = {c.name: c.value for c in model.ir.systems["khepera"].consts}
+    assert {name: consts[name].value for name in GUARD} == GUARD
+    assert all(consts[name].tunable is None for name in GUARD)
+    assert not [s for s in model.slots.names if s.split(".")[-1] in GUARD]
 
 
 def test_the_robust_model_passes_where_the_unguarded_one_collided() -> None:
